@@ -1,0 +1,1 @@
+//! Metrics, tables, plots, renders and reports (see `DESIGN.md` §2).

@@ -1,0 +1,276 @@
+//! Rotation representations and the maps between them.
+//!
+//! | representation | type | notes |
+//! |---|---|---|
+//! | axis-angle (rotation vector) | [`Vec3`] | angle = norm; [`log`] returns the principal branch, angle in `[0, pi]` |
+//! | matrix | [`Mat3`] | orthonormal, det 1 |
+//! | quaternion | [`Quat`] | unit, `w >= 0` from [`matrix_to_quaternion`] |
+//! | 6D | `[f64; 6]` | first two columns of `R` flattened row by row, the original's order |
+
+use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
+use std::f64::consts::{PI, TAU};
+
+use crate::GeometryError;
+
+pub type Vec3 = Vector3<f64>;
+pub type Mat3 = Matrix3<f64>;
+pub type Quat = UnitQuaternion<f64>;
+
+/// Rotates `v` about the unit vector `axis` by `angle`, with Rodrigues' formula as thesis §2.1.1
+/// writes it: `v cos(theta) + (u x v) sin(theta) + u (u . v) (1 - cos(theta))`.
+pub fn rotate_about_axis(v: &Vec3, axis: &Vec3, angle: f64) -> Vec3 {
+    let (s, c) = angle.sin_cos();
+    v * c + axis.cross(v) * s + axis * (axis.dot(v) * (1.0 - c))
+}
+
+/// The cross-product matrix `[v]x`, so that `skew(v) * w == v.cross(w)`.
+pub fn skew(v: &Vec3) -> Mat3 {
+    Mat3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// The exponential map: the rotation matrix of a rotation vector (Rodrigues' formula in matrix
+/// form, `R = I + sin(theta)/theta [v]x + (1 - cos(theta))/theta^2 [v]x^2`).
+///
+/// The coefficients are evaluated without cancellation: `(1 - cos)/theta^2` as
+/// `2 sin^2(theta/2)/theta^2`, and by their Taylor series near 0.
+pub fn exp(aa: &Vec3) -> Mat3 {
+    let theta2 = aa.norm_squared();
+    let (a, b) = if theta2 < 1e-8 {
+        // theta < 1e-4: the dropped terms are below theta^6/5040 < 1e-27.
+        (
+            1.0 - theta2 / 6.0 + theta2 * theta2 / 120.0,
+            0.5 - theta2 / 24.0 + theta2 * theta2 / 720.0,
+        )
+    } else {
+        let theta = theta2.sqrt();
+        let half_sin = (0.5 * theta).sin();
+        (theta.sin() / theta, 2.0 * half_sin * half_sin / theta2)
+    };
+    let k = skew(aa);
+    Mat3::identity() + k * a + k * k * b
+}
+
+/// The logarithm map on the principal branch: the rotation vector of `r` with angle in `[0, pi]`.
+///
+/// Goes through the quaternion (Shepperd's branch choice), so it stays accurate near 0, where
+/// `acos((tr R - 1)/2)` loses half its digits, and near pi, where the skew part vanishes. At
+/// exactly pi both `u*pi` and `-u*pi` are valid; which one is returned is unspecified.
+pub fn log(r: &Mat3) -> Vec3 {
+    quaternion_to_axis_angle(&matrix_to_quaternion(r))
+}
+
+/// Maps a rotation vector of any length to the equivalent one with angle in `[0, pi]`.
+pub fn principal(aa: &Vec3) -> Vec3 {
+    let theta = aa.norm();
+    if theta <= PI {
+        return *aa;
+    }
+    let axis = aa / theta;
+    let wrapped = theta.rem_euclid(TAU);
+    if wrapped <= PI {
+        axis * wrapped
+    } else {
+        -axis * (TAU - wrapped)
+    }
+}
+
+/// The unit quaternion of a rotation vector: `(cos(theta/2), sin(theta/2) u)`.
+pub fn axis_angle_to_quaternion(aa: &Vec3) -> Quat {
+    let theta2 = aa.norm_squared();
+    let (w, k) = if theta2 < 1e-8 {
+        (
+            1.0 - theta2 / 8.0 + theta2 * theta2 / 384.0,
+            0.5 - theta2 / 48.0 + theta2 * theta2 / 3840.0,
+        )
+    } else {
+        let theta = theta2.sqrt();
+        let (s, c) = (0.5 * theta).sin_cos();
+        (c, s / theta)
+    };
+    Quat::new_unchecked(Quaternion::new(w, k * aa.x, k * aa.y, k * aa.z))
+}
+
+/// The rotation vector of a unit quaternion, on the principal branch (angle in `[0, pi]`).
+pub fn quaternion_to_axis_angle(q: &Quat) -> Vec3 {
+    let (w, v) = if q.w < 0.0 {
+        (-q.w, -q.imag())
+    } else {
+        (q.w, q.imag())
+    };
+    let s = v.norm();
+    // angle = 2 atan2(s, w); angle / s by its series when s is tiny (then w is about 1).
+    let factor = if s < 1e-7 {
+        let ratio2 = (s / w) * (s / w);
+        2.0 / w * (1.0 - ratio2 / 3.0)
+    } else {
+        2.0 * s.atan2(w) / s
+    };
+    v * factor
+}
+
+/// The unit quaternion of a rotation matrix (`w >= 0`).
+pub fn matrix_to_quaternion(r: &Mat3) -> Quat {
+    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r));
+    if q.w < 0.0 {
+        Quat::new_unchecked(-q.into_inner())
+    } else {
+        q
+    }
+}
+
+/// The rotation matrix of a unit quaternion.
+pub fn quaternion_to_matrix(q: &Quat) -> Mat3 {
+    q.to_rotation_matrix().into_inner()
+}
+
+/// The 6D representation of Zhou et al.: the first two columns of `r`, flattened row by row as
+/// the original does, `(R00, R01, R10, R11, R20, R21)`.
+pub fn matrix_to_6d(r: &Mat3) -> [f64; 6] {
+    [
+        r[(0, 0)],
+        r[(0, 1)],
+        r[(1, 0)],
+        r[(1, 1)],
+        r[(2, 0)],
+        r[(2, 1)],
+    ]
+}
+
+/// The rotation nearest a 6D vector by Gram-Schmidt: the first column is normalised, the second
+/// made orthogonal to it and normalised, the third their cross product. Fails when either
+/// column vanishes or the two are parallel.
+pub fn matrix_from_6d(d: &[f64; 6]) -> Result<Mat3, GeometryError> {
+    if d.iter().any(|x| !x.is_finite()) {
+        return Err(GeometryError::NonFinite { what: "6D rotation" });
+    }
+    let a1 = Vec3::new(d[0], d[2], d[4]);
+    let a2 = Vec3::new(d[1], d[3], d[5]);
+    let degenerate = |why: &str| GeometryError::Degenerate {
+        what: "6D rotation",
+        why: why.to_string(),
+    };
+    let n1 = a1.norm();
+    if n1 < 1e-12 {
+        return Err(degenerate("first column is zero"));
+    }
+    let b1 = a1 / n1;
+    let ortho = a2 - b1 * b1.dot(&a2);
+    let n2 = ortho.norm();
+    if n2 < 1e-12 * a2.norm().max(1.0) {
+        return Err(degenerate("columns are parallel or the second is zero"));
+    }
+    let b2 = ortho / n2;
+    Ok(Mat3::from_columns(&[b1, b2, b1.cross(&b2)]))
+}
+
+/// The rotation vector of `R(a) R(b)`: `b` applied first, then `a`.
+pub fn compose(a: &Vec3, b: &Vec3) -> Vec3 {
+    log(&(exp(a) * exp(b)))
+}
+
+/// The inverse rotation of a rotation vector (on the principal branch).
+pub fn inverse(aa: &Vec3) -> Vec3 {
+    -principal(aa)
+}
+
+/// The geodesic angle between two rotations, in `[0, pi]`.
+pub fn angle_between(a: &Mat3, b: &Mat3) -> f64 {
+    log(&(a * b.transpose())).norm()
+}
+
+/// Spherical linear interpolation from `r0` (`t = 0`) to `r1` (`t = 1`) along the shorter arc:
+/// `exp(t log(r1 r0^T)) r0`.
+pub fn slerp(r0: &Mat3, r1: &Mat3, t: f64) -> Mat3 {
+    exp(&(log(&(r1 * r0.transpose())) * t)) * r0
+}
+
+/// Whether `r` is a rotation: orthonormal to `tol` and with determinant 1.
+pub fn is_rotation(r: &Mat3, tol: f64) -> bool {
+    (r.transpose() * r - Mat3::identity()).abs().max() <= tol && (r.determinant() - 1.0).abs() <= tol
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_abs_diff_eq;
+
+    #[test]
+    fn thesis_example_rotates_x_about_y_to_minus_z() {
+        let v = Vec3::new(1.0, 0.0, 0.0);
+        let y = Vec3::new(0.0, 1.0, 0.0);
+        let expected = Vec3::new(0.0, 0.0, -1.0);
+        assert_abs_diff_eq!(rotate_about_axis(&v, &y, PI / 2.0), expected, epsilon = 1e-15);
+        assert_abs_diff_eq!(exp(&(y * PI / 2.0)) * v, expected, epsilon = 1e-15);
+    }
+
+    #[test]
+    fn exp_matches_closed_form_about_z() {
+        let theta = 0.7_f64;
+        let r = exp(&Vec3::new(0.0, 0.0, theta));
+        let (s, c) = theta.sin_cos();
+        let expected = Mat3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
+        assert_abs_diff_eq!(r, expected, epsilon = 1e-15);
+    }
+
+    #[test]
+    fn log_is_accurate_near_zero() {
+        let aa = Vec3::new(3e-9, -1e-9, 2e-9);
+        let back = log(&exp(&aa));
+        assert!((back - aa).norm() <= 1e-22, "{back:?}");
+    }
+
+    #[test]
+    fn log_is_accurate_at_and_near_pi() {
+        let axis = Vec3::new(1.0, 2.0, -2.0).normalize();
+        for eps in [0.0, 1e-12, 1e-9, 1e-6, 1e-3] {
+            let aa = axis * (PI - eps);
+            let back = log(&exp(&aa));
+            let err = (back - aa).norm().min((back + aa).norm());
+            assert!(err < 1e-12, "eps {eps}: {back:?} vs {aa:?}");
+            assert!(back.norm() <= PI + 1e-15);
+        }
+    }
+
+    #[test]
+    fn principal_wraps_long_vectors() {
+        let axis = Vec3::new(0.0, 0.6, 0.8);
+        assert_abs_diff_eq!(principal(&(axis * (TAU + 0.5))), axis * 0.5, epsilon = 1e-14);
+        assert_abs_diff_eq!(principal(&(axis * 4.0)), -axis * (TAU - 4.0), epsilon = 1e-14);
+        assert_abs_diff_eq!(exp(&principal(&(axis * 4.0))), exp(&(axis * 4.0)), epsilon = 1e-14);
+    }
+
+    #[test]
+    fn sixd_uses_the_original_flattening() {
+        let r = Mat3::new(1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0);
+        assert_eq!(matrix_to_6d(&r), [1.0, 2.0, 4.0, 5.0, 7.0, 8.0]);
+    }
+
+    #[test]
+    fn sixd_rejects_degenerate_input() {
+        assert!(matrix_from_6d(&[0.0; 6]).is_err());
+        assert!(matrix_from_6d(&[1.0, 2.0, 0.0, 0.0, 0.0, 0.0]).is_err());
+        assert!(matrix_from_6d(&[f64::NAN, 0.0, 0.0, 1.0, 0.0, 0.0]).is_err());
+    }
+
+    #[test]
+    fn slerp_halfway_about_one_axis() {
+        let z = Vec3::new(0.0, 0.0, 1.0);
+        let r0 = exp(&(z * 0.2));
+        let r1 = exp(&(z * 1.4));
+        assert_abs_diff_eq!(slerp(&r0, &r1, 0.5), exp(&(z * 0.8)), epsilon = 1e-14);
+        assert_abs_diff_eq!(slerp(&r0, &r1, 0.0), r0, epsilon = 1e-15);
+        assert_abs_diff_eq!(slerp(&r0, &r1, 1.0), r1, epsilon = 1e-14);
+        // The shorter arc: from 170 to -170 degrees goes through 180, not through 0.
+        let a = exp(&(z * 170f64.to_radians()));
+        let b = exp(&(z * (-170f64).to_radians()));
+        assert_abs_diff_eq!(angle_between(&slerp(&a, &b, 0.5), &exp(&(z * PI))), 0.0, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn compose_and_inverse() {
+        let a = Vec3::new(0.3, -0.2, 0.9);
+        let b = Vec3::new(-1.1, 0.4, 0.2);
+        assert_abs_diff_eq!(exp(&compose(&a, &b)), exp(&a) * exp(&b), epsilon = 1e-14);
+        assert_abs_diff_eq!(compose(&a, &inverse(&a)), Vec3::zeros(), epsilon = 1e-15);
+    }
+}

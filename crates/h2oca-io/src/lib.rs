@@ -1,0 +1,15 @@
+//! File formats shared by every h2oca crate: NumPy `.npy` inside `.npz` archives (BEHAVE's
+//! parameter files and SMPL-style body models), PLY meshes, and atomic writes.
+//!
+//! Every error names the file and, where there is one, the key or field, what was found and
+//! what was expected. Every write goes to a temporary file in the target's folder and is renamed
+//! into place, so a failed or interrupted write never leaves a partial file.
+
+mod atomic;
+mod error;
+pub mod npz;
+pub mod ply;
+
+pub use atomic::write_atomic;
+pub use error::{IoError, Result, format_shape};
+pub use npz::{Array, NpzFile, NpzWriter};

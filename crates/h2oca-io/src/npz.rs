@@ -1,0 +1,420 @@
+//! `.npz` archives (NumPy's `savez` and `savez_compressed`) of `.npy` arrays, format v1-v3.
+
+use std::fs::File;
+use std::io::{BufReader, Cursor, Read, Write};
+use std::path::{Path, PathBuf};
+
+use npyz::{DType, NpyFile, Order, TypeChar, WriterBuilder};
+use zip::write::SimpleFileOptions;
+use zip::{CompressionMethod, ZipArchive, ZipWriter};
+
+use crate::{IoError, Result, format_shape, write_atomic};
+
+/// An n-dimensional array in C (row-major) order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Array<T> {
+    pub shape: Vec<usize>,
+    pub data: Vec<T>,
+}
+
+impl<T> Array<T> {
+    pub fn new(shape: Vec<usize>, data: Vec<T>) -> Self {
+        debug_assert_eq!(shape.iter().product::<usize>(), data.len());
+        Self { shape, data }
+    }
+}
+
+/// An `.npz` archive open for reading.
+pub struct NpzFile {
+    path: PathBuf,
+    archive: ZipArchive<BufReader<File>>,
+    keys: Vec<String>,
+}
+
+impl std::fmt::Debug for NpzFile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NpzFile")
+            .field("path", &self.path)
+            .field("keys", &self.keys)
+            .finish()
+    }
+}
+
+impl NpzFile {
+    pub fn open(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref().to_path_buf();
+        let file = File::open(&path).map_err(|e| IoError::io(&path, e))?;
+        if file.metadata().map(|m| m.is_dir()).unwrap_or(false) {
+            return Err(IoError::Format {
+                path,
+                format: ".npz",
+                why: "it is a directory".into(),
+            });
+        }
+        let archive = ZipArchive::new(BufReader::new(file)).map_err(|e| IoError::Format {
+            path: path.clone(),
+            format: ".npz",
+            why: e.to_string(),
+        })?;
+        let keys = archive
+            .file_names_raw()
+            .filter_map(|raw| std::str::from_utf8(raw).ok()?.strip_suffix(".npy"))
+            .map(str::to_owned)
+            .collect();
+        Ok(Self {
+            path,
+            archive,
+            keys,
+        })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The array names, in archive order.
+    pub fn keys(&self) -> &[String] {
+        &self.keys
+    }
+
+    pub fn contains(&self, key: &str) -> bool {
+        self.keys.iter().any(|k| k == key)
+    }
+
+    /// The first of `names` that the archive holds (for keys with historical aliases).
+    pub fn find_key<'a>(&self, names: &[&'a str]) -> Option<&'a str> {
+        names.iter().copied().find(|n| self.contains(n))
+    }
+
+    /// Reads a numeric or boolean array as f64, whatever its stored type.
+    pub fn f64(&mut self, key: &str) -> Result<Array<f64>> {
+        self.read(key, "a numeric array", |npy, tc, size| {
+            Some(match (tc, size) {
+                (TypeChar::Float, 4) => convert::<f32, _>(npy, f64::from),
+                (TypeChar::Float, 8) => convert::<f64, _>(npy, |x| x),
+                (TypeChar::Int, 1) => convert::<i8, _>(npy, f64::from),
+                (TypeChar::Int, 2) => convert::<i16, _>(npy, f64::from),
+                (TypeChar::Int, 4) => convert::<i32, _>(npy, f64::from),
+                (TypeChar::Int, 8) => convert::<i64, _>(npy, |x| x as f64),
+                (TypeChar::Uint, 1) => convert::<u8, _>(npy, f64::from),
+                (TypeChar::Uint, 2) => convert::<u16, _>(npy, f64::from),
+                (TypeChar::Uint, 4) => convert::<u32, _>(npy, f64::from),
+                (TypeChar::Uint, 8) => convert::<u64, _>(npy, |x| x as f64),
+                (TypeChar::Bool, 1) => convert::<bool, _>(npy, |b| f64::from(u8::from(b))),
+                _ => return None,
+            })
+        })
+    }
+
+    /// Reads an integer array as i64 (`uint64` values above `i64::MAX` wrap to negative, so
+    /// `4294967295` as uint32 stays `4294967295`, and `2^64 - 1` as uint64 reads as `-1`).
+    pub fn i64(&mut self, key: &str) -> Result<Array<i64>> {
+        self.read(key, "an integer array", |npy, tc, size| {
+            Some(match (tc, size) {
+                (TypeChar::Int, 1) => convert::<i8, _>(npy, i64::from),
+                (TypeChar::Int, 2) => convert::<i16, _>(npy, i64::from),
+                (TypeChar::Int, 4) => convert::<i32, _>(npy, i64::from),
+                (TypeChar::Int, 8) => convert::<i64, _>(npy, |x| x),
+                (TypeChar::Uint, 1) => convert::<u8, _>(npy, i64::from),
+                (TypeChar::Uint, 2) => convert::<u16, _>(npy, i64::from),
+                (TypeChar::Uint, 4) => convert::<u32, _>(npy, i64::from),
+                (TypeChar::Uint, 8) => convert::<u64, _>(npy, |x| x as i64),
+                _ => return None,
+            })
+        })
+    }
+
+    /// Reads a fixed-width unicode array (`<U9` and the like), trailing NULs removed.
+    pub fn strings(&mut self, key: &str) -> Result<Array<String>> {
+        self.read(key, "a unicode string array (<U)", |npy, tc, _| {
+            (tc == TypeChar::UnicodeStr).then(|| convert::<String, _>(npy, |s| s))
+        })
+    }
+
+    /// Opens member `key`, checks that its declared size fits the member (so a forged header
+    /// cannot make us allocate), and decodes it with `decode`, which returns `None` for a dtype
+    /// it does not take.
+    fn read<T>(
+        &mut self,
+        key: &str,
+        expected: &'static str,
+        decode: impl FnOnce(NpyFile<&mut dyn Read>, TypeChar, u64) -> Option<std::io::Result<Vec<T>>>,
+    ) -> Result<Array<T>> {
+        let path = self.path.clone();
+        if !self.contains(key) {
+            return Err(IoError::MissingKey {
+                path,
+                key: key.into(),
+                available: self.keys.clone(),
+            });
+        }
+        let value_error = |why: String| IoError::Value {
+            path: path.clone(),
+            key: key.into(),
+            why,
+        };
+        let mut member = self
+            .archive
+            .by_name(&format!("{key}.npy"))
+            .map_err(|e| value_error(e.to_string()))?;
+        let member_size = member.size();
+        let reader: &mut dyn Read = &mut member;
+        let npy = NpyFile::new(reader).map_err(|e| value_error(format!("bad .npy header: {e}")))?;
+        let shape: Vec<usize> = npy.shape().iter().map(|&d| d as usize).collect();
+        let dtype = npy.dtype();
+        let DType::Plain(type_str) = &dtype else {
+            return Err(IoError::DType {
+                path,
+                key: key.into(),
+                found: dtype.descr(),
+                expected,
+            });
+        };
+        let (type_char, size) = (type_str.type_char(), type_str.size_field());
+        let item_bytes = type_str.num_bytes().unwrap_or(0) as u64;
+        let declared = shape
+            .iter()
+            .try_fold(1u64, |acc, &d| acc.checked_mul(d as u64))
+            .and_then(|n| n.checked_mul(item_bytes));
+        match declared {
+            Some(bytes) if bytes <= member_size => {}
+            _ => {
+                return Err(value_error(format!(
+                    "shape {} of {type_str} needs more bytes than the member holds ({member_size})",
+                    format_shape(&shape)
+                )));
+            }
+        }
+        let order = npy.order();
+        let found = type_str.to_string();
+        let data = decode(npy, type_char, size)
+            .ok_or_else(|| IoError::DType {
+                path: path.clone(),
+                key: key.into(),
+                found,
+                expected,
+            })?
+            .map_err(|e| value_error(format!("truncated or unreadable data: {e}")))?;
+        let data = match order {
+            Order::C => data,
+            Order::Fortran => fortran_to_c(data, &shape),
+        };
+        Ok(Array::new(shape, data))
+    }
+}
+
+fn convert<P: npyz::Deserialize, T>(
+    npy: NpyFile<&mut dyn Read>,
+    f: impl Fn(P) -> T,
+) -> std::io::Result<Vec<T>> {
+    npy.data::<P>()
+        .map_err(std::io::Error::other)?
+        .map(|r| r.map(&f))
+        .collect()
+}
+
+/// Reorders column-major data to row-major.
+fn fortran_to_c<T>(data: Vec<T>, shape: &[usize]) -> Vec<T> {
+    if shape.len() < 2 {
+        return data;
+    }
+    let n = data.len();
+    let mut slots: Vec<Option<T>> = data.into_iter().map(Some).collect();
+    let mut out = Vec::with_capacity(n);
+    let mut index = vec![0usize; shape.len()];
+    for _ in 0..n {
+        // Fortran offset of the current C-order multi-index.
+        let mut offset = 0;
+        let mut stride = 1;
+        for (i, &d) in index.iter().zip(shape) {
+            offset += i * stride;
+            stride *= d;
+        }
+        out.push(slots[offset].take().expect("each element is visited once"));
+        for axis in (0..shape.len()).rev() {
+            index[axis] += 1;
+            if index[axis] < shape[axis] {
+                break;
+            }
+            index[axis] = 0;
+        }
+    }
+    out
+}
+
+/// Builds an `.npz` archive in memory and writes it atomically.
+#[derive(Default)]
+pub struct NpzWriter {
+    members: Vec<(String, Vec<u8>)>,
+    compress: bool,
+}
+
+impl NpzWriter {
+    /// `compress` chooses `savez_compressed` (deflate) over `savez` (stored).
+    pub fn new(compress: bool) -> Self {
+        Self {
+            members: Vec::new(),
+            compress,
+        }
+    }
+
+    /// Adds a numeric array in C order, stored in `T`'s own little-endian dtype.
+    pub fn add<T: npyz::AutoSerialize>(&mut self, name: &str, shape: &[usize], data: &[T]) {
+        self.add_with_dtype(name, shape, data, T::default_dtype());
+    }
+
+    /// Adds a unicode string array as fixed-width `<U{n}`, `n` the longest string's length.
+    pub fn add_strings(&mut self, name: &str, shape: &[usize], data: &[String]) {
+        let width = data.iter().map(|s| s.chars().count()).max().unwrap_or(0).max(1);
+        let dtype = DType::Plain(format!("<U{width}").parse().expect("a valid type string"));
+        self.add_with_dtype(name, shape, data, dtype);
+    }
+
+    fn add_with_dtype<T: npyz::Serialize>(
+        &mut self,
+        name: &str,
+        shape: &[usize],
+        data: &[T],
+        dtype: DType,
+    ) {
+        assert_eq!(
+            shape.iter().product::<usize>(),
+            data.len(),
+            "array `{name}`: shape {} does not match {} values",
+            format_shape(shape),
+            data.len()
+        );
+        let mut bytes = Vec::new();
+        let shape: Vec<u64> = shape.iter().map(|&d| d as u64).collect();
+        // Writing into memory cannot fail but for a dtype mismatch, which is a programming error.
+        let mut writer = npyz::WriteOptions::new()
+            .dtype(dtype)
+            .shape(&shape)
+            .writer(&mut bytes)
+            .begin_nd()
+            .expect("npy header for an in-memory array");
+        for x in data {
+            writer.push(x).expect("serialise into memory");
+        }
+        writer.finish().expect("finish an in-memory array");
+        self.members.retain(|(n, _)| n != name);
+        self.members.push((name.to_string(), bytes));
+    }
+
+    /// Writes the archive to `path` (atomically).
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let method = if self.compress {
+            CompressionMethod::Deflated
+        } else {
+            CompressionMethod::Stored
+        };
+        let options = SimpleFileOptions::default()
+            .compression_method(method)
+            .large_file(false);
+        let mut zip = ZipWriter::new(Cursor::new(Vec::new()));
+        for (name, bytes) in &self.members {
+            zip.start_file(format!("{name}.npy"), options)
+                .map_err(|e| IoError::io(path, std::io::Error::other(e)))?;
+            zip.write_all(bytes).map_err(|e| IoError::io(path, e))?;
+        }
+        let archive = zip
+            .finish()
+            .map_err(|e| IoError::io(path, std::io::Error::other(e)))?
+            .into_inner();
+        write_atomic(path, |w| w.write_all(&archive))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(compress: bool) -> (tempfile::TempDir, PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.npz");
+        let mut w = NpzWriter::new(compress);
+        w.add("f64", &[2, 3], &[1.0f64, 2.0, 3.0, 4.0, 5.0, 6.0]);
+        w.add("f32", &[3], &[0.5f32, -1.5, 2.25]);
+        w.add("u32", &[2, 2], &[4294967295u32, 0, 1, 2]);
+        w.add("i64", &[2], &[-1i64, 7]);
+        w.add_strings("names", &[2], &["t0003.000".to_string(), "t0003.033".to_string()]);
+        w.write(&path).unwrap();
+        (dir, path)
+    }
+
+    #[test]
+    fn round_trip_stored_and_deflated() {
+        for compress in [false, true] {
+            let (_dir, path) = sample(compress);
+            let mut f = NpzFile::open(&path).unwrap();
+            assert_eq!(f.keys(), ["f64", "f32", "u32", "i64", "names"]);
+            assert_eq!(
+                f.f64("f64").unwrap(),
+                Array::new(vec![2, 3], vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+            );
+            assert_eq!(f.f64("f32").unwrap().data, vec![0.5, -1.5, 2.25]);
+            assert_eq!(f.i64("u32").unwrap().data, vec![4294967295, 0, 1, 2]);
+            assert_eq!(f.f64("i64").unwrap().data, vec![-1.0, 7.0]);
+            assert_eq!(f.strings("names").unwrap().data, ["t0003.000", "t0003.033"]);
+        }
+    }
+
+    #[test]
+    fn errors_name_file_key_and_problem() {
+        let (_dir, path) = sample(false);
+        let mut f = NpzFile::open(&path).unwrap();
+        let e = f.f64("nope").unwrap_err().to_string();
+        assert!(e.contains("a.npz") && e.contains("missing key `nope`") && e.contains("f64"), "{e}");
+        let e = f.i64("f64").unwrap_err().to_string();
+        assert!(e.contains("`f64`") && e.contains("<f8") && e.contains("integer"), "{e}");
+        let e = f.strings("f32").unwrap_err().to_string();
+        assert!(e.contains("unicode"), "{e}");
+    }
+
+    #[test]
+    fn not_a_zip_is_a_format_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.npz");
+        std::fs::write(&path, b"definitely not a zip").unwrap();
+        let e = NpzFile::open(&path).unwrap_err().to_string();
+        assert!(e.contains("bad.npz") && e.contains("not a readable .npz"), "{e}");
+        let e = NpzFile::open(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("directory") || e.contains("Is a directory"), "{e}");
+    }
+
+    #[test]
+    fn forged_huge_shape_is_rejected_before_allocation() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("huge.npz");
+        let mut npy = Vec::new();
+        npy.extend_from_slice(b"\x93NUMPY\x01\x00");
+        let mut header = "{'descr': '<f8', 'fortran_order': False, 'shape': (1000000000000, 3), }".to_string();
+        while (10 + header.len() + 1) % 64 != 0 {
+            header.push(' ');
+        }
+        header.push('\n');
+        npy.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        npy.extend_from_slice(header.as_bytes());
+        npy.extend_from_slice(&[0u8; 48]);
+        let mut zip = ZipWriter::new(Cursor::new(Vec::new()));
+        zip.start_file("x.npy", SimpleFileOptions::default().compression_method(CompressionMethod::Stored))
+            .unwrap();
+        zip.write_all(&npy).unwrap();
+        std::fs::write(&path, zip.finish().unwrap().into_inner()).unwrap();
+        let e = NpzFile::open(&path).unwrap().f64("x").unwrap_err().to_string();
+        assert!(e.contains("needs more bytes"), "{e}");
+    }
+
+    #[test]
+    fn fortran_order_is_transposed() {
+        // 2x3 array [[1,2,3],[4,5,6]] stored column-major is 1,4,2,5,3,6.
+        assert_eq!(fortran_to_c(vec![1, 4, 2, 5, 3, 6], &[2, 3]), vec![1, 2, 3, 4, 5, 6]);
+        let shape = [2, 3, 2];
+        let f: Vec<usize> = (0..12).collect();
+        let c = fortran_to_c(f, &shape);
+        // C index (i,j,k) holds the Fortran offset i + 2j + 6k.
+        assert_eq!(c[1], 6); // (0,0,1)
+        assert_eq!(c[2], 2); // (0,1,0)
+        assert_eq!(c[6], 1); // (1,0,0)
+    }
+}

@@ -1,0 +1,222 @@
+//! The forward model's invariants, on the built-in model and on a tiny hand-made model file.
+
+use std::collections::HashMap;
+use std::f64::consts::FRAC_PI_2;
+
+use approx::assert_abs_diff_eq;
+use h2oca_body::{BodyModel, builtin};
+use h2oca_geometry::Vec3;
+use h2oca_io::NpzWriter;
+use proptest::prelude::*;
+
+fn max_distance(a: &[Vec3], b: &[Vec3]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max)
+}
+
+const SOME_BETAS: [f64; 10] = [0.8, -1.2, 0.5, 0.3, -0.7, 1.1, -0.4, 0.9, -1.5, 0.2];
+
+#[test]
+fn zero_pose_gives_the_rest_joints_and_the_shaped_template() {
+    let model = builtin::model();
+    for betas in [[0.0; 10], SOME_BETAS] {
+        let shaped = model.shape(&betas).unwrap();
+        let posed = model.pose(&shaped, &model.rest_pose(), &Vec3::zeros()).unwrap();
+        assert!(max_distance(&posed.joints, &shaped.joints) < 1e-15);
+        assert!(max_distance(&posed.vertices, &shaped.vertices) < 1e-14);
+    }
+}
+
+#[test]
+fn pelvis_lands_at_j0_plus_trans() {
+    let model = builtin::model();
+    let shaped = model.shape(&SOME_BETAS).unwrap();
+    let pose: Vec<f64> = (0..72).map(|i| ((i * 37 % 11) as f64 - 5.0) * 0.1).collect();
+    let trans = Vec3::new(-0.017, 0.513, 2.698);
+    let posed = model.pose(&shaped, &pose, &trans).unwrap();
+    assert_abs_diff_eq!(posed.joints[0], shaped.joints[0] + trans, epsilon = 1e-15);
+    let joints = model.posed_joints(&shaped, &pose, &trans).unwrap();
+    assert!(max_distance(&joints, &posed.joints) < 1e-15);
+}
+
+#[test]
+fn rotating_a_joint_moves_only_its_descendants() {
+    let model = builtin::model();
+    let shaped = model.shape(&SOME_BETAS).unwrap();
+    let rest = model.pose(&shaped, &model.rest_pose(), &Vec3::zeros()).unwrap();
+    for k in 0..model.num_joints() {
+        let mut pose = model.rest_pose();
+        pose[3 * k..3 * k + 3].copy_from_slice(&[0.4, -0.9, 0.3]);
+        let posed = model.pose(&shaped, &pose, &Vec3::zeros()).unwrap();
+        let below = model.descendants(k);
+        for j in 0..model.num_joints() {
+            let moved = (posed.joints[j] - rest.joints[j]).norm();
+            if below.contains(&j) && j != k {
+                assert!(moved > 1e-3, "joint {j} below {k} did not move");
+            } else {
+                assert!(moved < 1e-15, "joint {j} moved when {k} turned");
+            }
+        }
+        // A vertex moves only when it is skinned to a joint below k.
+        for (v, row) in model.weights.iter().enumerate() {
+            let influenced = row.iter().any(|(j, _)| below.contains(j));
+            let moved = (posed.vertices[v] - rest.vertices[v]).norm();
+            assert!(influenced || moved < 1e-15, "vertex {v} moved when {k} turned");
+        }
+    }
+}
+
+/// A 3-joint chain along x with one vertex per joint, 12 shape coefficients (10 are kept) and
+/// the root stored as uint32 4294967295, as SMPL's pickles do.
+fn write_tiny_model(path: &std::path::Path, signed_root: bool) {
+    let mut w = NpzWriter::new(false);
+    let v = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 2.0, 1.0, 0.0f64];
+    w.add("v_template", &[4, 3], &v);
+    let mut shapedirs = vec![0.0f64; 4 * 3 * 12];
+    // Coefficient 0 stretches x by 10 % per unit; coefficient 11 would move y (and is dropped).
+    for (vertex, x) in [0.0, 1.0, 2.0, 2.0].iter().enumerate() {
+        shapedirs[(vertex * 3) * 12] = 0.1 * x;
+        shapedirs[(vertex * 3 + 1) * 12 + 11] = 5.0;
+    }
+    w.add("shapedirs", &[4, 3, 12], &shapedirs);
+    w.add("posedirs", &[4, 3, 18], &vec![0.0f64; 4 * 3 * 18]);
+    let reg = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0f64];
+    w.add("J_regressor", &[3, 4], &reg);
+    let weights = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0f64];
+    w.add("weights", &[4, 3], &weights);
+    if signed_root {
+        w.add("kintree_table", &[2, 3], &[-1i64, 0, 1, 0, 1, 2]);
+    } else {
+        w.add("kintree_table", &[2, 3], &[4294967295u32, 0, 1, 0, 1, 2]);
+    }
+    w.add("f", &[2, 3], &[0u32, 1, 2, 1, 3, 2]);
+    w.write(path).unwrap();
+}
+
+#[test]
+fn tiny_model_file_loads_and_poses_as_computed_by_hand() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tiny.npz");
+    write_tiny_model(&path, false);
+    let model = BodyModel::from_npz(&path).unwrap();
+    assert_eq!(model.num_joints(), 3);
+    assert_eq!(model.num_betas(), 10);
+    assert_eq!(model.parents, [None, Some(0), Some(1)]);
+    assert_eq!(model.joint_names, ["joint_0", "joint_1", "joint_2"]);
+
+    // Stretch by beta 0 = 1: joints at x = 0, 1.1, 2.2.
+    let shaped = model.shape(&[1.0]).unwrap();
+    assert_abs_diff_eq!(shaped.joints[2], Vec3::new(2.2, 0.0, 0.0), epsilon = 1e-15);
+    // Turn joint 1 by 90 degrees about z: joint 2 goes to (1.1, 1.1, 0) and the vertex at
+    // (2.2, 1, 0), skinned to joint 2, to (1.1 - 1, 1.1, 0).
+    let mut pose = vec![0.0; 9];
+    pose[5] = FRAC_PI_2;
+    let trans = Vec3::new(0.5, 0.0, -1.0);
+    let posed = model.pose(&shaped, &pose, &trans).unwrap();
+    assert_abs_diff_eq!(posed.joints[2], Vec3::new(1.1, 1.1, 0.0) + trans, epsilon = 1e-15);
+    assert_abs_diff_eq!(posed.vertices[3], Vec3::new(0.1, 1.1, 0.0) + trans, epsilon = 1e-15);
+    assert_abs_diff_eq!(posed.vertices[0], trans, epsilon = 1e-15);
+
+    // The same file with the root stored as a signed -1 reads the same.
+    let signed = dir.path().join("tiny-signed.npz");
+    write_tiny_model(&signed, true);
+    let again = BodyModel::from_npz(&signed).unwrap();
+    assert_eq!(again.parents, model.parents);
+    assert_eq!(again.v_template, model.v_template);
+}
+
+#[test]
+fn builtin_model_round_trips_through_npz() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("builtin.npz");
+    let model = builtin::model();
+    model.save_npz(&path).unwrap();
+    let loaded = BodyModel::from_npz(&path).unwrap();
+    assert_eq!(
+        BodyModel {
+            source: model.source.clone(),
+            ..loaded.clone()
+        },
+        model
+    );
+    let a = model.forward(&SOME_BETAS, &[0.3; 72], &Vec3::new(1.0, 2.0, 3.0)).unwrap();
+    let b = loaded.forward(&SOME_BETAS, &[0.3; 72], &Vec3::new(1.0, 2.0, 3.0)).unwrap();
+    assert_eq!(a, b);
+}
+
+#[test]
+fn bad_model_files_name_the_key_and_the_shapes() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = builtin::model();
+    let good = dir.path().join("good.npz");
+    model.save_npz(&good).unwrap();
+    let arrays = read_all(&good);
+
+    let with = |name: &str, replace: Option<(&[usize], Vec<f64>)>| {
+        let path = dir.path().join(format!("bad-{name}.npz"));
+        let mut w = NpzWriter::new(true);
+        for (key, (shape, data)) in &arrays {
+            let (shape, data) = match (key == name, &replace) {
+                (true, None) => continue,
+                (true, Some((s, d))) => (s.to_vec(), d.clone()),
+                (false, _) => (shape.clone(), data.clone()),
+            };
+            if key == "kintree_table" || key == "f" {
+                let ints: Vec<i64> = data.iter().map(|&x| x as i64).collect();
+                w.add(key, &shape, &ints);
+            } else {
+                w.add(key, &shape, &data);
+            }
+        }
+        w.write(&path).unwrap();
+        BodyModel::from_npz(&path).unwrap_err().to_string()
+    };
+
+    let e = with("weights", None);
+    assert!(e.contains("bad-weights.npz") && e.contains("missing key `weights`"), "{e}");
+    let e = with("J_regressor", None);
+    assert!(e.contains("`J_regressor` or `joint_regressor`"), "{e}");
+    let nv = model.num_vertices();
+    let e = with("weights", Some((&[nv, 23], vec![0.0; nv * 23])));
+    assert!(
+        e.contains("`weights`") && e.contains(&format!("({nv}, 23)")) && e.contains(&format!("({nv}, 24)")),
+        "{e}"
+    );
+    let e = with("shapedirs", Some((&[nv, 3], vec![0.0; nv * 3])));
+    assert!(e.contains("`shapedirs`") && e.contains("(V, 3, B)"), "{e}");
+    let e = with("v_template", Some((&[nv, 3], vec![f64::NAN; nv * 3])));
+    assert!(e.contains("`v_template`") && e.contains("NaN"), "{e}");
+    let e = with("kintree_table", Some((&[2, 24], {
+        let mut k: Vec<f64> = (0..48).map(|i| if i < 24 { i as f64 - 1.0 } else { (i - 24) as f64 }).collect();
+        k[5] = 7.0;
+        k
+    })));
+    assert!(e.contains("`kintree_table`") && e.contains("joint 5 has parent 7"), "{e}");
+}
+
+fn read_all(path: &std::path::Path) -> HashMap<String, (Vec<usize>, Vec<f64>)> {
+    let mut npz = h2oca_io::NpzFile::open(path).unwrap();
+    npz.keys()
+        .to_vec()
+        .into_iter()
+        .filter(|k| k != "joint_names")
+        .map(|k| {
+            let a = npz.f64(&k).unwrap();
+            (k, (a.shape, a.data))
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// `shapedirs` reproduces the construction exactly, and the regressor finds the joints.
+    #[test]
+    fn shape_space_is_exact(betas in prop::array::uniform10(-3.0f64..3.0)) {
+        let model = builtin::model();
+        let shaped = model.shape(&betas).unwrap();
+        prop_assert!(max_distance(&shaped.vertices, &builtin::shaped_vertices(&betas)) < 1e-12);
+        let posed = model.forward(&betas, &[0.0; 156], &Vec3::zeros()).unwrap();
+        prop_assert!(max_distance(&posed.joints, &shaped.joints) < 1e-15);
+    }
+}

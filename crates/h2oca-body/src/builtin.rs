@@ -27,30 +27,30 @@ use crate::skeleton::{SMPL_JOINT_NAMES, SMPL_PARENTS};
 
 /// Rest joints, metres (see the module documentation for the frame).
 const REST_JOINTS: [[f64; 3]; 24] = [
-    [0.0, -0.20, 0.0],      // pelvis
-    [0.085, -0.27, 0.0],    // left_hip
-    [-0.085, -0.27, 0.0],   // right_hip
-    [0.0, -0.08, -0.01],    // spine1
-    [0.095, -0.70, 0.01],   // left_knee
-    [-0.095, -0.70, 0.01],  // right_knee
-    [0.0, 0.05, -0.01],     // spine2
-    [0.09, -1.11, -0.02],   // left_ankle
-    [-0.09, -1.11, -0.02],  // right_ankle
-    [0.0, 0.11, 0.0],       // spine3
-    [0.10, -1.16, 0.12],    // left_foot (ball of the foot)
-    [-0.10, -1.16, 0.12],   // right_foot
-    [0.0, 0.33, -0.02],     // neck
-    [0.07, 0.24, -0.01],    // left_collar
-    [-0.07, 0.24, -0.01],   // right_collar
-    [0.0, 0.41, 0.01],      // head
-    [0.18, 0.26, -0.02],    // left_shoulder
-    [-0.18, 0.26, -0.02],   // right_shoulder
-    [0.46, 0.26, -0.03],    // left_elbow
-    [-0.46, 0.26, -0.03],   // right_elbow
-    [0.71, 0.26, -0.03],    // left_wrist
-    [-0.71, 0.26, -0.03],   // right_wrist
-    [0.80, 0.255, -0.03],   // left_hand (knuckles)
-    [-0.80, 0.255, -0.03],  // right_hand
+    [0.0, -0.20, 0.0],     // pelvis
+    [0.085, -0.27, 0.0],   // left_hip
+    [-0.085, -0.27, 0.0],  // right_hip
+    [0.0, -0.08, -0.01],   // spine1
+    [0.095, -0.70, 0.01],  // left_knee
+    [-0.095, -0.70, 0.01], // right_knee
+    [0.0, 0.05, -0.01],    // spine2
+    [0.09, -1.11, -0.02],  // left_ankle
+    [-0.09, -1.11, -0.02], // right_ankle
+    [0.0, 0.11, 0.0],      // spine3
+    [0.10, -1.16, 0.12],   // left_foot (ball of the foot)
+    [-0.10, -1.16, 0.12],  // right_foot
+    [0.0, 0.33, -0.02],    // neck
+    [0.07, 0.24, -0.01],   // left_collar
+    [-0.07, 0.24, -0.01],  // right_collar
+    [0.0, 0.41, 0.01],     // head
+    [0.18, 0.26, -0.02],   // left_shoulder
+    [-0.18, 0.26, -0.02],  // right_shoulder
+    [0.46, 0.26, -0.03],   // left_elbow
+    [-0.46, 0.26, -0.03],  // right_elbow
+    [0.71, 0.26, -0.03],   // left_wrist
+    [-0.71, 0.26, -0.03],  // right_wrist
+    [0.80, 0.255, -0.03],  // left_hand (knuckles)
+    [-0.80, 0.255, -0.03], // right_hand
 ];
 
 /// Groups of bones whose lengths the shape coefficients scale together.
@@ -108,7 +108,13 @@ struct Part {
     girth: Girth,
 }
 
-const fn part(owner: usize, end: End, radius_start: [f64; 2], radius_end: [f64; 2], girth: Girth) -> Part {
+const fn part(
+    owner: usize,
+    end: End,
+    radius_start: [f64; 2],
+    radius_end: [f64; 2],
+    girth: Girth,
+) -> Part {
     Part {
         owner,
         end,
@@ -136,20 +142,50 @@ const PARTS: [Part; 28] = {
         part(9, Joint(12), [0.10, 0.15], [0.06, 0.07], Torso), // upper chest
         part(9, Joint(13), [0.05, 0.05], [0.055, 0.055], Arm), // collars
         part(9, Joint(14), [0.05, 0.05], [0.055, 0.055], Arm),
-        part(10, Tip([0.0, -0.005, 0.06], Length::Foot), [0.025, 0.045], [0.02, 0.04], Foot), // toes
-        part(11, Tip([0.0, -0.005, 0.06], Length::Foot), [0.025, 0.045], [0.02, 0.04], Foot),
+        part(
+            10,
+            Tip([0.0, -0.005, 0.06], Length::Foot),
+            [0.025, 0.045],
+            [0.02, 0.04],
+            Foot,
+        ), // toes
+        part(
+            11,
+            Tip([0.0, -0.005, 0.06], Length::Foot),
+            [0.025, 0.045],
+            [0.02, 0.04],
+            Foot,
+        ),
         part(12, Joint(15), [0.05, 0.05], [0.05, 0.05], Neck),
         part(13, Joint(16), [0.055, 0.055], [0.05, 0.05], Arm), // shoulders
         part(14, Joint(17), [0.055, 0.055], [0.05, 0.05], Arm),
-        part(15, Tip([0.0, 0.09, 0.0], Length::Head), [0.10, 0.085], [0.09, 0.08], Head),
+        part(
+            15,
+            Tip([0.0, 0.09, 0.0], Length::Head),
+            [0.10, 0.085],
+            [0.09, 0.08],
+            Head,
+        ),
         part(16, Joint(18), [0.048, 0.048], [0.04, 0.04], Arm), // upper arms
         part(17, Joint(19), [0.048, 0.048], [0.04, 0.04], Arm),
         part(18, Joint(20), [0.04, 0.04], [0.03, 0.03], Arm), // forearms
         part(19, Joint(21), [0.04, 0.04], [0.03, 0.03], Arm),
         part(20, Joint(22), [0.045, 0.018], [0.045, 0.016], Hand), // palms
         part(21, Joint(23), [0.045, 0.018], [0.045, 0.016], Hand),
-        part(22, Tip([0.07, -0.005, 0.0], Length::Hand), [0.04, 0.014], [0.035, 0.012], Hand), // fingers
-        part(23, Tip([-0.07, -0.005, 0.0], Length::Hand), [0.04, 0.014], [0.035, 0.012], Hand),
+        part(
+            22,
+            Tip([0.07, -0.005, 0.0], Length::Hand),
+            [0.04, 0.014],
+            [0.035, 0.012],
+            Hand,
+        ), // fingers
+        part(
+            23,
+            Tip([-0.07, -0.005, 0.0], Length::Hand),
+            [0.04, 0.014],
+            [0.035, 0.012],
+            Hand,
+        ),
     ]
 };
 
@@ -311,7 +347,11 @@ fn dimensions(betas: &[f64; 10]) -> Dimensions {
 /// that point forward, like the feet), `e2 = d x e1`.
 fn frame(d: &Vec3) -> (Vec3, Vec3) {
     let forward = Vec3::z();
-    let reference = if d.dot(&forward).abs() > 0.7 { Vec3::y() } else { forward };
+    let reference = if d.dot(&forward).abs() > 0.7 {
+        Vec3::y()
+    } else {
+        forward
+    };
     let e1 = (reference - d * d.dot(&reference)).normalize();
     (e1, d.cross(&e1))
 }
@@ -401,7 +441,12 @@ fn part_weights(part: &Part, t: f64) -> Vec<(usize, f64)> {
     };
     let shared: f64 = into_parent.iter().chain(&into_child).map(|&(_, x)| x).sum();
     w.push((part.owner, 1.0 - shared));
-    w.extend(into_parent.into_iter().chain(into_child).filter(|&(_, x)| x > 0.0));
+    w.extend(
+        into_parent
+            .into_iter()
+            .chain(into_child)
+            .filter(|&(_, x)| x > 0.0),
+    );
     // Joint order, as a dense weights file reads back.
     w.sort_by_key(|&(j, _)| j);
     w
@@ -434,7 +479,9 @@ fn regressor() -> Vec<Vec<(usize, f64)>> {
                 .position(|part| part.owner == j)
                 .expect("every joint owns a part");
             let first = p * PART_VERTICES + 1 + START_RING * AROUND;
-            (first..first + AROUND).map(|v| (v, 1.0 / AROUND as f64)).collect()
+            (first..first + AROUND)
+                .map(|v| (v, 1.0 / AROUND as f64))
+                .collect()
         })
         .collect()
 }
@@ -496,9 +543,9 @@ mod tests {
     use std::collections::HashMap;
 
     fn height(vertices: &[Vec3]) -> f64 {
-        let (lo, hi) = vertices
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v.y), hi.max(v.y)));
+        let (lo, hi) = vertices.iter().fold((f64::MAX, f64::MIN), |(lo, hi), v| {
+            (lo.min(v.y), hi.max(v.y))
+        });
         hi - lo
     }
 
@@ -515,7 +562,10 @@ mod tests {
         let m = model();
         let mut directed: HashMap<(u32, u32), usize> = HashMap::new();
         for f in &m.faces {
-            assert!(f[0] != f[1] && f[1] != f[2] && f[0] != f[2], "degenerate face {f:?}");
+            assert!(
+                f[0] != f[1] && f[1] != f[2] && f[0] != f[2],
+                "degenerate face {f:?}"
+            );
             for k in 0..3 {
                 *directed.entry((f[k], f[(k + 1) % 3])).or_default() += 1;
             }
@@ -550,7 +600,10 @@ mod tests {
         assert!((1.70..1.82).contains(&rest), "height {rest}");
         let tall = height(&m.shape(&[1.0]).unwrap().vertices);
         let short = height(&m.shape(&[-1.0]).unwrap().vertices);
-        assert!(tall > rest + 0.06 && short < rest - 0.06, "{short} {rest} {tall}");
+        assert!(
+            tall > rest + 0.06 && short < rest - 0.06,
+            "{short} {rest} {tall}"
+        );
         // Leg length moves the feet, not the head.
         let legs = m.shape(&[0.0, 0.0, 2.0]).unwrap();
         let rest_joints = m.shape(&[]).unwrap().joints;
@@ -561,7 +614,10 @@ mod tests {
     #[test]
     fn joints_regress_to_the_construction() {
         let m = model();
-        for betas in [[0.0; 10], [1.0, -2.0, 0.5, 0.0, 1.5, -1.0, 2.0, 0.3, -0.6, 1.0]] {
+        for betas in [
+            [0.0; 10],
+            [1.0, -2.0, 0.5, 0.0, 1.5, -1.0, 2.0, 0.3, -0.6, 1.0],
+        ] {
             let shaped = m.shape(&betas).unwrap();
             let built = dimensions(&betas).joints;
             for (a, b) in shaped.joints.iter().zip(&built) {
@@ -588,9 +644,18 @@ mod tests {
         assert_eq!(shin_start, vec![(1, 0.5), (4, 0.5)]);
         // And the weights change gradually along a part.
         let own: Vec<f64> = (0..=20)
-            .map(|i| part_weights(&PARTS[3], i as f64 / 20.0).iter().find(|(j, _)| *j == 1).unwrap().1)
+            .map(|i| {
+                part_weights(&PARTS[3], i as f64 / 20.0)
+                    .iter()
+                    .find(|(j, _)| *j == 1)
+                    .unwrap()
+                    .1
+            })
             .collect();
-        assert!(own.windows(2).all(|w| (w[1] - w[0]).abs() <= 0.16), "{own:?}");
+        assert!(
+            own.windows(2).all(|w| (w[1] - w[0]).abs() <= 0.16),
+            "{own:?}"
+        );
         assert_eq!(own[10], 1.0);
     }
 }

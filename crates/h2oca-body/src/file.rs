@@ -37,7 +37,12 @@ impl Reader {
     }
 
     /// Reads `key` as f64 and checks its shape against `expected` (`None` = any size).
-    fn f64(&mut self, names: &[&str], expected: &[Option<usize>], meaning: &str) -> Result<Array<f64>, IoError> {
+    fn f64(
+        &mut self,
+        names: &[&str],
+        expected: &[Option<usize>],
+        meaning: &str,
+    ) -> Result<Array<f64>, IoError> {
         let key = self.key(names)?;
         let array = self.npz.f64(key)?;
         self.check_shape(key, &array.shape, expected, meaning)?;
@@ -51,16 +56,30 @@ impl Reader {
         Ok(array)
     }
 
-    fn i64(&mut self, names: &[&str], expected: &[Option<usize>], meaning: &str) -> Result<Array<i64>, IoError> {
+    fn i64(
+        &mut self,
+        names: &[&str],
+        expected: &[Option<usize>],
+        meaning: &str,
+    ) -> Result<Array<i64>, IoError> {
         let key = self.key(names)?;
         let array = self.npz.i64(key)?;
         self.check_shape(key, &array.shape, expected, meaning)?;
         Ok(array)
     }
 
-    fn check_shape(&self, key: &str, found: &[usize], expected: &[Option<usize>], meaning: &str) -> Result<(), IoError> {
+    fn check_shape(
+        &self,
+        key: &str,
+        found: &[usize],
+        expected: &[Option<usize>],
+        meaning: &str,
+    ) -> Result<(), IoError> {
         let fits = found.len() == expected.len()
-            && found.iter().zip(expected).all(|(f, e)| e.is_none_or(|e| e == *f));
+            && found
+                .iter()
+                .zip(expected)
+                .all(|(f, e)| e.is_none_or(|e| e == *f));
         if fits {
             Ok(())
         } else {
@@ -85,7 +104,13 @@ impl Reader {
 /// Sparse rows of a dense row-major `(rows, cols)` matrix.
 fn sparse_rows(data: &[f64], cols: usize) -> Vec<Vec<(usize, f64)>> {
     data.chunks_exact(cols)
-        .map(|row| row.iter().copied().enumerate().filter(|&(_, w)| w != 0.0).collect())
+        .map(|row| {
+            row.iter()
+                .copied()
+                .enumerate()
+                .filter(|&(_, w)| w != 0.0)
+                .collect()
+        })
         .collect()
 }
 
@@ -111,7 +136,11 @@ impl BodyModel {
 
         let v_template = r.f64(V_TEMPLATE, &[None, Some(3)], "(V, 3): the rest vertices")?;
         let nv = v_template.shape[0];
-        let kintree = r.i64(&["kintree_table"], &[Some(2), None], "(2, J): parents, then joint ids")?;
+        let kintree = r.i64(
+            &["kintree_table"],
+            &[Some(2), None],
+            "(2, J): parents, then joint ids",
+        )?;
         let nj = kintree.shape[1];
         let parents = parse_kintree(&r, &kintree.data, nj)?;
 
@@ -146,7 +175,11 @@ impl BodyModel {
             &[Some(nv), Some(nj)],
             &format!("({nv}, {nj}): V vertices by J joints"),
         )?;
-        let faces = r.i64(&["f"], &[None, Some(3)], "(F, 3): vertex indices of triangles")?;
+        let faces = r.i64(
+            &["f"],
+            &[None, Some(3)],
+            "(F, 3): vertex indices of triangles",
+        )?;
         if let Some(bad) = faces.data.iter().find(|&&i| i < 0 || i as usize >= nv) {
             return Err(r
                 .value_error("f", format!("vertex index {bad} is outside 0..{nv}"))
@@ -154,7 +187,12 @@ impl BodyModel {
         }
         let joint_names = if r.npz.contains("joint_names") {
             let names = r.npz.strings("joint_names")?;
-            r.check_shape("joint_names", &names.shape, &[Some(nj)], &format!("({nj},)"))?;
+            r.check_shape(
+                "joint_names",
+                &names.shape,
+                &[Some(nj)],
+                &format!("({nj},)"),
+            )?;
             names.data
         } else {
             default_joint_names(nj)
@@ -187,7 +225,11 @@ impl BodyModel {
         let (nv, nj, nb) = (self.num_vertices(), self.num_joints(), self.num_betas());
         let np = 9 * nj.saturating_sub(1);
         let mut w = NpzWriter::new(true);
-        let template: Vec<f64> = self.v_template.iter().flat_map(|v| v.iter().copied()).collect();
+        let template: Vec<f64> = self
+            .v_template
+            .iter()
+            .flat_map(|v| v.iter().copied())
+            .collect();
         w.add("v_template", &[nv, 3], &template);
         let shapedirs: Vec<f64> = (0..3 * nv)
             .flat_map(|row| (0..nb).map(move |b| (row, b)))

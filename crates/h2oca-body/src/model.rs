@@ -1,7 +1,7 @@
 //! The SMPL-family forward model.
 
-use h2oca_geometry::rotation::{self, Mat3, Vec3};
 use h2oca_geometry::RigidTransform;
+use h2oca_geometry::rotation::{self, Mat3, Vec3};
 use nalgebra::{DMatrix, DVector};
 
 use crate::BodyError;
@@ -86,7 +86,9 @@ impl BodyModel {
             });
         }
         let mut coefficients = DVector::zeros(self.num_betas());
-        coefficients.rows_mut(0, used).copy_from_slice(&betas[..used]);
+        coefficients
+            .rows_mut(0, used)
+            .copy_from_slice(&betas[..used]);
         let offsets = &self.shapedirs * coefficients;
         let vertices: Vec<Vec3> = self
             .v_template
@@ -125,7 +127,12 @@ impl BodyModel {
 
     /// Forward kinematics: the world transform of every joint frame, `G_0 = [R_0 | J_0 + trans]`,
     /// `G_j = G_parent [R_j | J_j - J_parent]`.
-    fn kinematics(&self, rest_joints: &[Vec3], rotations: &[Mat3], trans: &Vec3) -> Vec<RigidTransform> {
+    fn kinematics(
+        &self,
+        rest_joints: &[Vec3],
+        rotations: &[Mat3],
+        trans: &Vec3,
+    ) -> Vec<RigidTransform> {
         let mut frames: Vec<RigidTransform> = Vec::with_capacity(self.num_joints());
         for (j, parent) in self.parents.iter().enumerate() {
             let frame = match parent {
@@ -141,7 +148,12 @@ impl BodyModel {
     }
 
     /// The posed joints alone (no skinning): what trackers need per frame.
-    pub fn posed_joints(&self, shaped: &Shaped, pose: &[f64], trans: &Vec3) -> Result<Vec<Vec3>, BodyError> {
+    pub fn posed_joints(
+        &self,
+        shaped: &Shaped,
+        pose: &[f64],
+        trans: &Vec3,
+    ) -> Result<Vec<Vec3>, BodyError> {
         let rotations = self.rotations(pose)?;
         Ok(self
             .kinematics(&shaped.joints, &rotations, trans)
@@ -163,9 +175,9 @@ impl BodyModel {
             // Pose feature: (R_j - I) of every non-root joint, row-major.
             let feature = DVector::from_iterator(
                 posedirs.ncols(),
-                rotations[1..]
-                    .iter()
-                    .flat_map(|r| (0..9).map(move |k| r[(k / 3, k % 3)] - f64::from(u8::from(k / 3 == k % 3)))),
+                rotations[1..].iter().flat_map(|r| {
+                    (0..9).map(move |k| r[(k / 3, k % 3)] - f64::from(u8::from(k / 3 == k % 3)))
+                }),
             );
             let offsets = posedirs * feature;
             for (v, p) in rest.iter_mut().enumerate() {

@@ -61,7 +61,10 @@ pub fn default_joint_names(n: usize) -> Vec<String> {
     match n {
         24 => SMPL_JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
         52 => {
-            let mut names: Vec<String> = SMPL_JOINT_NAMES[..22].iter().map(|s| s.to_string()).collect();
+            let mut names: Vec<String> = SMPL_JOINT_NAMES[..22]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
             for side in ["left", "right"] {
                 for finger in FINGERS {
                     for k in 1..=3 {

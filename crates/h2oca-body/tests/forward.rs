@@ -11,7 +11,10 @@ use proptest::prelude::*;
 
 fn max_distance(a: &[Vec3], b: &[Vec3]) -> f64 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p - q).norm())
+        .fold(0.0, f64::max)
 }
 
 const SOME_BETAS: [f64; 10] = [0.8, -1.2, 0.5, 0.3, -0.7, 1.1, -0.4, 0.9, -1.5, 0.2];
@@ -21,7 +24,9 @@ fn zero_pose_gives_the_rest_joints_and_the_shaped_template() {
     let model = builtin::model();
     for betas in [[0.0; 10], SOME_BETAS] {
         let shaped = model.shape(&betas).unwrap();
-        let posed = model.pose(&shaped, &model.rest_pose(), &Vec3::zeros()).unwrap();
+        let posed = model
+            .pose(&shaped, &model.rest_pose(), &Vec3::zeros())
+            .unwrap();
         assert!(max_distance(&posed.joints, &shaped.joints) < 1e-15);
         assert!(max_distance(&posed.vertices, &shaped.vertices) < 1e-14);
     }
@@ -31,7 +36,9 @@ fn zero_pose_gives_the_rest_joints_and_the_shaped_template() {
 fn pelvis_lands_at_j0_plus_trans() {
     let model = builtin::model();
     let shaped = model.shape(&SOME_BETAS).unwrap();
-    let pose: Vec<f64> = (0..72).map(|i| ((i * 37 % 11) as f64 - 5.0) * 0.1).collect();
+    let pose: Vec<f64> = (0..72)
+        .map(|i| ((i * 37 % 11) as f64 - 5.0) * 0.1)
+        .collect();
     let trans = Vec3::new(-0.017, 0.513, 2.698);
     let posed = model.pose(&shaped, &pose, &trans).unwrap();
     assert_abs_diff_eq!(posed.joints[0], shaped.joints[0] + trans, epsilon = 1e-15);
@@ -43,7 +50,9 @@ fn pelvis_lands_at_j0_plus_trans() {
 fn rotating_a_joint_moves_only_its_descendants() {
     let model = builtin::model();
     let shaped = model.shape(&SOME_BETAS).unwrap();
-    let rest = model.pose(&shaped, &model.rest_pose(), &Vec3::zeros()).unwrap();
+    let rest = model
+        .pose(&shaped, &model.rest_pose(), &Vec3::zeros())
+        .unwrap();
     for k in 0..model.num_joints() {
         let mut pose = model.rest_pose();
         pose[3 * k..3 * k + 3].copy_from_slice(&[0.4, -0.9, 0.3]);
@@ -61,7 +70,10 @@ fn rotating_a_joint_moves_only_its_descendants() {
         for (v, row) in model.weights.iter().enumerate() {
             let influenced = row.iter().any(|(j, _)| below.contains(j));
             let moved = (posed.vertices[v] - rest.vertices[v]).norm();
-            assert!(influenced || moved < 1e-15, "vertex {v} moved when {k} turned");
+            assert!(
+                influenced || moved < 1e-15,
+                "vertex {v} moved when {k} turned"
+            );
         }
     }
 }
@@ -70,7 +82,9 @@ fn rotating_a_joint_moves_only_its_descendants() {
 /// the root stored as uint32 4294967295, as SMPL's pickles do.
 fn write_tiny_model(path: &std::path::Path, signed_root: bool) {
     let mut w = NpzWriter::new(false);
-    let v = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 2.0, 1.0, 0.0f64];
+    let v = [
+        0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 2.0, 1.0, 0.0f64,
+    ];
     w.add("v_template", &[4, 3], &v);
     let mut shapedirs = vec![0.0f64; 4 * 3 * 12];
     // Coefficient 0 stretches x by 10 % per unit; coefficient 11 would move y (and is dropped).
@@ -80,9 +94,13 @@ fn write_tiny_model(path: &std::path::Path, signed_root: bool) {
     }
     w.add("shapedirs", &[4, 3, 12], &shapedirs);
     w.add("posedirs", &[4, 3, 18], &vec![0.0f64; 4 * 3 * 18]);
-    let reg = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0f64];
+    let reg = [
+        1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0f64,
+    ];
     w.add("J_regressor", &[3, 4], &reg);
-    let weights = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0f64];
+    let weights = [
+        1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0f64,
+    ];
     w.add("weights", &[4, 3], &weights);
     if signed_root {
         w.add("kintree_table", &[2, 3], &[-1i64, 0, 1, 0, 1, 2]);
@@ -113,8 +131,16 @@ fn tiny_model_file_loads_and_poses_as_computed_by_hand() {
     pose[5] = FRAC_PI_2;
     let trans = Vec3::new(0.5, 0.0, -1.0);
     let posed = model.pose(&shaped, &pose, &trans).unwrap();
-    assert_abs_diff_eq!(posed.joints[2], Vec3::new(1.1, 1.1, 0.0) + trans, epsilon = 1e-15);
-    assert_abs_diff_eq!(posed.vertices[3], Vec3::new(0.1, 1.1, 0.0) + trans, epsilon = 1e-15);
+    assert_abs_diff_eq!(
+        posed.joints[2],
+        Vec3::new(1.1, 1.1, 0.0) + trans,
+        epsilon = 1e-15
+    );
+    assert_abs_diff_eq!(
+        posed.vertices[3],
+        Vec3::new(0.1, 1.1, 0.0) + trans,
+        epsilon = 1e-15
+    );
     assert_abs_diff_eq!(posed.vertices[0], trans, epsilon = 1e-15);
 
     // The same file with the root stored as a signed -1 reads the same.
@@ -139,8 +165,12 @@ fn builtin_model_round_trips_through_npz() {
         },
         model
     );
-    let a = model.forward(&SOME_BETAS, &[0.3; 72], &Vec3::new(1.0, 2.0, 3.0)).unwrap();
-    let b = loaded.forward(&SOME_BETAS, &[0.3; 72], &Vec3::new(1.0, 2.0, 3.0)).unwrap();
+    let a = model
+        .forward(&SOME_BETAS, &[0.3; 72], &Vec3::new(1.0, 2.0, 3.0))
+        .unwrap();
+    let b = loaded
+        .forward(&SOME_BETAS, &[0.3; 72], &Vec3::new(1.0, 2.0, 3.0))
+        .unwrap();
     assert_eq!(a, b);
 }
 
@@ -173,25 +203,44 @@ fn bad_model_files_name_the_key_and_the_shapes() {
     };
 
     let e = with("weights", None);
-    assert!(e.contains("bad-weights.npz") && e.contains("missing key `weights`"), "{e}");
+    assert!(
+        e.contains("bad-weights.npz") && e.contains("missing key `weights`"),
+        "{e}"
+    );
     let e = with("J_regressor", None);
     assert!(e.contains("`J_regressor` or `joint_regressor`"), "{e}");
     let nv = model.num_vertices();
     let e = with("weights", Some((&[nv, 23], vec![0.0; nv * 23])));
     assert!(
-        e.contains("`weights`") && e.contains(&format!("({nv}, 23)")) && e.contains(&format!("({nv}, 24)")),
+        e.contains("`weights`")
+            && e.contains(&format!("({nv}, 23)"))
+            && e.contains(&format!("({nv}, 24)")),
         "{e}"
     );
     let e = with("shapedirs", Some((&[nv, 3], vec![0.0; nv * 3])));
     assert!(e.contains("`shapedirs`") && e.contains("(V, 3, B)"), "{e}");
     let e = with("v_template", Some((&[nv, 3], vec![f64::NAN; nv * 3])));
     assert!(e.contains("`v_template`") && e.contains("NaN"), "{e}");
-    let e = with("kintree_table", Some((&[2, 24], {
-        let mut k: Vec<f64> = (0..48).map(|i| if i < 24 { i as f64 - 1.0 } else { (i - 24) as f64 }).collect();
-        k[5] = 7.0;
-        k
-    })));
-    assert!(e.contains("`kintree_table`") && e.contains("joint 5 has parent 7"), "{e}");
+    let e = with(
+        "kintree_table",
+        Some((&[2, 24], {
+            let mut k: Vec<f64> = (0..48)
+                .map(|i| {
+                    if i < 24 {
+                        i as f64 - 1.0
+                    } else {
+                        (i - 24) as f64
+                    }
+                })
+                .collect();
+            k[5] = 7.0;
+            k
+        })),
+    );
+    assert!(
+        e.contains("`kintree_table`") && e.contains("joint 5 has parent 7"),
+        "{e}"
+    );
 }
 
 fn read_all(path: &std::path::Path) -> HashMap<String, (Vec<usize>, Vec<f64>)> {

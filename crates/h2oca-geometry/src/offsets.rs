@@ -144,7 +144,9 @@ mod tests {
 
     #[test]
     fn differences_of_a_line() {
-        let xs: Vec<Vec3> = (0..4).map(|i| Vec3::new(i as f64, 2.0 * i as f64, 0.5)).collect();
+        let xs: Vec<Vec3> = (0..4)
+            .map(|i| Vec3::new(i as f64, 2.0 * i as f64, 0.5))
+            .collect();
         let d = differences(&xs);
         assert_eq!(d.len(), 3);
         assert!(d.iter().all(|v| *v == Vec3::new(1.0, 2.0, 0.0)));

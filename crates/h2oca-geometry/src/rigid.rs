@@ -96,7 +96,11 @@ mod tests {
     fn compose_applies_right_then_left() {
         let (a, b) = sample();
         let p = Vec3::new(0.2, -0.3, 0.9);
-        assert_abs_diff_eq!(a.compose(&b).apply(&p), a.apply(&b.apply(&p)), epsilon = 1e-14);
+        assert_abs_diff_eq!(
+            a.compose(&b).apply(&p),
+            a.apply(&b.apply(&p)),
+            epsilon = 1e-14
+        );
         assert_abs_diff_eq!(
             a.compose(&b).to_homogeneous(),
             a.to_homogeneous() * b.to_homogeneous(),
@@ -109,7 +113,11 @@ mod tests {
         let (a, _) = sample();
         let p = Vec3::new(0.2, -0.3, 0.9);
         assert_abs_diff_eq!(a.inverse().apply(&a.apply(&p)), p, epsilon = 1e-14);
-        assert_abs_diff_eq!(a.compose(&a.inverse()).translation, Vec3::zeros(), epsilon = 1e-14);
+        assert_abs_diff_eq!(
+            a.compose(&a.inverse()).translation,
+            Vec3::zeros(),
+            epsilon = 1e-14
+        );
     }
 
     #[test]

@@ -141,7 +141,9 @@ pub fn matrix_to_6d(r: &Mat3) -> [f64; 6] {
 /// column vanishes or the two are parallel.
 pub fn matrix_from_6d(d: &[f64; 6]) -> Result<Mat3, GeometryError> {
     if d.iter().any(|x| !x.is_finite()) {
-        return Err(GeometryError::NonFinite { what: "6D rotation" });
+        return Err(GeometryError::NonFinite {
+            what: "6D rotation",
+        });
     }
     let a1 = Vec3::new(d[0], d[2], d[4]);
     let a2 = Vec3::new(d[1], d[3], d[5]);
@@ -186,7 +188,8 @@ pub fn slerp(r0: &Mat3, r1: &Mat3, t: f64) -> Mat3 {
 
 /// Whether `r` is a rotation: orthonormal to `tol` and with determinant 1.
 pub fn is_rotation(r: &Mat3, tol: f64) -> bool {
-    (r.transpose() * r - Mat3::identity()).abs().max() <= tol && (r.determinant() - 1.0).abs() <= tol
+    (r.transpose() * r - Mat3::identity()).abs().max() <= tol
+        && (r.determinant() - 1.0).abs() <= tol
 }
 
 #[cfg(test)]
@@ -199,7 +202,11 @@ mod tests {
         let v = Vec3::new(1.0, 0.0, 0.0);
         let y = Vec3::new(0.0, 1.0, 0.0);
         let expected = Vec3::new(0.0, 0.0, -1.0);
-        assert_abs_diff_eq!(rotate_about_axis(&v, &y, PI / 2.0), expected, epsilon = 1e-15);
+        assert_abs_diff_eq!(
+            rotate_about_axis(&v, &y, PI / 2.0),
+            expected,
+            epsilon = 1e-15
+        );
         assert_abs_diff_eq!(exp(&(y * PI / 2.0)) * v, expected, epsilon = 1e-15);
     }
 
@@ -234,9 +241,21 @@ mod tests {
     #[test]
     fn principal_wraps_long_vectors() {
         let axis = Vec3::new(0.0, 0.6, 0.8);
-        assert_abs_diff_eq!(principal(&(axis * (TAU + 0.5))), axis * 0.5, epsilon = 1e-14);
-        assert_abs_diff_eq!(principal(&(axis * 4.0)), -axis * (TAU - 4.0), epsilon = 1e-14);
-        assert_abs_diff_eq!(exp(&principal(&(axis * 4.0))), exp(&(axis * 4.0)), epsilon = 1e-14);
+        assert_abs_diff_eq!(
+            principal(&(axis * (TAU + 0.5))),
+            axis * 0.5,
+            epsilon = 1e-14
+        );
+        assert_abs_diff_eq!(
+            principal(&(axis * 4.0)),
+            -axis * (TAU - 4.0),
+            epsilon = 1e-14
+        );
+        assert_abs_diff_eq!(
+            exp(&principal(&(axis * 4.0))),
+            exp(&(axis * 4.0)),
+            epsilon = 1e-14
+        );
     }
 
     #[test]
@@ -263,7 +282,11 @@ mod tests {
         // The shorter arc: from 170 to -170 degrees goes through 180, not through 0.
         let a = exp(&(z * 170f64.to_radians()));
         let b = exp(&(z * (-170f64).to_radians()));
-        assert_abs_diff_eq!(angle_between(&slerp(&a, &b, 0.5), &exp(&(z * PI))), 0.0, epsilon = 1e-12);
+        assert_abs_diff_eq!(
+            angle_between(&slerp(&a, &b, 0.5), &exp(&(z * PI))),
+            0.0,
+            epsilon = 1e-12
+        );
     }
 
     #[test]

@@ -304,8 +304,13 @@ mod tests {
         assert!(fit.converged);
         assert!((fit.position - truth).norm() < 1e-10, "{:?}", fit.position);
         // From a poor start too.
-        let far = levenberg_marquardt(&a, &d, &Vec3::new(-40.0, 90.0, 3.0), &SolverOptions::default())
-            .unwrap();
+        let far = levenberg_marquardt(
+            &a,
+            &d,
+            &Vec3::new(-40.0, 90.0, 3.0),
+            &SolverOptions::default(),
+        )
+        .unwrap();
         assert!((far.position - truth).norm() < 1e-9);
     }
 
@@ -371,7 +376,11 @@ mod tests {
             Err(GeometryError::TooFewPoints { .. })
         ));
         assert!(matches!(
-            least_squares(&a, &[1.0, 1.0, f64::NAN, 1.0, 1.0], &SolverOptions::default()),
+            least_squares(
+                &a,
+                &[1.0, 1.0, f64::NAN, 1.0, 1.0],
+                &SolverOptions::default()
+            ),
             Err(GeometryError::NonFinite { .. })
         ));
     }

@@ -25,7 +25,9 @@ pub fn write_atomic(
         .map_err(|e| IoError::io(path, e))?;
     {
         let mut out = BufWriter::new(tmp.as_file_mut());
-        write(&mut out).and_then(|()| out.flush()).map_err(|e| IoError::io(path, e))?;
+        write(&mut out)
+            .and_then(|()| out.flush())
+            .map_err(|e| IoError::io(path, e))?;
     }
     tmp.as_file().sync_all().map_err(|e| IoError::io(path, e))?;
     tmp.persist(path).map_err(|e| IoError::io(path, e.error))?;

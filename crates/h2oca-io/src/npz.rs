@@ -265,7 +265,12 @@ impl NpzWriter {
 
     /// Adds a unicode string array as fixed-width `<U{n}`, `n` the longest string's length.
     pub fn add_strings(&mut self, name: &str, shape: &[usize], data: &[String]) {
-        let width = data.iter().map(|s| s.chars().count()).max().unwrap_or(0).max(1);
+        let width = data
+            .iter()
+            .map(|s| s.chars().count())
+            .max()
+            .unwrap_or(0)
+            .max(1);
         let dtype = DType::Plain(format!("<U{width}").parse().expect("a valid type string"));
         self.add_with_dtype(name, shape, data, dtype);
     }
@@ -337,7 +342,11 @@ mod tests {
         w.add("f32", &[3], &[0.5f32, -1.5, 2.25]);
         w.add("u32", &[2, 2], &[4294967295u32, 0, 1, 2]);
         w.add("i64", &[2], &[-1i64, 7]);
-        w.add_strings("names", &[2], &["t0003.000".to_string(), "t0003.033".to_string()]);
+        w.add_strings(
+            "names",
+            &[2],
+            &["t0003.000".to_string(), "t0003.033".to_string()],
+        );
         w.write(&path).unwrap();
         (dir, path)
     }
@@ -364,9 +373,15 @@ mod tests {
         let (_dir, path) = sample(false);
         let mut f = NpzFile::open(&path).unwrap();
         let e = f.f64("nope").unwrap_err().to_string();
-        assert!(e.contains("a.npz") && e.contains("missing key `nope`") && e.contains("f64"), "{e}");
+        assert!(
+            e.contains("a.npz") && e.contains("missing key `nope`") && e.contains("f64"),
+            "{e}"
+        );
         let e = f.i64("f64").unwrap_err().to_string();
-        assert!(e.contains("`f64`") && e.contains("<f8") && e.contains("integer"), "{e}");
+        assert!(
+            e.contains("`f64`") && e.contains("<f8") && e.contains("integer"),
+            "{e}"
+        );
         let e = f.strings("f32").unwrap_err().to_string();
         assert!(e.contains("unicode"), "{e}");
     }
@@ -377,9 +392,15 @@ mod tests {
         let path = dir.path().join("bad.npz");
         std::fs::write(&path, b"definitely not a zip").unwrap();
         let e = NpzFile::open(&path).unwrap_err().to_string();
-        assert!(e.contains("bad.npz") && e.contains("not a readable .npz"), "{e}");
+        assert!(
+            e.contains("bad.npz") && e.contains("not a readable .npz"),
+            "{e}"
+        );
         let e = NpzFile::open(dir.path()).unwrap_err().to_string();
-        assert!(e.contains("directory") || e.contains("Is a directory"), "{e}");
+        assert!(
+            e.contains("directory") || e.contains("Is a directory"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -388,7 +409,8 @@ mod tests {
         let path = dir.path().join("huge.npz");
         let mut npy = Vec::new();
         npy.extend_from_slice(b"\x93NUMPY\x01\x00");
-        let mut header = "{'descr': '<f8', 'fortran_order': False, 'shape': (1000000000000, 3), }".to_string();
+        let mut header =
+            "{'descr': '<f8', 'fortran_order': False, 'shape': (1000000000000, 3), }".to_string();
         while (10 + header.len() + 1) % 64 != 0 {
             header.push(' ');
         }
@@ -397,18 +419,28 @@ mod tests {
         npy.extend_from_slice(header.as_bytes());
         npy.extend_from_slice(&[0u8; 48]);
         let mut zip = ZipWriter::new(Cursor::new(Vec::new()));
-        zip.start_file("x.npy", SimpleFileOptions::default().compression_method(CompressionMethod::Stored))
-            .unwrap();
+        zip.start_file(
+            "x.npy",
+            SimpleFileOptions::default().compression_method(CompressionMethod::Stored),
+        )
+        .unwrap();
         zip.write_all(&npy).unwrap();
         std::fs::write(&path, zip.finish().unwrap().into_inner()).unwrap();
-        let e = NpzFile::open(&path).unwrap().f64("x").unwrap_err().to_string();
+        let e = NpzFile::open(&path)
+            .unwrap()
+            .f64("x")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("needs more bytes"), "{e}");
     }
 
     #[test]
     fn fortran_order_is_transposed() {
         // 2x3 array [[1,2,3],[4,5,6]] stored column-major is 1,4,2,5,3,6.
-        assert_eq!(fortran_to_c(vec![1, 4, 2, 5, 3, 6], &[2, 3]), vec![1, 2, 3, 4, 5, 6]);
+        assert_eq!(
+            fortran_to_c(vec![1, 4, 2, 5, 3, 6], &[2, 3]),
+            vec![1, 2, 3, 4, 5, 6]
+        );
         let shape = [2, 3, 2];
         let f: Vec<usize> = (0..12).collect();
         let c = fortran_to_c(f, &shape);

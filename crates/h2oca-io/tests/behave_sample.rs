@@ -7,9 +7,11 @@ use std::path::PathBuf;
 use h2oca_io::NpzFile;
 
 fn sample_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("H2OCA_BEHAVE_SAMPLE").map(PathBuf::from).unwrap_or_else(|| {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/behave-sample")
-    });
+    let dir = std::env::var_os("H2OCA_BEHAVE_SAMPLE")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/behave-sample")
+        });
     if dir.is_dir() {
         return Some(dir);
     }
@@ -30,7 +32,14 @@ fn reads_the_real_30fps_files() {
     let mut smpl = NpzFile::open(seq.join("smpl_fit_all.npz")).unwrap();
     let poses = smpl.f64("poses").unwrap();
     assert_eq!(poses.shape, [1408, 156]);
-    let expected = [-2.7359672, -0.09573538, 0.08437356, -0.8471681, -0.07479429, 0.08045941];
+    let expected = [
+        -2.7359672,
+        -0.09573538,
+        0.08437356,
+        -0.8471681,
+        -0.07479429,
+        0.08045941,
+    ];
     for (got, want) in poses.data[..6].iter().zip(expected) {
         assert!((got - want).abs() < 1e-6, "{got} vs {want}");
     }
@@ -45,6 +54,10 @@ fn reads_the_real_30fps_files() {
     assert_eq!(angles.shape, [1408, 3]);
     assert_eq!(
         angles.data[..3],
-        [-1.9832912867702848, 0.16858757803036192, 0.04104725166787884]
+        [
+            -1.9832912867702848,
+            0.16858757803036192,
+            0.04104725166787884
+        ]
     );
 }

@@ -1,1 +1,57 @@
-fn main() {}
+//! `h2oca`: human-guided 6-DoF object tracking, one subcommand per job.
+
+mod body;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "h2oca",
+    version,
+    about = "Human-guided 6-DoF object tracking (H2O-CA)",
+    long_about = "Human-guided 6-DoF object tracking (H2O-CA): predicts an object's pose in every \
+                  frame from the motion of the person handling it.\n\nResults go to stdout \
+                  (JSON with --json), progress and messages to stderr."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    Body(body::BodyArgs),
+}
+
+/// Writes a result to stdout; a reader that went away (`| head`) is not an error.
+fn emit(text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let written = out.write_all(text.as_bytes()).and_then(|()| {
+        if text.ends_with('\n') {
+            Ok(())
+        } else {
+            out.write_all(b"\n")
+        }
+    });
+    match written.and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Body(args) => body::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,212 @@
+//! The `h2oca` program as a user runs it.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn h2oca(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_h2oca"))
+        .args(args)
+        .output()
+        .expect("run h2oca")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "failed: {}", stderr(o));
+    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
+}
+
+#[test]
+fn version_and_help_on_every_subcommand() {
+    let v = h2oca(&["--version"]);
+    assert!(v.status.success());
+    assert_eq!(
+        stdout(&v).trim(),
+        format!("h2oca {}", env!("CARGO_PKG_VERSION"))
+    );
+    let help = h2oca(&["--help"]);
+    assert!(help.status.success());
+    let text = stdout(&help);
+    let subcommands: Vec<&str> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|&c| c != "help")
+        .collect();
+    assert!(subcommands.contains(&"body"), "{text}");
+    for sub in subcommands {
+        let o = h2oca(&[sub, "--help"]);
+        assert!(o.status.success(), "{sub} --help");
+        assert!(
+            stdout(&o).contains("Examples:"),
+            "{sub} --help has no examples"
+        );
+    }
+}
+
+#[test]
+fn body_json_reports_joints_and_the_pelvis_convention() {
+    let rest = json(&h2oca(&["body", "--json"]));
+    assert_eq!(rest["joints"].as_array().unwrap().len(), 24);
+    assert_eq!(rest["joints"][15]["name"], "head");
+    let pelvis = rest["joints"][0]["position"].clone();
+    let moved = json(&h2oca(&["body", "--json", "--trans", "1,-2,0.5"]));
+    for (axis, t) in [1.0, -2.0, 0.5].iter().enumerate() {
+        let a = pelvis[axis].as_f64().unwrap();
+        let b = moved["joints"][0]["position"][axis].as_f64().unwrap();
+        assert!((b - a - t).abs() < 1e-12);
+    }
+    let tall = json(&h2oca(&["body", "--json", "--betas", "2"]));
+    assert!(tall["height_y"].as_f64().unwrap() > rest["height_y"].as_f64().unwrap() + 0.1);
+    let bent = json(&h2oca(&[
+        "body",
+        "--json",
+        "--rotate",
+        "left_elbow=0,1.5,0",
+    ]));
+    assert_eq!(bent["joints"][18], rest["joints"][18]);
+    assert_ne!(bent["joints"][20], rest["joints"][20]);
+}
+
+#[test]
+fn mesh_and_model_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = dir.path().join("body.ply");
+    let model = dir.path().join("model.npz");
+    let o = h2oca(&[
+        "body",
+        "--mesh-out",
+        mesh.to_str().unwrap(),
+        "--save-model",
+        model.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("posed mesh written to"));
+    let bytes = std::fs::read(&mesh).unwrap();
+    assert!(bytes.starts_with(b"ply\nformat binary_little_endian 1.0\n"));
+    // The saved model loads back through the file path and gives the same joints.
+    let builtin = json(&h2oca(&[
+        "body",
+        "--json",
+        "--betas",
+        "0.5,-1",
+        "--rotate",
+        "spine2=0.2,0.1,0",
+    ]));
+    let from_file = json(&h2oca(&[
+        "body",
+        "--json",
+        "--model",
+        model.to_str().unwrap(),
+        "--betas",
+        "0.5,-1",
+        "--rotate",
+        "spine2=0.2,0.1,0",
+    ]));
+    assert_eq!(builtin["joints"], from_file["joints"]);
+}
+
+#[test]
+fn bad_input_fails_with_a_clear_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let junk = dir.path().join("junk.npz");
+    std::fs::write(&junk, b"not a zip").unwrap();
+    let cases: Vec<(Vec<String>, Vec<&str>)> = vec![
+        (
+            vec!["--model".into(), junk.display().to_string()],
+            vec!["junk.npz", "not a readable .npz"],
+        ),
+        (
+            vec!["--model".into(), "/no/such/model.npz".into()],
+            vec!["/no/such/model.npz"],
+        ),
+        (
+            vec!["--rotate".into(), "nose=0,0,1".into()],
+            vec!["no joint \"nose\""],
+        ),
+        (
+            vec!["--rotate".into(), "head=0,1".into()],
+            vec!["expected JOINT=X,Y,Z"],
+        ),
+        (
+            vec!["--trans".into(), "1,2".into()],
+            vec!["trans: expected 3 values"],
+        ),
+        (
+            vec!["--betas".into(), "1,2,3,4,5,6,7,8,9,10,11".into()],
+            vec!["betas", "at most 10"],
+        ),
+    ];
+    for (args, needles) in cases {
+        let mut full = vec!["body"];
+        full.extend(args.iter().map(String::as_str));
+        let o = h2oca(&full);
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        let err = stderr(&o);
+        assert!(!err.contains("panicked"), "{err}");
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: {err}");
+        }
+    }
+    // A failing run writes no mesh.
+    let mesh = dir.path().join("never.ply");
+    let o = h2oca(&["body", "--trans", "1", "--mesh-out", mesh.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(!Path::new(&mesh).exists());
+}
+
+#[test]
+fn body_reads_behave_parameters() {
+    let sample = std::env::var_os("H2OCA_BEHAVE_SAMPLE")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| {
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/behave-sample")
+        });
+    let file = sample.join("behave-30fps-params-v1/Date01_Sub01_backpack_back/smpl_fit_all.npz");
+    if !file.exists() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "BEHAVE sample missing: {}",
+            file.display()
+        );
+        eprintln!("skipped: BEHAVE sample missing at {}", file.display());
+        return;
+    }
+    let rest = json(&h2oca(&["body", "--json"]));
+    let o = json(&h2oca(&[
+        "body",
+        "--json",
+        "--pose-npz",
+        file.to_str().unwrap(),
+        "--frame",
+        "0",
+    ]));
+    // SMPL-H 156 values selected down to the built-in model's 24 joints; pelvis at J0 + trans.
+    let trans = [-0.017069466f64, 0.51268405, 2.6984968];
+    for (axis, t) in trans.iter().enumerate() {
+        let j0 = rest["joints"][0]["position"][axis].as_f64().unwrap();
+        let pelvis = o["joints"][0]["position"][axis].as_f64().unwrap();
+        assert!(
+            (pelvis - j0 - t).abs() < 1e-6,
+            "axis {axis}: {pelvis} vs {j0} + {t}"
+        );
+    }
+    assert!((o["betas"][0].as_f64().unwrap() - 0.46807602).abs() < 1e-6);
+    let e = h2oca(&[
+        "body",
+        "--pose-npz",
+        file.to_str().unwrap(),
+        "--frame",
+        "1408",
+    ]);
+    assert!(stderr(&e).contains("--frame 1408 is out of range: `poses` has 1408 frames"));
+}

@@ -81,6 +81,15 @@ fn rotating_a_joint_moves_only_its_descendants() {
 /// A 3-joint chain along x with one vertex per joint, 12 shape coefficients (10 are kept) and
 /// the root stored as uint32 4294967295, as SMPL's pickles do.
 fn write_tiny_model(path: &std::path::Path, signed_root: bool) {
+    write_tiny_model_with(path, signed_root, &[]);
+}
+
+/// The tiny model with some pose blend-shape entries `((vertex, axis, feature), value)`.
+fn write_tiny_model_with(
+    path: &std::path::Path,
+    signed_root: bool,
+    pose_blend: &[((usize, usize, usize), f64)],
+) {
     let mut w = NpzWriter::new(false);
     let v = [
         0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 2.0, 1.0, 0.0f64,
@@ -93,7 +102,11 @@ fn write_tiny_model(path: &std::path::Path, signed_root: bool) {
         shapedirs[(vertex * 3 + 1) * 12 + 11] = 5.0;
     }
     w.add("shapedirs", &[4, 3, 12], &shapedirs);
-    w.add("posedirs", &[4, 3, 18], &vec![0.0f64; 4 * 3 * 18]);
+    let mut posedirs = vec![0.0f64; 4 * 3 * 18];
+    for &((v, axis, p), value) in pose_blend {
+        posedirs[(v * 3 + axis) * 18 + p] = value;
+    }
+    w.add("posedirs", &[4, 3, 18], &posedirs);
     let reg = [
         1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0f64,
     ];
@@ -149,6 +162,119 @@ fn tiny_model_file_loads_and_poses_as_computed_by_hand() {
     let again = BodyModel::from_npz(&signed).unwrap();
     assert_eq!(again.parents, model.parents);
     assert_eq!(again.v_template, model.v_template);
+}
+
+#[test]
+fn pose_blend_shapes_act_before_skinning() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("blend.npz");
+    // Feature 3 is (R_1 - I)[1][0]; 90 degrees about z makes it 1. Vertex 3 then rises by 0.2
+    // in the rest pose, before joint 1 turns it.
+    write_tiny_model_with(&path, false, &[((3, 1, 3), 0.2)]);
+    let model = BodyModel::from_npz(&path).unwrap();
+    assert!(model.posedirs.is_some());
+    let shaped = model.shape(&[1.0]).unwrap();
+    let mut pose = vec![0.0; 9];
+    pose[5] = FRAC_PI_2;
+    let posed = model.pose(&shaped, &pose, &Vec3::zeros()).unwrap();
+    assert_abs_diff_eq!(
+        posed.vertices[3],
+        Vec3::new(1.1 - 1.2, 1.1, 0.0),
+        epsilon = 1e-15
+    );
+    // At rest the feature is zero and so is the blend.
+    let rest = model
+        .pose(&shaped, &model.rest_pose(), &Vec3::zeros())
+        .unwrap();
+    assert_abs_diff_eq!(rest.vertices[3], Vec3::new(2.2, 1.0, 0.0), epsilon = 1e-15);
+    // And the model survives a save and load unchanged.
+    let again = dir.path().join("again.npz");
+    model.save_npz(&again).unwrap();
+    let reloaded = BodyModel::from_npz(&again).unwrap();
+    assert_eq!(
+        BodyModel {
+            source: model.source.clone(),
+            ..reloaded
+        },
+        model
+    );
+}
+
+/// A model with SMPL-H's 52-joint tree (few vertices, random contents) takes 156-value poses
+/// directly and 72-value ones through the SMPL selection.
+#[test]
+fn smplh_sized_model_takes_both_pose_layouts() {
+    use h2oca_body::skeleton::{SMPL_PARENTS, default_joint_names, smpl_pose_to_smplh};
+    let (nv, nj) = (60usize, 52usize);
+    let mut parents: Vec<i64> = SMPL_PARENTS[..22]
+        .iter()
+        .map(|p| p.map_or(-1, |p| p as i64))
+        .collect();
+    for hand in [20i64, 21] {
+        for _finger in 0..5 {
+            let first = parents.len() as i64;
+            parents.extend([hand, first, first + 1]);
+        }
+    }
+    assert_eq!(parents.len(), nj);
+    let mut state = 12345u64;
+    let mut rand = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("smplh.npz");
+    let mut w = NpzWriter::new(true);
+    w.add(
+        "v_template",
+        &[nv, 3],
+        &(0..nv * 3).map(|_| rand()).collect::<Vec<_>>(),
+    );
+    w.add(
+        "shapedirs",
+        &[nv, 3, 16],
+        &(0..nv * 3 * 16).map(|_| 0.01 * rand()).collect::<Vec<_>>(),
+    );
+    w.add(
+        "posedirs",
+        &[nv, 3, 459],
+        &(0..nv * 3 * 459)
+            .map(|_| 0.001 * rand())
+            .collect::<Vec<_>>(),
+    );
+    let mut regressor = vec![0.0f64; nj * nv];
+    let mut weights = vec![0.0f64; nv * nj];
+    for j in 0..nj {
+        regressor[j * nv + j % nv] = 1.0;
+    }
+    for v in 0..nv {
+        weights[v * nj + v % nj] = 0.75;
+        weights[v * nj + (v * 7) % nj] += 0.25;
+    }
+    w.add("J_regressor", &[nj, nv], &regressor);
+    w.add("weights", &[nv, nj], &weights);
+    let mut kintree: Vec<u32> = parents.iter().map(|&p| p as u32).collect();
+    kintree.extend(0..nj as u32);
+    w.add("kintree_table", &[2, nj], &kintree);
+    w.add("f", &[1, 3], &[0u32, 1, 2]);
+    w.write(&path).unwrap();
+
+    let model = BodyModel::from_npz(&path).unwrap();
+    assert_eq!(model.num_joints(), 52);
+    assert_eq!(model.num_betas(), 10);
+    assert_eq!(model.joint_names, default_joint_names(52));
+    let smpl_pose: Vec<f64> = (0..72).map(|_| rand()).collect();
+    let from_smpl = model
+        .forward(&[0.5, -0.5], &smpl_pose, &Vec3::zeros())
+        .unwrap();
+    let as_smplh = smpl_pose_to_smplh(&smpl_pose).unwrap();
+    let from_smplh = model
+        .forward(&[0.5, -0.5], &as_smplh, &Vec3::zeros())
+        .unwrap();
+    assert_eq!(from_smpl, from_smplh);
+    assert!(model.forward(&[], &[0.0; 100], &Vec3::zeros()).is_err());
 }
 
 #[test]

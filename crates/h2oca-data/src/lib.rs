@@ -1,2 +1,21 @@
-//! BEHAVE-layout data: readers for the release's files, camera views, coordinate systems,
-//! windows and normalisation (see `DESIGN.md` §2). Filled by the data issue.
+//! BEHAVE-layout data for h2oca: the release's files (parameters, calibrations, templates,
+//! split), a sequence seen from a camera, coordinate systems, windows and normalisation.
+//!
+//! One reader serves real BEHAVE and the built-in synthetic dataset, which is written in the
+//! same layout ([`layout`]).
+
+pub mod calib;
+pub mod coords;
+pub mod dataset;
+mod error;
+pub mod layout;
+pub mod mesh;
+pub mod normalise;
+pub mod sequence;
+pub mod split;
+pub mod template;
+pub mod view;
+pub mod windows;
+
+pub use dataset::Dataset;
+pub use error::{DataError, Problem, Result};

@@ -1,0 +1,411 @@
+//! One sequence of the 30 fps parameter release:
+//! `<seq>/{smpl_fit_all.npz, object_fit_all.npz, info.json}`.
+
+use std::collections::HashMap;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use h2oca_geometry::Vec3;
+use h2oca_io::{Array, NpzFile};
+use serde::{Deserialize, Serialize};
+
+use crate::{DataError, Problem, Result};
+
+pub const SMPL_FILE: &str = "smpl_fit_all.npz";
+pub const OBJECT_FILE: &str = "object_fit_all.npz";
+pub const INFO_FILE: &str = "info.json";
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Gender {
+    Male,
+    Female,
+    Neutral,
+}
+
+impl Gender {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Gender::Male => "male",
+            Gender::Female => "female",
+            Gender::Neutral => "neutral",
+        }
+    }
+}
+
+/// BEHAVE's subjects: Sub01-Sub05 are male, Sub06-Sub08 female.
+pub fn subject_gender(subject: &str) -> Option<Gender> {
+    let n: u32 = subject.strip_prefix("Sub")?.parse().ok()?;
+    match n {
+        1..=5 => Some(Gender::Male),
+        6..=8 => Some(Gender::Female),
+        _ => None,
+    }
+}
+
+/// The parts of a sequence name `Date{DD}_Sub{SS}_{object}[_{action}]`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SequenceName<'a> {
+    pub date: &'a str,
+    pub subject: &'a str,
+    pub object: &'a str,
+}
+
+impl<'a> SequenceName<'a> {
+    pub fn parse(name: &'a str) -> Option<Self> {
+        let mut tokens = name.split('_');
+        let (date, subject, object) = (tokens.next()?, tokens.next()?, tokens.next()?);
+        (date.starts_with("Date") && subject.starts_with("Sub") && !object.is_empty()).then_some(
+            Self {
+                date,
+                subject,
+                object,
+            },
+        )
+    }
+}
+
+/// A frame name `t<seconds>.<milliseconds>` as whole milliseconds (exact: no float arithmetic).
+pub fn frame_time_ms(name: &str) -> Option<u64> {
+    let (secs, millis) = name.strip_prefix('t')?.split_once('.')?;
+    let ok = |s: &str| !s.is_empty() && s.chars().all(|c| c.is_ascii_digit());
+    if !ok(secs) || !ok(millis) || millis.len() != 3 {
+        return None;
+    }
+    Some(secs.parse::<u64>().ok()? * 1000 + millis.parse::<u64>().ok()?)
+}
+
+/// The joined frames of one sequence, in the world frame (BEHAVE's: the k1 colour camera).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sequence {
+    pub name: String,
+    pub dir: PathBuf,
+    pub date: String,
+    pub object: String,
+    pub gender: Gender,
+    pub frame_times: Vec<String>,
+    /// 156 (SMPL-H, as BEHAVE) or 72 (SMPL) values per frame.
+    pub pose_width: usize,
+    poses: Vec<f64>,
+    pub betas: Vec<[f64; 10]>,
+    pub trans: Vec<Vec3>,
+    pub object_angles: Vec<Vec3>,
+    pub object_trans: Vec<Vec3>,
+    /// Runs of consecutive frames (no gap in the frame times); windows never cross them.
+    pub segments: Vec<Range<usize>>,
+}
+
+impl Sequence {
+    pub fn len(&self) -> usize {
+        self.frame_times.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.frame_times.is_empty()
+    }
+
+    /// The human pose of frame `t` as stored (156 or 72 values).
+    pub fn pose(&self, t: usize) -> &[f64] {
+        &self.poses[t * self.pose_width..(t + 1) * self.pose_width]
+    }
+}
+
+#[derive(Deserialize)]
+struct Info {
+    cat: Option<String>,
+    gender: Option<String>,
+}
+
+fn vec3_rows(a: &Array<f64>) -> Vec<Vec3> {
+    a.data
+        .chunks_exact(3)
+        .map(|c| Vec3::new(c[0], c[1], c[2]))
+        .collect()
+}
+
+/// Reads `key` and checks it is `(frames, width)` (or `(width,)` when `allow_1d`, repeated
+/// for every frame).
+fn rows(
+    npz: &mut NpzFile,
+    key: &str,
+    frames: usize,
+    widths: &[usize],
+    allow_1d: bool,
+) -> Result<Array<f64>> {
+    let a = npz.f64(key)?;
+    let want = || {
+        let w = match widths {
+            [one] => one.to_string(),
+            [first, .., last] if widths.len() > 2 => format!("{first} to {last}"),
+            _ => widths
+                .iter()
+                .map(|w| w.to_string())
+                .collect::<Vec<_>>()
+                .join(" or "),
+        };
+        let one_d = if allow_1d {
+            format!(" or ({w},)")
+        } else {
+            String::new()
+        };
+        format!("({frames}, {w}){one_d}")
+    };
+    match a.shape.as_slice() {
+        [t, w] if *t == frames && widths.contains(w) => Ok(a),
+        [w] if allow_1d && widths.contains(w) => {
+            let data = a.data.repeat(frames);
+            Ok(Array::new(vec![frames, *w], data))
+        }
+        found => Err(h2oca_io::IoError::Shape {
+            path: npz.path().to_path_buf(),
+            key: key.into(),
+            found: found.to_vec(),
+            expected: want(),
+        }
+        .into()),
+    }
+}
+
+fn frame_times(npz: &mut NpzFile) -> Result<Vec<String>> {
+    let times = npz.strings("frame_times")?;
+    if times.shape.len() != 1 {
+        return Err(h2oca_io::IoError::Shape {
+            path: npz.path().to_path_buf(),
+            key: "frame_times".into(),
+            found: times.shape,
+            expected: "(T,)".into(),
+        }
+        .into());
+    }
+    if let Some(bad) = times.data.iter().find(|t| frame_time_ms(t).is_none()) {
+        return Err(DataError::field(
+            npz.path(),
+            "frame_times",
+            format!("`{bad}` is not a frame name like t0003.033"),
+        ));
+    }
+    Ok(times.data)
+}
+
+/// Splits frames into runs with no gap: a step over 1.5 times the median step starts a run.
+fn contiguous_runs(times_ms: &[u64]) -> Vec<Range<usize>> {
+    if times_ms.is_empty() {
+        return Vec::new();
+    }
+    let mut steps: Vec<u64> = times_ms.windows(2).map(|w| w[1] - w[0]).collect();
+    steps.sort_unstable();
+    let median = steps.get(steps.len() / 2).copied().unwrap_or(0);
+    let mut runs = Vec::new();
+    let mut start = 0;
+    for i in 1..times_ms.len() {
+        if 2 * (times_ms[i] - times_ms[i - 1]) > 3 * median {
+            runs.push(start..i);
+            start = i;
+        }
+    }
+    runs.push(start..times_ms.len());
+    runs
+}
+
+/// Reads the sequence in `dir`. Human and object frames are joined by their `frame_times`
+/// strings; frames present in only one file, and frames holding NaN or infinite values, are
+/// dropped and reported in `problems`.
+pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence> {
+    let name = dir
+        .file_name()
+        .and_then(|n| n.to_str())
+        .ok_or_else(|| DataError::dataset(dir, "a sequence folder needs a UTF-8 name"))?
+        .to_string();
+    let parsed = SequenceName::parse(&name);
+    let mut report = |msg: String| problems.push(Problem::new(Some(&name), msg));
+
+    let mut smpl = NpzFile::open(dir.join(SMPL_FILE))?;
+    let smpl_times = frame_times(&mut smpl)?;
+    let t = smpl_times.len();
+    let poses = rows(&mut smpl, "poses", t, &[156, 72], false)?;
+    let pose_width = poses.shape[1];
+    let betas = rows(&mut smpl, "betas", t, &(1..=16).collect::<Vec<_>>(), true)?;
+    let betas_width = betas.shape[1];
+    let trans = vec3_rows(&rows(&mut smpl, "trans", t, &[3], false)?);
+
+    let mut object = NpzFile::open(dir.join(OBJECT_FILE))?;
+    let object_times = frame_times(&mut object)?;
+    let to = object_times.len();
+    let angles = vec3_rows(&rows(&mut object, "angles", to, &[3], false)?);
+    let otrans = vec3_rows(&rows(&mut object, "trans", to, &[3], false)?);
+
+    // Join by frame name.
+    let object_index: HashMap<&str, usize> = object_times
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (s.as_str(), i))
+        .collect();
+    let mut joined: Vec<(usize, usize)> = Vec::with_capacity(t.min(to));
+    let mut seen = std::collections::HashSet::new();
+    for (i, s) in smpl_times.iter().enumerate() {
+        if !seen.insert(s.as_str()) {
+            return Err(DataError::field(
+                smpl.path(),
+                "frame_times",
+                format!("`{s}` appears twice"),
+            ));
+        }
+        if let Some(&j) = object_index.get(s.as_str()) {
+            joined.push((i, j));
+        }
+    }
+    let only_human = t - joined.len();
+    let only_object = to - joined.len();
+    if only_human + only_object > 0 {
+        report(format!(
+            "frame times differ: {only_human} human-only and {only_object} object-only frames dropped, {} kept",
+            joined.len()
+        ));
+    }
+
+    let mut seq = Sequence {
+        name: name.clone(),
+        dir: dir.to_path_buf(),
+        date: parsed.as_ref().map_or("", |p| p.date).to_string(),
+        object: String::new(),
+        gender: Gender::Neutral,
+        frame_times: Vec::with_capacity(joined.len()),
+        pose_width,
+        poses: Vec::with_capacity(joined.len() * pose_width),
+        betas: Vec::with_capacity(joined.len()),
+        trans: Vec::with_capacity(joined.len()),
+        object_angles: Vec::with_capacity(joined.len()),
+        object_trans: Vec::with_capacity(joined.len()),
+        segments: Vec::new(),
+    };
+    let mut non_finite = Vec::new();
+    for (i, j) in joined {
+        let pose = &poses.data[i * pose_width..(i + 1) * pose_width];
+        let mut b = [0.0; 10];
+        let used = betas_width.min(10);
+        b[..used].copy_from_slice(&betas.data[i * betas_width..i * betas_width + used]);
+        let finite = pose
+            .iter()
+            .chain(&b)
+            .chain(trans[i].iter())
+            .chain(angles[j].iter())
+            .chain(otrans[j].iter())
+            .all(|x| x.is_finite());
+        if !finite {
+            non_finite.push(smpl_times[i].clone());
+            continue;
+        }
+        seq.frame_times.push(smpl_times[i].clone());
+        seq.poses.extend_from_slice(pose);
+        seq.betas.push(b);
+        seq.trans.push(trans[i]);
+        seq.object_angles.push(angles[j]);
+        seq.object_trans.push(otrans[j]);
+    }
+    if !non_finite.is_empty() {
+        report(format!(
+            "{} frames hold NaN or infinite values and were dropped (first: {})",
+            non_finite.len(),
+            non_finite[0]
+        ));
+    }
+    let ms: Vec<u64> = seq
+        .frame_times
+        .iter()
+        .filter_map(|s| frame_time_ms(s))
+        .collect();
+    if ms.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(DataError::field(
+            smpl.path(),
+            "frame_times",
+            "frames are not in increasing time order",
+        ));
+    }
+    seq.segments = contiguous_runs(&ms);
+
+    // Object and gender: info.json, else the name and the subject table.
+    let info_path = dir.join(INFO_FILE);
+    if !info_path.exists() {
+        problems.push(Problem::new(
+            Some(&name),
+            "no info.json: the object comes from the name, the gender from the subject",
+        ));
+    }
+    let info = if info_path.exists() {
+        let text = std::fs::read_to_string(&info_path)
+            .map_err(|e| DataError::dataset(&info_path, e.to_string()))?;
+        let info: Info = serde_json::from_str(&text)
+            .map_err(|e| DataError::field(&info_path, "JSON", format!("malformed: {e}")))?;
+        Some(info)
+    } else {
+        None
+    };
+    seq.object = match (info.as_ref().and_then(|i| i.cat.clone()), &parsed) {
+        (Some(cat), _) => cat,
+        (None, Some(p)) => p.object.to_string(),
+        (None, None) => {
+            return Err(DataError::dataset(
+                dir,
+                "no info.json `cat` and the name is not Date<DD>_Sub<SS>_<object>[_<action>]",
+            ));
+        }
+    };
+    seq.gender = match info.as_ref().and_then(|i| i.gender.as_deref()) {
+        Some("male") => Gender::Male,
+        Some("female") => Gender::Female,
+        Some("neutral") => Gender::Neutral,
+        Some(other) => {
+            return Err(DataError::field(
+                &info_path,
+                "gender",
+                format!("`{other}`; expected male, female or neutral"),
+            ));
+        }
+        None => match parsed.as_ref().and_then(|p| subject_gender(p.subject)) {
+            Some(g) => g,
+            None => {
+                problems.push(Problem::new(
+                    Some(&name),
+                    "gender unknown (no info.json, unknown subject): neutral",
+                ));
+                Gender::Neutral
+            }
+        },
+    };
+    Ok(seq)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_names_are_exact_milliseconds() {
+        assert_eq!(frame_time_ms("t0003.000"), Some(3000));
+        assert_eq!(frame_time_ms("t0003.033"), Some(3033));
+        assert_eq!(frame_time_ms("t0049.900"), Some(49900));
+        for bad in ["0003.000", "t3.03", "t0003.0333", "tabc.000", "t0003"] {
+            assert_eq!(frame_time_ms(bad), None, "{bad}");
+        }
+    }
+
+    #[test]
+    fn runs_break_at_gaps() {
+        let ms = [3000, 3033, 3067, 3100, 3200, 3233, 3267];
+        assert_eq!(contiguous_runs(&ms), vec![0..4, 4..7]);
+        assert_eq!(contiguous_runs(&[3000]), vec![0..1]);
+    }
+
+    #[test]
+    fn names_and_genders() {
+        let p = SequenceName::parse("Date03_Sub04_chairblack_liftreal").unwrap();
+        assert_eq!(
+            (p.date, p.subject, p.object),
+            ("Date03", "Sub04", "chairblack")
+        );
+        assert!(SequenceName::parse("foo").is_none());
+        assert_eq!(subject_gender("Sub01"), Some(Gender::Male));
+        assert_eq!(subject_gender("Sub07"), Some(Gender::Female));
+        assert_eq!(subject_gender("Sub42"), None);
+    }
+}

@@ -8,6 +8,8 @@ pub mod calib;
 pub mod coords;
 pub mod dataset;
 mod error;
+#[cfg(feature = "fixtures")]
+pub mod fixtures;
 pub mod layout;
 pub mod mesh;
 pub mod normalise;

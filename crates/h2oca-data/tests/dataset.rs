@@ -1,0 +1,261 @@
+//! The reader, camera views, coordinate systems and windows on a dataset written in BEHAVE's
+//! layout by the project's own writers.
+
+use std::path::Path;
+
+use h2oca_body::builtin;
+use h2oca_data::calib::read_extrinsic;
+use h2oca_data::coords::{self, CoordinateSystem, Encoding, RotationOffsetKind, integrate_object, rotation_gap};
+use h2oca_data::fixtures::{self, SEQUENCES, ring_camera};
+use h2oca_data::layout::{frame_names_30fps, write_object_fit_all};
+use h2oca_data::normalise::Normaliser;
+use h2oca_data::sequence::Gender;
+use h2oca_data::split::SplitPart;
+use h2oca_data::view::{move_human, view};
+use h2oca_data::windows::{self, WindowSpec};
+use h2oca_data::{Dataset, Problem};
+use h2oca_geometry::{RigidTransform, Vec3, rotation};
+
+fn dataset() -> (tempfile::TempDir, Dataset) {
+    let dir = tempfile::tempdir().unwrap();
+    fixtures::write_dataset(dir.path()).unwrap();
+    let data = Dataset::open(dir.path()).unwrap();
+    (dir, data)
+}
+
+#[test]
+fn reads_what_was_written() {
+    let (_dir, data) = dataset();
+    assert_eq!(data.sequence_names(), ["Date03_Sub03_boxsmall", "Date05_Sub06_boxsmall_hand"]);
+    let mut problems = Vec::new();
+    let seq = data.read_sequence(SEQUENCES[0].0, &mut problems).unwrap();
+    assert!(problems.is_empty(), "{problems:?}");
+    assert_eq!(seq.len(), 40);
+    assert_eq!(seq.frame_times[..3], ["t0003.000", "t0003.033", "t0003.067"]);
+    assert_eq!(seq.gender, Gender::Female);
+    assert_eq!(seq.object, "boxsmall");
+    let (pose, trans, angle, object) = fixtures::frame(7, 0.0);
+    assert!((seq.trans[7] - trans).norm() < 1e-6, "f32 in the file");
+    assert!((seq.pose(7)[3] - pose[3]).abs() < 1e-6);
+    assert_eq!(seq.object_angles[7], angle);
+    assert_eq!(seq.object_trans[7], object);
+    assert_eq!(data.split_part(SEQUENCES[0].0), SplitPart::Train);
+    assert_eq!(data.split_part(SEQUENCES[1].0), SplitPart::Test);
+
+    let rig = data.rig("Date05", &mut problems).unwrap();
+    assert!(rig.calibrated);
+    assert_eq!(rig.cameras.len(), 4);
+    let k2 = rig.camera(2).unwrap();
+    assert!((k2.world_from_camera.rotation - ring_camera(2).rotation).abs().max() < 1e-15);
+    assert_eq!(k2.intrinsics.as_ref().unwrap(), &fixtures::intrinsics());
+
+    // The quads of the ASCII template are fanned into triangles, vertex order kept.
+    let template = data.template("boxsmall").unwrap();
+    assert_eq!(template.mesh.vertices.len(), 8);
+    assert_eq!(template.mesh.faces.len(), 12);
+    assert!((template.centre - Vec3::new(0.4, 1.0, 0.1)).norm() < 1e-6);
+
+    let report = data.inspect();
+    assert_eq!(report.sequences.len(), 2);
+    assert!(report.problems.is_empty(), "{:?}", report.problems);
+    assert_eq!(report.sequences[1].cameras, vec![0, 1, 2, 3]);
+}
+
+#[test]
+fn world_camera_world_round_trip() {
+    let (_dir, data) = dataset();
+    let seq = data.read_sequence(SEQUENCES[0].0, &mut Vec::new()).unwrap();
+    let model = builtin::model();
+    let j0 = model.shape(&seq.betas[0]).unwrap().joints[0];
+    let root = Vec3::new(seq.pose(5)[0], seq.pose(5)[1], seq.pose(5)[2]);
+    for k in 0..4 {
+        let world_from_camera = ring_camera(k);
+        let (r_k, t_k) = move_human(&root, &seq.trans[5], &j0, &world_from_camera.inverse());
+        let (r_w, t_w) = move_human(&r_k, &t_k, &j0, &world_from_camera);
+        assert!(rotation_gap(&r_w, &root) < 1e-12);
+        assert!((t_w - seq.trans[5]).norm() < 1e-12);
+    }
+}
+
+#[test]
+fn camera_frame_body_is_the_world_body_seen_by_the_camera() {
+    let (_dir, data) = dataset();
+    let seq = data.read_sequence(SEQUENCES[0].0, &mut Vec::new()).unwrap();
+    let rig = data.rig(&seq.date, &mut Vec::new()).unwrap();
+    let model = builtin::model();
+    let shaped = model.shape(&seq.betas[0]).unwrap();
+    let template = data.template(&seq.object).unwrap();
+    for camera in &rig.cameras {
+        let track = view(&seq, camera, &model).unwrap();
+        let camera_from_world = camera.world_from_camera.inverse();
+        for t in [0, 17, 39] {
+            let smpl = h2oca_body::skeleton::smplh_pose_to_smpl(seq.pose(t)).unwrap();
+            let world = model.pose(&shaped, &smpl, &seq.trans[t]).unwrap();
+            let in_camera = model.pose(&shaped, &track.pose[t], &track.trans[t]).unwrap();
+            for (w, c) in world.vertices.iter().zip(&in_camera.vertices) {
+                assert!((camera_from_world.apply(w) - c).norm() < 1e-12);
+            }
+            for (w, c) in world.joints.iter().zip(&track.joints[t]) {
+                assert!((camera_from_world.apply(w) - c).norm() < 1e-12);
+            }
+            // The object's mesh moves the same way.
+            let object_world = RigidTransform::from_axis_angle(&seq.object_angles[t], &seq.object_trans[t]);
+            for (w, c) in template.posed(&object_world).iter().zip(template.posed(&track.object_pose[t])) {
+                assert!((camera_from_world.apply(w) - c).norm() < 1e-12);
+            }
+        }
+    }
+}
+
+fn encodings() -> Vec<Encoding> {
+    let mut out = Vec::new();
+    for system in [CoordinateSystem::Absolute, CoordinateSystem::Offsets, CoordinateSystem::CrossOffsets] {
+        for rotation in [RotationOffsetKind::Componentwise, RotationOffsetKind::Geodesic] {
+            out.push(Encoding { system, rotation });
+        }
+    }
+    out
+}
+
+#[test]
+fn coordinate_systems_convert_both_ways() {
+    let (_dir, data) = dataset();
+    let seq = data.read_sequence(SEQUENCES[0].0, &mut Vec::new()).unwrap();
+    let rig = data.rig(&seq.date, &mut Vec::new()).unwrap();
+    let track = view(&seq, &rig.cameras[1], &builtin::model()).unwrap();
+    let aa = track.object_axis_angles();
+    let tr = track.object_translations();
+    for enc in encodings() {
+        let f = coords::features(&track, enc);
+        assert_eq!(f.len(), track.len());
+        let (r, t) = integrate_object(
+            enc,
+            (aa[0], tr[0]),
+            &f.object_rotation,
+            &f.object_translation,
+            Some((&f.pose, &f.joints)),
+        );
+        for i in 0..track.len() {
+            assert!(rotation_gap(&r[i], &aa[i]) < 1e-12, "{enc:?} frame {i}");
+            assert!((t[i] - tr[i]).norm() < 1e-12, "{enc:?} frame {i}");
+        }
+    }
+    // Cross-offsets are the object's offsets minus the pelvis's (thesis 3.3.3).
+    let off = coords::features(&track, Encoding { system: CoordinateSystem::Offsets, ..Default::default() });
+    let cross = coords::features(&track, Encoding { system: CoordinateSystem::CrossOffsets, ..Default::default() });
+    let pelvis = Vec3::new(off.joints[9][0], off.joints[9][1], off.joints[9][2]);
+    assert!((cross.object_translation[9] - (off.object_translation[9] - pelvis)).norm() < 1e-15);
+}
+
+#[test]
+fn windows_cover_every_start_without_rereading() {
+    let (_dir, data) = dataset();
+    let model = builtin::model();
+    let mut tracks = Vec::new();
+    for name in data.sequence_names() {
+        let seq = data.read_sequence(&name, &mut Vec::new()).unwrap();
+        let rig = data.rig(&seq.date, &mut Vec::new()).unwrap();
+        for camera in &rig.cameras {
+            tracks.push(view(&seq, camera, &model).unwrap());
+        }
+    }
+    let enc = Encoding::default();
+    let features: Vec<_> = tracks.iter().map(|t| coords::features(t, enc)).collect();
+    let w = windows::build(&features, enc.system, WindowSpec::default());
+    // 4 cameras x ((40 - 11) + (30 - 11)) windows, the last start of each included.
+    assert_eq!(w.len(), 4 * (29 + 19));
+    assert_eq!(w.pose.len(), w.len() * 12 * 72);
+    assert_eq!(w.object_rotation.len(), w.len() * 12 * 3);
+    let last = w.origin.iter().filter(|o| o.track == 0).map(|o| o.start).max().unwrap();
+    assert_eq!(last, tracks[0].len() - 12);
+    // Row 0 of each offset window is zero; row i is the offset into frame start + i.
+    let b = 5;
+    let o = w.origin[b];
+    let rows = &w.object_translation[b * 36..(b + 1) * 36];
+    assert_eq!(&rows[..3], &[0.0; 3]);
+    let expected = features[o.track].object_translation[o.start + 3];
+    for c in 0..3 {
+        assert_eq!(rows[9 + c], expected[c] as f32);
+    }
+
+    // Normalisation statistics from the training windows only, saved and read back.
+    let train: Vec<_> = features
+        .iter()
+        .zip(&tracks)
+        .filter(|(_, t)| data.split_part(&t.sequence) == SplitPart::Train)
+        .map(|(f, _)| f.clone())
+        .collect();
+    let train_windows = windows::build(&train, enc.system, WindowSpec::default());
+    assert_eq!(train_windows.len(), 4 * 29);
+    let norm = Normaliser::fit(&train_windows);
+    let path = _dir.path().join("normalisation.json");
+    norm.save(&path).unwrap();
+    assert_eq!(Normaliser::load(&path).unwrap(), norm);
+    let mut normalised = train_windows.clone();
+    norm.apply(&mut normalised);
+    let m = h2oca_data::normalise::Moments::of(&normalised.object_translation, 3);
+    for c in 0..3 {
+        assert!(m.mean[c].abs() < 1e-5 && (m.std[c] - 1.0).abs() < 1e-4, "{m:?}");
+    }
+    let mut back = normalised.object_translation.clone();
+    let mut rot = normalised.object_rotation.clone();
+    norm.invert_object(&mut rot, &mut back);
+    for (a, b) in back.iter().zip(&train_windows.object_translation) {
+        assert!((a - b).abs() < 1e-6);
+    }
+    let mut shifted = train_windows.clone();
+    Normaliser::original().apply(&mut shifted);
+    assert!((shifted.joints[100] - (train_windows.joints[100] - 0.01)).abs() < 1e-7);
+    assert_eq!(shifted.pose, train_windows.pose);
+}
+
+fn rewrite_object_file(dir: &Path, skip_first: usize, nan_at: Option<usize>) {
+    let name = SEQUENCES[0].0;
+    let times = frame_names_30fps(3000, 40);
+    let mut angles = Vec::new();
+    let mut trans = Vec::new();
+    for t in 0..40 {
+        let (_, _, a, o) = fixtures::frame(t, 0.0);
+        angles.push(a);
+        trans.push(if nan_at == Some(t) { Vec3::new(f64::NAN, 0.0, 0.0) } else { o });
+    }
+    let path = dir.join("behave-30fps-params-v1").join(name).join("object_fit_all.npz");
+    write_object_fit_all(&path, &times[skip_first..], &angles[skip_first..], &trans[skip_first..]).unwrap();
+}
+
+#[test]
+fn frame_time_mismatch_and_nan_frames_are_dropped_and_reported() {
+    let (dir, data) = dataset();
+    rewrite_object_file(dir.path(), 5, None);
+    let mut problems: Vec<Problem> = Vec::new();
+    let seq = data.read_sequence(SEQUENCES[0].0, &mut problems).unwrap();
+    assert_eq!(seq.len(), 35);
+    assert_eq!(seq.frame_times[0], "t0003.167");
+    assert!(problems[0].message.contains("5 human-only and 0 object-only frames dropped"), "{problems:?}");
+    // The object pose stays with its own frame (joined by name, not by index).
+    assert_eq!(seq.object_trans[0], fixtures::frame(5, 0.0).3);
+
+    rewrite_object_file(dir.path(), 0, Some(20));
+    let mut problems = Vec::new();
+    let seq = data.read_sequence(SEQUENCES[0].0, &mut problems).unwrap();
+    assert_eq!(seq.len(), 39);
+    assert_eq!(seq.segments, vec![0..20, 20..39]);
+    assert!(problems[0].message.contains("1 frames hold NaN") && problems[0].message.contains("t0003.667"));
+}
+
+#[test]
+fn rotation_matrices_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("config.json");
+    std::fs::write(&path, r#"{"rotation": [1,0,0, 0,2,0, 0,0,1], "translation": [0,0,0]}"#).unwrap();
+    let e = read_extrinsic(&path).unwrap_err().to_string();
+    assert!(e.contains("config.json") && e.contains("rotation") && e.contains("not a rotation"), "{e}");
+    std::fs::write(&path, r#"{"rotation": [1,0,0], "translation": [0,0,0]}"#).unwrap();
+    let e = read_extrinsic(&path).unwrap_err().to_string();
+    assert!(e.contains("rotation: expected a list of 9 finite numbers"), "{e}");
+    let r = rotation::exp(&Vec3::new(0.1, 0.2, 0.3));
+    let rows: Vec<String> = (0..9).map(|i| r[(i / 3, i % 3)].to_string()).collect();
+    std::fs::write(&path, format!(r#"{{"rotation": [{}], "translation": [1,2,3]}}"#, rows.join(","))).unwrap();
+    let t = read_extrinsic(&path).unwrap();
+    assert!((t.rotation - r).abs().max() < 1e-15, "row-major");
+}

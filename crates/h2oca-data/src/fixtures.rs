@@ -9,8 +9,8 @@ use h2oca_geometry::{RigidTransform, Vec3, rotation};
 
 use crate::calib::Intrinsics;
 use crate::layout::{
-    frame_names_30fps, write_extrinsic, write_info, write_intrinsics, write_object_fit_all, write_smpl_fit_all,
-    write_split,
+    frame_names_30fps, write_extrinsic, write_info, write_intrinsics, write_object_fit_all,
+    write_smpl_fit_all, write_split,
 };
 use crate::sequence::Gender;
 use crate::{DataError, Result};
@@ -53,9 +53,19 @@ pub fn frame(t: usize, phase: f64) -> (Vec<f64>, Vec3, Vec3, Vec3) {
     let s = t as f64 / 30.0 + phase;
     let mut pose = vec![0.0; 156];
     // Upright in BEHAVE's y-down world: turn by pi about x, then a slow yaw.
-    let root = rotation::compose(&Vec3::new(0.0, 0.3 * s.sin(), 0.0), &Vec3::new(std::f64::consts::PI, 0.0, 0.0));
+    let root = rotation::compose(
+        &Vec3::new(0.0, 0.3 * s.sin(), 0.0),
+        &Vec3::new(std::f64::consts::PI, 0.0, 0.0),
+    );
     pose[..3].copy_from_slice(root.as_slice());
-    for (j, amp) in [(1, 0.4), (2, -0.4), (4, 0.5), (5, 0.5), (16, 0.3), (18, 0.6)] {
+    for (j, amp) in [
+        (1, 0.4),
+        (2, -0.4),
+        (4, 0.5),
+        (5, 0.5),
+        (16, 0.3),
+        (18, 0.6),
+    ] {
         pose[3 * j] = amp * (2.0 * s).sin();
     }
     let trans = Vec3::new(0.3 * s, 0.5, 2.6 + 0.1 * s.cos());
@@ -76,8 +86,18 @@ pub fn box_ply(size: Vec3, offset: Vec3) -> String {
         let p = offset + c.component_mul(&size) - size / 2.0;
         text.push_str(&format!("{} {} {} 200 100 50\n", p.x, p.y, p.z));
     }
-    for quad in [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]] {
-        text.push_str(&format!("4 {} {} {} {}\n", quad[0], quad[1], quad[2], quad[3]));
+    for quad in [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ] {
+        text.push_str(&format!(
+            "4 {} {} {} {}\n",
+            quad[0], quad[1], quad[2], quad[3]
+        ));
     }
     text
 }
@@ -88,7 +108,8 @@ pub fn write_dataset(root: &Path) -> Result<()> {
     for (i, (name, frames, gender)) in SEQUENCES.iter().enumerate() {
         let dir = params.join(name);
         let times = frame_names_30fps(3000, *frames);
-        let (mut poses, mut trans, mut angles, mut otrans) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut poses, mut trans, mut angles, mut otrans) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for t in 0..*frames {
             let (p, tr, a, o) = frame(t, i as f64);
             poses.extend(p);
@@ -97,13 +118,22 @@ pub fn write_dataset(root: &Path) -> Result<()> {
             otrans.push(o);
         }
         let betas = vec![[0.5, -0.3, 0.2, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0]; *frames];
-        write_smpl_fit_all(&dir.join("smpl_fit_all.npz"), &times, &poses, &betas, &trans)?;
+        write_smpl_fit_all(
+            &dir.join("smpl_fit_all.npz"),
+            &times,
+            &poses,
+            &betas,
+            &trans,
+        )?;
         write_object_fit_all(&dir.join("object_fit_all.npz"), &times, &angles, &otrans)?;
         write_info(&dir.join("info.json"), "boxsmall", *gender)?;
     }
     for date in ["Date05", "Date03"] {
         for k in 0..4 {
-            write_extrinsic(&crate::calib::extrinsic_path(root, date, k), &ring_camera(k))?;
+            write_extrinsic(
+                &crate::calib::extrinsic_path(root, date, k),
+                &ring_camera(k),
+            )?;
         }
     }
     for k in 0..4 {
@@ -112,8 +142,11 @@ pub fn write_dataset(root: &Path) -> Result<()> {
     let objects = root.join("objects").join("boxsmall");
     std::fs::create_dir_all(&objects).map_err(|e| DataError::dataset(&objects, e.to_string()))?;
     let ply = objects.join("boxsmall_f1000.ply");
-    std::fs::write(&ply, box_ply(Vec3::new(0.3, 0.2, 0.25), Vec3::new(0.4, 1.0, 0.1)))
-        .map_err(|e| DataError::dataset(&ply, e.to_string()))?;
+    std::fs::write(
+        &ply,
+        box_ply(Vec3::new(0.3, 0.2, 0.25), Vec3::new(0.4, 1.0, 0.1)),
+    )
+    .map_err(|e| DataError::dataset(&ply, e.to_string()))?;
     write_split(
         &root.join("split.json"),
         &[SEQUENCES[0].0.to_string()],

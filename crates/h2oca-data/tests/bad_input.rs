@@ -11,7 +11,10 @@ use h2oca_io::NpzWriter;
 fn fixture() -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     fixtures::write_dataset(dir.path()).unwrap();
-    let seq = dir.path().join("behave-30fps-params-v1").join(SEQUENCES[0].0);
+    let seq = dir
+        .path()
+        .join("behave-30fps-params-v1")
+        .join(SEQUENCES[0].0);
     (dir, seq)
 }
 
@@ -59,7 +62,9 @@ fn truncated_and_corrupted_archives() {
         std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
     });
     assert_mentions(&e, &["smpl_fit_all.npz"]);
-    let e = error_after(|seq| std::fs::write(seq.join("object_fit_all.npz"), b"PK\x03\x04garbage").unwrap());
+    let e = error_after(|seq| {
+        std::fs::write(seq.join("object_fit_all.npz"), b"PK\x03\x04garbage").unwrap()
+    });
     assert_mentions(&e, &["object_fit_all.npz", "not a readable .npz"]);
     let e = error_after(|seq| std::fs::remove_file(seq.join("object_fit_all.npz")).unwrap());
     assert_mentions(&e, &["object_fit_all.npz"]);
@@ -70,7 +75,15 @@ fn missing_keys_wrong_shapes_and_dtypes() {
     let e = error_after(|seq| replace_smpl_key(seq, "trans", None));
     assert_mentions(&e, &["smpl_fit_all.npz", "missing key `trans`"]);
     let e = error_after(|seq| replace_smpl_key(seq, "poses", Some((&[40, 100], vec![0.0; 4000]))));
-    assert_mentions(&e, &["smpl_fit_all.npz", "`poses`", "(40, 100)", "(40, 156 or 72)"]);
+    assert_mentions(
+        &e,
+        &[
+            "smpl_fit_all.npz",
+            "`poses`",
+            "(40, 100)",
+            "(40, 156 or 72)",
+        ],
+    );
     let e = error_after(|seq| replace_smpl_key(seq, "trans", Some((&[39, 3], vec![0.0; 117]))));
     assert_mentions(&e, &["`trans`", "(39, 3)", "expected (40, 3)"]);
     let e = error_after(|seq| {
@@ -81,7 +94,10 @@ fn missing_keys_wrong_shapes_and_dtypes() {
         w.add("frame_times", &[40], &vec![0.0f64; 40]);
         w.write(&path).unwrap();
     });
-    assert_mentions(&e, &["object_fit_all.npz", "`frame_times`", "<f8", "unicode"]);
+    assert_mentions(
+        &e,
+        &["object_fit_all.npz", "`frame_times`", "<f8", "unicode"],
+    );
     let e = error_after(|seq| {
         let path = seq.join("object_fit_all.npz");
         let mut w = NpzWriter::new(false);
@@ -90,14 +106,27 @@ fn missing_keys_wrong_shapes_and_dtypes() {
         w.add_strings("frame_times", &[1], &["3.000".to_string()]);
         w.write(&path).unwrap();
     });
-    assert_mentions(&e, &["object_fit_all.npz", "frame_times", "`3.000` is not a frame name"]);
+    assert_mentions(
+        &e,
+        &[
+            "object_fit_all.npz",
+            "frame_times",
+            "`3.000` is not a frame name",
+        ],
+    );
 }
 
 #[test]
 fn malformed_json() {
     let e = error_after(|seq| std::fs::write(seq.join("info.json"), "{\"cat\": ").unwrap());
     assert_mentions(&e, &["info.json", "JSON", "malformed"]);
-    let e = error_after(|seq| std::fs::write(seq.join("info.json"), r#"{"cat": "boxsmall", "gender": "robot"}"#).unwrap());
+    let e = error_after(|seq| {
+        std::fs::write(
+            seq.join("info.json"),
+            r#"{"cat": "boxsmall", "gender": "robot"}"#,
+        )
+        .unwrap()
+    });
     assert_mentions(&e, &["info.json", "gender", "`robot`"]);
 
     let (dir, _) = fixture();
@@ -107,16 +136,27 @@ fn malformed_json() {
 
     let (dir, _) = fixture();
     let calib = dir.path().join("calibs/intrinsics/2/calibration.json");
-    std::fs::write(&calib, r#"{"color": {"fx": 1, "fy": 1, "cx": 1, "cy": 1, "width": 0, "height": 10}}"#).unwrap();
+    std::fs::write(
+        &calib,
+        r#"{"color": {"fx": 1, "fy": 1, "cx": 1, "cy": 1, "width": 0, "height": 10}}"#,
+    )
+    .unwrap();
     let data = Dataset::open(dir.path()).unwrap();
     let e = data.rig("Date05", &mut Vec::new()).unwrap_err().to_string();
-    assert_mentions(&e, &["calibration.json", "color.width", "positive whole number"]);
+    assert_mentions(
+        &e,
+        &["calibration.json", "color.width", "positive whole number"],
+    );
 }
 
 #[test]
 fn unknown_object_and_missing_template() {
     let (dir, seq) = fixture();
-    std::fs::write(seq.join("info.json"), r#"{"cat": "spaceship", "gender": "male"}"#).unwrap();
+    std::fs::write(
+        seq.join("info.json"),
+        r#"{"cat": "spaceship", "gender": "male"}"#,
+    )
+    .unwrap();
     let data = Dataset::open(dir.path()).unwrap();
     let report = data.inspect();
     let problem = report
@@ -124,13 +164,22 @@ fn unknown_object_and_missing_template() {
         .iter()
         .find(|p| p.sequence.as_deref() == Some(SEQUENCES[0].0))
         .expect("a problem for the sequence");
-    assert_mentions(&problem.message, &["unknown object `spaceship`", "no template folder"]);
+    assert_mentions(
+        &problem.message,
+        &["unknown object `spaceship`", "no template folder"],
+    );
 
     let (dir, _) = fixture();
     std::fs::remove_file(dir.path().join("objects/boxsmall/boxsmall_f1000.ply")).unwrap();
     let data = Dataset::open(dir.path()).unwrap();
     let e = data.template("boxsmall").unwrap_err().to_string();
-    assert_mentions(&e, &["objects/boxsmall", "no simplified template `boxsmall_fNNNN.ply`"]);
+    assert_mentions(
+        &e,
+        &[
+            "objects/boxsmall",
+            "no simplified template `boxsmall_fNNNN.ply`",
+        ],
+    );
 }
 
 #[test]
@@ -141,8 +190,14 @@ fn missing_calibration_and_split_are_warnings() {
     let data = Dataset::open(dir.path()).unwrap();
     let report = data.inspect();
     let text: Vec<String> = report.problems.iter().map(Problem::to_string).collect();
-    assert!(text.iter().any(|p| p.contains("split.json: missing")), "{text:?}");
-    assert!(text.iter().any(|p| p.contains("no calibration for Date05")), "{text:?}");
+    assert!(
+        text.iter().any(|p| p.contains("split.json: missing")),
+        "{text:?}"
+    );
+    assert!(
+        text.iter().any(|p| p.contains("no calibration for Date05")),
+        "{text:?}"
+    );
     assert!(report.sequences.iter().all(|s| s.cameras == [0]));
 }
 
@@ -151,7 +206,9 @@ fn not_a_dataset() {
     let dir = tempfile::tempdir().unwrap();
     let e = Dataset::open(dir.path()).unwrap_err().to_string();
     assert_mentions(&e, &["no sequences", "smpl_fit_all.npz"]);
-    let e = Dataset::open(dir.path().join("nope")).unwrap_err().to_string();
+    let e = Dataset::open(dir.path().join("nope"))
+        .unwrap_err()
+        .to_string();
     assert_mentions(&e, &["nope", "no such directory"]);
 }
 
@@ -160,7 +217,11 @@ fn not_a_dataset() {
 fn ply_flavours_read_alike() {
     let dir = tempfile::tempdir().unwrap();
     let ascii = dir.path().join("ascii.ply");
-    std::fs::write(&ascii, fixtures::box_ply(h2oca_geometry::Vec3::new(1.0, 2.0, 3.0), Default::default())).unwrap();
+    std::fs::write(
+        &ascii,
+        fixtures::box_ply(h2oca_geometry::Vec3::new(1.0, 2.0, 3.0), Default::default()),
+    )
+    .unwrap();
     let reference = read_ply(&ascii).unwrap();
 
     for (format, double, list) in [
@@ -189,16 +250,28 @@ fn ply_flavours_read_alike() {
         for f in &reference.faces {
             bytes.push(3);
             for i in f {
-                bytes.extend(if big { i.to_be_bytes() } else { i.to_le_bytes() });
+                bytes.extend(if big {
+                    i.to_be_bytes()
+                } else {
+                    i.to_le_bytes()
+                });
             }
         }
         let path = dir.path().join(format!("{format}-{double}.ply"));
         std::fs::write(&path, bytes).unwrap();
-        assert_eq!(read_ply(&path).unwrap(), reference, "{format} {double} {list}");
+        assert_eq!(
+            read_ply(&path).unwrap(),
+            reference,
+            "{format} {double} {list}"
+        );
     }
 
     let broken = dir.path().join("broken.ply");
-    std::fs::write(&broken, "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n1\n2\n").unwrap();
+    std::fs::write(
+        &broken,
+        "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n1\n2\n",
+    )
+    .unwrap();
     let e = read_ply(&broken).unwrap_err().to_string();
     assert_mentions(&e, &["broken.ply", "vertex 0 `y`"]);
     let bad_index = dir.path().join("index.ply");

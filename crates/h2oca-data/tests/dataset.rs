@@ -5,7 +5,9 @@ use std::path::Path;
 
 use h2oca_body::builtin;
 use h2oca_data::calib::read_extrinsic;
-use h2oca_data::coords::{self, CoordinateSystem, Encoding, RotationOffsetKind, integrate_object, rotation_gap};
+use h2oca_data::coords::{
+    self, CoordinateSystem, Encoding, RotationOffsetKind, integrate_object, rotation_gap,
+};
 use h2oca_data::fixtures::{self, SEQUENCES, ring_camera};
 use h2oca_data::layout::{frame_names_30fps, write_object_fit_all};
 use h2oca_data::normalise::Normaliser;
@@ -26,12 +28,18 @@ fn dataset() -> (tempfile::TempDir, Dataset) {
 #[test]
 fn reads_what_was_written() {
     let (_dir, data) = dataset();
-    assert_eq!(data.sequence_names(), ["Date03_Sub03_boxsmall", "Date05_Sub06_boxsmall_hand"]);
+    assert_eq!(
+        data.sequence_names(),
+        ["Date03_Sub03_boxsmall", "Date05_Sub06_boxsmall_hand"]
+    );
     let mut problems = Vec::new();
     let seq = data.read_sequence(SEQUENCES[0].0, &mut problems).unwrap();
     assert!(problems.is_empty(), "{problems:?}");
     assert_eq!(seq.len(), 40);
-    assert_eq!(seq.frame_times[..3], ["t0003.000", "t0003.033", "t0003.067"]);
+    assert_eq!(
+        seq.frame_times[..3],
+        ["t0003.000", "t0003.033", "t0003.067"]
+    );
     assert_eq!(seq.gender, Gender::Female);
     assert_eq!(seq.object, "boxsmall");
     let (pose, trans, angle, object) = fixtures::frame(7, 0.0);
@@ -46,7 +54,12 @@ fn reads_what_was_written() {
     assert!(rig.calibrated);
     assert_eq!(rig.cameras.len(), 4);
     let k2 = rig.camera(2).unwrap();
-    assert!((k2.world_from_camera.rotation - ring_camera(2).rotation).abs().max() < 1e-15);
+    assert!(
+        (k2.world_from_camera.rotation - ring_camera(2).rotation)
+            .abs()
+            .max()
+            < 1e-15
+    );
     assert_eq!(k2.intrinsics.as_ref().unwrap(), &fixtures::intrinsics());
 
     // The quads of the ASCII template are fanned into triangles, vertex order kept.
@@ -91,7 +104,9 @@ fn camera_frame_body_is_the_world_body_seen_by_the_camera() {
         for t in [0, 17, 39] {
             let smpl = h2oca_body::skeleton::smplh_pose_to_smpl(seq.pose(t)).unwrap();
             let world = model.pose(&shaped, &smpl, &seq.trans[t]).unwrap();
-            let in_camera = model.pose(&shaped, &track.pose[t], &track.trans[t]).unwrap();
+            let in_camera = model
+                .pose(&shaped, &track.pose[t], &track.trans[t])
+                .unwrap();
             for (w, c) in world.vertices.iter().zip(&in_camera.vertices) {
                 assert!((camera_from_world.apply(w) - c).norm() < 1e-12);
             }
@@ -99,8 +114,13 @@ fn camera_frame_body_is_the_world_body_seen_by_the_camera() {
                 assert!((camera_from_world.apply(w) - c).norm() < 1e-12);
             }
             // The object's mesh moves the same way.
-            let object_world = RigidTransform::from_axis_angle(&seq.object_angles[t], &seq.object_trans[t]);
-            for (w, c) in template.posed(&object_world).iter().zip(template.posed(&track.object_pose[t])) {
+            let object_world =
+                RigidTransform::from_axis_angle(&seq.object_angles[t], &seq.object_trans[t]);
+            for (w, c) in template
+                .posed(&object_world)
+                .iter()
+                .zip(template.posed(&track.object_pose[t]))
+            {
                 assert!((camera_from_world.apply(w) - c).norm() < 1e-12);
             }
         }
@@ -109,8 +129,15 @@ fn camera_frame_body_is_the_world_body_seen_by_the_camera() {
 
 fn encodings() -> Vec<Encoding> {
     let mut out = Vec::new();
-    for system in [CoordinateSystem::Absolute, CoordinateSystem::Offsets, CoordinateSystem::CrossOffsets] {
-        for rotation in [RotationOffsetKind::Componentwise, RotationOffsetKind::Geodesic] {
+    for system in [
+        CoordinateSystem::Absolute,
+        CoordinateSystem::Offsets,
+        CoordinateSystem::CrossOffsets,
+    ] {
+        for rotation in [
+            RotationOffsetKind::Componentwise,
+            RotationOffsetKind::Geodesic,
+        ] {
             out.push(Encoding { system, rotation });
         }
     }
@@ -141,8 +168,20 @@ fn coordinate_systems_convert_both_ways() {
         }
     }
     // Cross-offsets are the object's offsets minus the pelvis's (thesis 3.3.3).
-    let off = coords::features(&track, Encoding { system: CoordinateSystem::Offsets, ..Default::default() });
-    let cross = coords::features(&track, Encoding { system: CoordinateSystem::CrossOffsets, ..Default::default() });
+    let off = coords::features(
+        &track,
+        Encoding {
+            system: CoordinateSystem::Offsets,
+            ..Default::default()
+        },
+    );
+    let cross = coords::features(
+        &track,
+        Encoding {
+            system: CoordinateSystem::CrossOffsets,
+            ..Default::default()
+        },
+    );
     let pelvis = Vec3::new(off.joints[9][0], off.joints[9][1], off.joints[9][2]);
     assert!((cross.object_translation[9] - (off.object_translation[9] - pelvis)).norm() < 1e-15);
 }
@@ -166,7 +205,13 @@ fn windows_cover_every_start_without_rereading() {
     assert_eq!(w.len(), 4 * (29 + 19));
     assert_eq!(w.pose.len(), w.len() * 12 * 72);
     assert_eq!(w.object_rotation.len(), w.len() * 12 * 3);
-    let last = w.origin.iter().filter(|o| o.track == 0).map(|o| o.start).max().unwrap();
+    let last = w
+        .origin
+        .iter()
+        .filter(|o| o.track == 0)
+        .map(|o| o.start)
+        .max()
+        .unwrap();
     assert_eq!(last, tracks[0].len() - 12);
     // Row 0 of each offset window is zero; row i is the offset into frame start + i.
     let b = 5;
@@ -195,7 +240,10 @@ fn windows_cover_every_start_without_rereading() {
     norm.apply(&mut normalised);
     let m = h2oca_data::normalise::Moments::of(&normalised.object_translation, 3);
     for c in 0..3 {
-        assert!(m.mean[c].abs() < 1e-5 && (m.std[c] - 1.0).abs() < 1e-4, "{m:?}");
+        assert!(
+            m.mean[c].abs() < 1e-5 && (m.std[c] - 1.0).abs() < 1e-4,
+            "{m:?}"
+        );
     }
     let mut back = normalised.object_translation.clone();
     let mut rot = normalised.object_rotation.clone();
@@ -217,10 +265,23 @@ fn rewrite_object_file(dir: &Path, skip_first: usize, nan_at: Option<usize>) {
     for t in 0..40 {
         let (_, _, a, o) = fixtures::frame(t, 0.0);
         angles.push(a);
-        trans.push(if nan_at == Some(t) { Vec3::new(f64::NAN, 0.0, 0.0) } else { o });
+        trans.push(if nan_at == Some(t) {
+            Vec3::new(f64::NAN, 0.0, 0.0)
+        } else {
+            o
+        });
     }
-    let path = dir.join("behave-30fps-params-v1").join(name).join("object_fit_all.npz");
-    write_object_fit_all(&path, &times[skip_first..], &angles[skip_first..], &trans[skip_first..]).unwrap();
+    let path = dir
+        .join("behave-30fps-params-v1")
+        .join(name)
+        .join("object_fit_all.npz");
+    write_object_fit_all(
+        &path,
+        &times[skip_first..],
+        &angles[skip_first..],
+        &trans[skip_first..],
+    )
+    .unwrap();
 }
 
 #[test]
@@ -231,7 +292,12 @@ fn frame_time_mismatch_and_nan_frames_are_dropped_and_reported() {
     let seq = data.read_sequence(SEQUENCES[0].0, &mut problems).unwrap();
     assert_eq!(seq.len(), 35);
     assert_eq!(seq.frame_times[0], "t0003.167");
-    assert!(problems[0].message.contains("5 human-only and 0 object-only frames dropped"), "{problems:?}");
+    assert!(
+        problems[0]
+            .message
+            .contains("5 human-only and 0 object-only frames dropped"),
+        "{problems:?}"
+    );
     // The object pose stays with its own frame (joined by name, not by index).
     assert_eq!(seq.object_trans[0], fixtures::frame(5, 0.0).3);
 
@@ -240,22 +306,42 @@ fn frame_time_mismatch_and_nan_frames_are_dropped_and_reported() {
     let seq = data.read_sequence(SEQUENCES[0].0, &mut problems).unwrap();
     assert_eq!(seq.len(), 39);
     assert_eq!(seq.segments, vec![0..20, 20..39]);
-    assert!(problems[0].message.contains("1 frames hold NaN") && problems[0].message.contains("t0003.667"));
+    assert!(
+        problems[0].message.contains("1 frames hold NaN")
+            && problems[0].message.contains("t0003.667")
+    );
 }
 
 #[test]
 fn rotation_matrices_are_checked() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("config.json");
-    std::fs::write(&path, r#"{"rotation": [1,0,0, 0,2,0, 0,0,1], "translation": [0,0,0]}"#).unwrap();
+    std::fs::write(
+        &path,
+        r#"{"rotation": [1,0,0, 0,2,0, 0,0,1], "translation": [0,0,0]}"#,
+    )
+    .unwrap();
     let e = read_extrinsic(&path).unwrap_err().to_string();
-    assert!(e.contains("config.json") && e.contains("rotation") && e.contains("not a rotation"), "{e}");
+    assert!(
+        e.contains("config.json") && e.contains("rotation") && e.contains("not a rotation"),
+        "{e}"
+    );
     std::fs::write(&path, r#"{"rotation": [1,0,0], "translation": [0,0,0]}"#).unwrap();
     let e = read_extrinsic(&path).unwrap_err().to_string();
-    assert!(e.contains("rotation: expected a list of 9 finite numbers"), "{e}");
+    assert!(
+        e.contains("rotation: expected a list of 9 finite numbers"),
+        "{e}"
+    );
     let r = rotation::exp(&Vec3::new(0.1, 0.2, 0.3));
     let rows: Vec<String> = (0..9).map(|i| r[(i / 3, i % 3)].to_string()).collect();
-    std::fs::write(&path, format!(r#"{{"rotation": [{}], "translation": [1,2,3]}}"#, rows.join(","))).unwrap();
+    std::fs::write(
+        &path,
+        format!(
+            r#"{{"rotation": [{}], "translation": [1,2,3]}}"#,
+            rows.join(",")
+        ),
+    )
+    .unwrap();
     let t = read_extrinsic(&path).unwrap();
     assert!((t.rotation - r).abs().max() < 1e-15, "row-major");
 }

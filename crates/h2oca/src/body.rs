@@ -84,7 +84,7 @@ struct FileParams {
     trans: Option<Vec<f64>>,
 }
 
-fn load_model(spec: &str) -> Result<BodyModel> {
+pub fn load_model(spec: &str) -> Result<BodyModel> {
     if spec == "builtin" {
         Ok(builtin::model())
     } else {

@@ -1,6 +1,8 @@
 //! `h2oca`: human-guided 6-DoF object tracking, one subcommand per job.
 
 mod body;
+mod inspect;
+mod windows;
 
 use std::process::ExitCode;
 
@@ -23,6 +25,8 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Body(body::BodyArgs),
+    Inspect(inspect::InspectArgs),
+    Windows(windows::WindowsArgs),
 }
 
 /// Writes a result to stdout; a reader that went away (`| head`) is not an error.
@@ -46,6 +50,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Body(args) => body::run(args),
+        Command::Inspect(args) => inspect::run(args),
+        Command::Windows(args) => windows::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -210,3 +210,67 @@ fn body_reads_behave_parameters() {
     ]);
     assert!(stderr(&e).contains("--frame 1408 is out of range: `poses` has 1408 frames"));
 }
+
+#[test]
+fn inspect_lists_sequences_and_problems() {
+    let dir = tempfile::tempdir().unwrap();
+    h2oca_data::fixtures::write_dataset(dir.path()).unwrap();
+    let report = json(&h2oca(&[
+        "inspect",
+        "--data",
+        dir.path().to_str().unwrap(),
+        "--json",
+    ]));
+    let seqs = report["sequences"].as_array().unwrap();
+    assert_eq!(seqs.len(), 2);
+    let hand = seqs
+        .iter()
+        .find(|s| s["name"] == "Date05_Sub06_boxsmall_hand")
+        .unwrap();
+    assert_eq!(hand["frames"], 40);
+    assert_eq!(hand["object"], "boxsmall");
+    assert_eq!(hand["gender"], "female");
+    assert_eq!(hand["cameras"], serde_json::json!([0, 1, 2, 3]));
+    assert_eq!(hand["split"], "train");
+    assert_eq!(report["problems"], serde_json::json!([]));
+
+    // A missing template is reported, and the text form says so too.
+    std::fs::remove_file(dir.path().join("objects/boxsmall/boxsmall_f1000.ply")).unwrap();
+    let o = h2oca(&["inspect", "--data", dir.path().to_str().unwrap()]);
+    assert!(o.status.success());
+    let text = stdout(&o);
+    assert!(text.contains("2 sequences, 70 frames"), "{text}");
+    assert!(
+        text.contains("no simplified template `boxsmall_fNNNN.ply`"),
+        "{text}"
+    );
+
+    let o = h2oca(&["inspect", "--data", "/no/such/dataset"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("/no/such/dataset"));
+}
+
+#[test]
+fn windows_counts_every_window() {
+    let dir = tempfile::tempdir().unwrap();
+    h2oca_data::fixtures::write_dataset(dir.path()).unwrap();
+    let data = dir.path().to_str().unwrap();
+    let all = json(&h2oca(&["windows", "--data", data, "--json"]));
+    assert_eq!(all["tracks"], 8);
+    assert_eq!(all["windows"], 4 * (29 + 19));
+    let train = json(&h2oca(&[
+        "windows", "--data", data, "--split", "train", "--camera", "1,2", "--json",
+    ]));
+    assert_eq!(train["windows"], 2 * 29);
+    let cross = json(&h2oca(&[
+        "windows",
+        "--data",
+        data,
+        "--system",
+        "cross-offsets",
+        "--stride",
+        "12",
+        "--json",
+    ]));
+    assert_eq!(cross["windows"], 4 * (3 + 2));
+}

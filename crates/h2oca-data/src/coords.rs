@@ -158,6 +158,13 @@ pub fn features(track: &Track, encoding: Encoding) -> Features {
     }
 }
 
+/// The human rows of the frames being integrated (cross-offsets need the root and the pelvis).
+#[derive(Debug, Clone, Copy)]
+pub struct HumanRows<'a> {
+    pub pose: &'a [[f64; 72]],
+    pub joints: &'a [[f64; 72]],
+}
+
 /// Turns object rows (one segment, in `encoding`) back into absolute rotation vectors and
 /// translations, from the absolute pose of the segment's first frame. Cross-offsets need the
 /// human rows of the same frames (`pose` for the root, `joints` for the pelvis).
@@ -166,7 +173,7 @@ pub fn integrate_object(
     first: (Vec3, Vec3),
     rotation_rows: &[Vec3],
     translation_rows: &[Vec3],
-    human: Option<(&[[f64; 72]], &[[f64; 72]])>,
+    human: Option<HumanRows<'_>>,
 ) -> (Vec<Vec3>, Vec<Vec3>) {
     let rot: RotationOffset = encoding.rotation.into();
     match encoding.system {
@@ -174,7 +181,7 @@ pub fn integrate_object(
         CoordinateSystem::Offsets | CoordinateSystem::CrossOffsets => {
             let (mut dr, mut dt) = (rotation_rows[1..].to_vec(), translation_rows[1..].to_vec());
             if encoding.system == CoordinateSystem::CrossOffsets {
-                let (pose, joints) = human.expect("cross-offsets need the human rows");
+                let HumanRows { pose, joints } = human.expect("cross-offsets need the human rows");
                 dr = rot
                     .uncross(&dr, &joint_triples(&pose[1..], 0))
                     .expect("same length");

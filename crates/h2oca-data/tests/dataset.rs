@@ -6,7 +6,7 @@ use std::path::Path;
 use h2oca_body::builtin;
 use h2oca_data::calib::read_extrinsic;
 use h2oca_data::coords::{
-    self, CoordinateSystem, Encoding, RotationOffsetKind, integrate_object, rotation_gap,
+    self, CoordinateSystem, Encoding, HumanRows, RotationOffsetKind, integrate_object, rotation_gap,
 };
 use h2oca_data::fixtures::{self, SEQUENCES, ring_camera};
 use h2oca_data::layout::{frame_names_30fps, write_object_fit_all};
@@ -160,7 +160,10 @@ fn coordinate_systems_convert_both_ways() {
             (aa[0], tr[0]),
             &f.object_rotation,
             &f.object_translation,
-            Some((&f.pose, &f.joints)),
+            Some(HumanRows {
+                pose: &f.pose,
+                joints: &f.joints,
+            }),
         );
         for i in 0..track.len() {
             assert!(rotation_gap(&r[i], &aa[i]) < 1e-12, "{enc:?} frame {i}");

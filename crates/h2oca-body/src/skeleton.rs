@@ -88,10 +88,11 @@ pub fn smplh_joints_to_smpl<T: Copy>(joints: &[T]) -> Result<Vec<T>, BodyError> 
 /// and `37`). Not `pose[..72]`, which would take a left-hand finger for the right hand.
 pub fn smplh_pose_to_smpl(pose: &[f64]) -> Result<Vec<f64>, BodyError> {
     check_len("SMPL-H pose", pose.len(), 156)?;
-    Ok(SMPLH_TO_SMPL
-        .iter()
-        .flat_map(|&j| pose[3 * j..3 * j + 3].iter().copied())
-        .collect())
+    let mut out = Vec::with_capacity(72);
+    for &j in &SMPLH_TO_SMPL {
+        out.extend_from_slice(&pose[3 * j..3 * j + 3]);
+    }
+    Ok(out)
 }
 
 /// The inverse of [`smplh_pose_to_smpl`]: SMPL's hand rotations go to the first index-finger

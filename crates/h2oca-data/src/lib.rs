@@ -15,6 +15,7 @@ pub mod mesh;
 pub mod normalise;
 pub mod sequence;
 pub mod split;
+pub mod stats;
 pub mod template;
 pub mod view;
 pub mod windows;

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::windows::Windows;
+use crate::windows::{WindowSet, Windows};
 use crate::{DataError, Result};
 
 /// The original's shift of joint and object-translation offsets.
@@ -82,13 +82,15 @@ pub struct Normaliser {
 }
 
 impl Normaliser {
-    /// Statistics of `train` (the training split's windows only).
-    pub fn fit(train: &Windows) -> Self {
+    /// Statistics of the training split's windows: over every frame row they are cut from,
+    /// each counted once (the zero first rows of the offset systems left out).
+    pub fn fit(train: &WindowSet) -> Self {
+        let rows = train.informative_rows();
         Self {
-            pose: Moments::of(&train.pose, 72),
-            joints: Moments::of(&train.joints, 72),
-            object_rotation: Moments::of(&train.object_rotation, 3),
-            object_translation: Moments::of(&train.object_translation, 3),
+            pose: Moments::of(&rows.pose, 72),
+            joints: Moments::of(&rows.joints, 72),
+            object_rotation: Moments::of(&rows.object_rotation, 3),
+            object_translation: Moments::of(&rows.object_translation, 3),
         }
     }
 

@@ -77,6 +77,20 @@ impl Track {
 /// the 156-value poses as they are; a 24-joint model, such as the built-in one, their SMPL
 /// selection).
 pub fn view(seq: &Sequence, camera: &Camera, body: &BodyModel) -> Result<Track> {
+    Ok(views(seq, std::slice::from_ref(camera), body)?.remove(0))
+}
+
+/// The body of one frame in the world: what every camera's view is made from.
+struct WorldFrame {
+    root: Vec3,
+    j0: Vec3,
+    joints: [Vec3; JOINTS],
+}
+
+/// [`view`] for several cameras at once: the body is posed once per frame in the world and
+/// then moved rigidly into each camera, which gives the same joints as forward kinematics of
+/// the camera-frame parameters (the `J0` correction makes the two agree exactly).
+pub fn views(seq: &Sequence, cameras: &[Camera], body: &BodyModel) -> Result<Vec<Track>> {
     let joints_24 = match body.num_joints() {
         24 => None,
         52 => Some(SMPLH_TO_SMPL),
@@ -87,59 +101,72 @@ pub fn view(seq: &Sequence, camera: &Camera, body: &BodyModel) -> Result<Track> 
             ));
         }
     };
-    let camera_from_world = camera.world_from_camera.inverse();
     let n = seq.len();
-    let mut track = Track {
-        sequence: seq.name.clone(),
-        object: seq.object.clone(),
-        camera: camera.index,
-        frame_times: seq.frame_times.clone(),
-        segments: seq.segments.clone(),
-        pose: Vec::with_capacity(n),
-        trans: Vec::with_capacity(n),
-        betas: seq.betas.clone(),
-        joints: Vec::with_capacity(n),
-        object_pose: Vec::with_capacity(n),
-    };
-    let mut shaped = None;
-    let mut pose_buf = Vec::new();
+    let mut world = Vec::with_capacity(n);
+    let mut pose72 = Vec::with_capacity(n);
+    let mut shaped: Option<h2oca_body::Shaped> = None;
     for t in 0..n {
         let betas = &seq.betas[t];
-        if shaped
-            .as_ref()
-            .is_none_or(|s: &h2oca_body::Shaped| s.betas != betas[..])
-        {
+        if shaped.as_ref().is_none_or(|s| s.betas != betas[..]) {
             shaped = Some(body.shape(betas)?);
         }
         let shaped = shaped.as_ref().expect("just set");
-        let j0 = shaped.joints[0];
-
         let stored = seq.pose(t);
-        let root = Vec3::new(stored[0], stored[1], stored[2]);
-        let (root_k, trans_k) = move_human(&root, &seq.trans[t], &j0, &camera_from_world);
-        pose_buf.clear();
-        pose_buf.extend_from_slice(stored);
-        pose_buf[..3].copy_from_slice(root_k.as_slice());
-
-        let model_pose = pose_for_model(&pose_buf, body.num_joints())?;
-        let all = body.posed_joints(shaped, &model_pose, &trans_k)?;
+        let p: [f64; 72] = if stored.len() == 156 {
+            smplh_pose_to_smpl(stored)?.try_into().expect("72 values")
+        } else {
+            stored
+                .try_into()
+                .map_err(|_| DataError::dataset(&seq.dir, "poses must have 72 or 156 values"))?
+        };
+        // A 24-joint model takes the SMPL selection just made; others convert the stored pose.
+        let model_pose = if body.num_joints() == 24 {
+            &p[..]
+        } else {
+            &pose_for_model(stored, body.num_joints())?
+        };
+        let all = body.posed_joints(shaped, model_pose, &seq.trans[t])?;
         let mut joints = [Vec3::zeros(); JOINTS];
         for (k, slot) in joints.iter_mut().enumerate() {
             *slot = all[joints_24.map_or(k, |map| map[k])];
         }
-        let pose72 = if pose_buf.len() == 156 {
-            smplh_pose_to_smpl(&pose_buf)?
-        } else {
-            pose_buf.clone()
-        };
-        track.pose.push(pose72.try_into().expect("72 values"));
-        track.trans.push(trans_k);
-        track.joints.push(joints);
-        let object_world =
-            RigidTransform::from_axis_angle(&seq.object_angles[t], &seq.object_trans[t]);
-        track
-            .object_pose
-            .push(camera_from_world.compose(&object_world));
+        world.push(WorldFrame {
+            root: Vec3::new(stored[0], stored[1], stored[2]),
+            j0: shaped.joints[0],
+            joints,
+        });
+        pose72.push(p);
     }
-    Ok(track)
+
+    let tracks = cameras
+        .iter()
+        .map(|camera| {
+            let camera_from_world = camera.world_from_camera.inverse();
+            let mut track = Track {
+                sequence: seq.name.clone(),
+                object: seq.object.clone(),
+                camera: camera.index,
+                frame_times: seq.frame_times.clone(),
+                segments: seq.segments.clone(),
+                pose: pose72.clone(),
+                trans: Vec::with_capacity(n),
+                betas: seq.betas.clone(),
+                joints: Vec::with_capacity(n),
+                object_pose: Vec::with_capacity(n),
+            };
+            for (t, w) in world.iter().enumerate() {
+                let (root, trans) = move_human(&w.root, &seq.trans[t], &w.j0, &camera_from_world);
+                track.pose[t][..3].copy_from_slice(root.as_slice());
+                track.trans.push(trans);
+                track
+                    .joints
+                    .push(w.joints.map(|p| camera_from_world.apply(&p)));
+                let object =
+                    RigidTransform::from_axis_angle(&seq.object_angles[t], &seq.object_trans[t]);
+                track.object_pose.push(camera_from_world.compose(&object));
+            }
+            track
+        })
+        .collect();
+    Ok(tracks)
 }

@@ -5,6 +5,9 @@
 //! window is lost at the end (the original skipped the last one). Windows never cross a gap
 //! in the frames. In the offset systems the first row of every window is zero, as in the
 //! original: the window starts from nothing it knows of.
+//!
+//! A [`WindowSet`] keeps each frame's row once and cuts windows out of them on demand
+//! ([`WindowSet::batch`]), so stride-1 windows cost no more memory than the frames.
 
 use serde::{Deserialize, Serialize};
 
@@ -41,13 +44,13 @@ impl WindowSpec {
 /// Where a window comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct WindowOrigin {
-    /// Index of the track in the list given to [`build`].
+    /// Index of the track, in the order they were pushed.
     pub track: usize,
     /// The window's first frame in the track.
     pub start: usize,
 }
 
-/// A batch of windows.
+/// A batch of windows as model inputs.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Windows {
     pub width: usize,
@@ -68,40 +71,153 @@ impl Windows {
     }
 }
 
-/// Builds every window of every track (each track's features computed once, then sliced).
-pub fn build(tracks: &[Features], system: CoordinateSystem, spec: WindowSpec) -> Windows {
-    let count: usize = tracks
-        .iter()
-        .flat_map(|f| f.segments.iter().map(|s| spec.starts(s.len()).count()))
-        .sum();
-    let w = spec.width;
-    let mut out = Windows {
-        width: w,
-        pose: Vec::with_capacity(count * w * 72),
-        joints: Vec::with_capacity(count * w * 72),
-        object_rotation: Vec::with_capacity(count * w * 3),
-        object_translation: Vec::with_capacity(count * w * 3),
-        origin: Vec::with_capacity(count),
-    };
-    let zero_first = system != CoordinateSystem::Absolute;
-    for (ti, f) in tracks.iter().enumerate() {
-        for seg in &f.segments {
-            for start in spec.starts(seg.len()).map(|s| seg.start + s) {
-                for t in start..start + w {
-                    let keep = !(zero_first && t == start);
-                    let cast = |x: &f64| if keep { *x as f32 } else { 0.0 };
-                    out.pose.extend(f.pose[t].iter().map(cast));
-                    out.joints.extend(f.joints[t].iter().map(cast));
-                    out.object_rotation
-                        .extend(f.object_rotation[t].iter().map(cast));
-                    out.object_translation
-                        .extend(f.object_translation[t].iter().map(cast));
-                }
-                out.origin.push(WindowOrigin { track: ti, start });
-            }
+/// The rows of every frame of some tracks, and the windows they hold.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowSet {
+    spec: WindowSpec,
+    zero_first: bool,
+    tracks: usize,
+    pose: Vec<f32>,
+    joints: Vec<f32>,
+    object_rotation: Vec<f32>,
+    object_translation: Vec<f32>,
+    /// Whether each stored row starts a segment (zero in the offset systems).
+    segment_start: Vec<bool>,
+    /// Each window's origin and its first row in the store.
+    windows: Vec<(WindowOrigin, usize)>,
+}
+
+impl WindowSet {
+    pub fn new(system: CoordinateSystem, spec: WindowSpec) -> Self {
+        Self {
+            spec,
+            zero_first: system != CoordinateSystem::Absolute,
+            tracks: 0,
+            pose: Vec::new(),
+            joints: Vec::new(),
+            object_rotation: Vec::new(),
+            object_translation: Vec::new(),
+            segment_start: Vec::new(),
+            windows: Vec::new(),
         }
     }
-    out
+
+    /// Builds the set of `tracks` in one go.
+    pub fn build(tracks: &[Features], system: CoordinateSystem, spec: WindowSpec) -> Self {
+        let mut set = Self::new(system, spec);
+        for f in tracks {
+            set.push(f);
+        }
+        set
+    }
+
+    /// Adds one track's rows and windows.
+    pub fn push(&mut self, f: &Features) {
+        let base = self.segment_start.len();
+        extend_f32(&mut self.pose, f.pose.iter().flatten());
+        extend_f32(&mut self.joints, f.joints.iter().flatten());
+        extend_f32(
+            &mut self.object_rotation,
+            f.object_rotation.iter().flat_map(|v| v.iter()),
+        );
+        extend_f32(
+            &mut self.object_translation,
+            f.object_translation.iter().flat_map(|v| v.iter()),
+        );
+        let mut starts = vec![false; f.len()];
+        for seg in &f.segments {
+            starts[seg.start] = true;
+            for s in self.spec.starts(seg.len()) {
+                let start = seg.start + s;
+                self.windows.push((
+                    WindowOrigin {
+                        track: self.tracks,
+                        start,
+                    },
+                    base + start,
+                ));
+            }
+        }
+        self.segment_start.extend(starts);
+        self.tracks += 1;
+    }
+
+    pub fn len(&self) -> usize {
+        self.windows.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.windows.is_empty()
+    }
+
+    pub fn spec(&self) -> WindowSpec {
+        self.spec
+    }
+
+    pub fn origin(&self, window: usize) -> WindowOrigin {
+        self.windows[window].0
+    }
+
+    /// The windows `indices` as model inputs.
+    pub fn batch(&self, indices: &[usize]) -> Windows {
+        let w = self.spec.width;
+        let mut out = Windows {
+            width: w,
+            pose: Vec::with_capacity(indices.len() * w * 72),
+            joints: Vec::with_capacity(indices.len() * w * 72),
+            object_rotation: Vec::with_capacity(indices.len() * w * 3),
+            object_translation: Vec::with_capacity(indices.len() * w * 3),
+            origin: Vec::with_capacity(indices.len()),
+        };
+        for &i in indices {
+            let (origin, row) = self.windows[i];
+            for (dst, src, c) in [
+                (&mut out.pose, &self.pose, 72),
+                (&mut out.joints, &self.joints, 72),
+                (&mut out.object_rotation, &self.object_rotation, 3),
+                (&mut out.object_translation, &self.object_translation, 3),
+            ] {
+                if self.zero_first {
+                    dst.extend(std::iter::repeat_n(0.0, c));
+                    dst.extend_from_slice(&src[(row + 1) * c..(row + w) * c]);
+                } else {
+                    dst.extend_from_slice(&src[row * c..(row + w) * c]);
+                }
+            }
+            out.origin.push(origin);
+        }
+        out
+    }
+
+    /// Every window, in order.
+    pub fn all(&self) -> Windows {
+        self.batch(&(0..self.len()).collect::<Vec<_>>())
+    }
+
+    /// The stored rows that carry information: all of them in absolute coordinates; in the
+    /// offset systems all but each segment's first (always zero). For normalisation statistics.
+    pub fn informative_rows(&self) -> Windows {
+        let keep: Vec<usize> = (0..self.segment_start.len())
+            .filter(|&r| !(self.zero_first && self.segment_start[r]))
+            .collect();
+        let pick = |src: &[f32], c: usize| {
+            keep.iter()
+                .flat_map(|&r| src[r * c..(r + 1) * c].iter().copied())
+                .collect()
+        };
+        Windows {
+            width: 1,
+            pose: pick(&self.pose, 72),
+            joints: pick(&self.joints, 72),
+            object_rotation: pick(&self.object_rotation, 3),
+            object_translation: pick(&self.object_translation, 3),
+            origin: Vec::new(),
+        }
+    }
+}
+
+fn extend_f32<'a>(rows: &mut Vec<f32>, values: impl Iterator<Item = &'a f64>) {
+    rows.extend(values.map(|&x| x as f32));
 }
 
 #[cfg(test)]

@@ -14,7 +14,7 @@ use h2oca_data::normalise::Normaliser;
 use h2oca_data::sequence::Gender;
 use h2oca_data::split::SplitPart;
 use h2oca_data::view::{move_human, view};
-use h2oca_data::windows::{self, WindowSpec};
+use h2oca_data::windows::{WindowSet, WindowSpec};
 use h2oca_data::{Dataset, Problem};
 use h2oca_geometry::{RigidTransform, Vec3, rotation};
 
@@ -203,7 +203,9 @@ fn windows_cover_every_start_without_rereading() {
     }
     let enc = Encoding::default();
     let features: Vec<_> = tracks.iter().map(|t| coords::features(t, enc)).collect();
-    let w = windows::build(&features, enc.system, WindowSpec::default());
+    let set = WindowSet::build(&features, enc.system, WindowSpec::default());
+    let w = set.all();
+    assert_eq!(set.len(), w.len());
     // 4 cameras x ((40 - 11) + (30 - 11)) windows, the last start of each included.
     assert_eq!(w.len(), 4 * (29 + 19));
     assert_eq!(w.pose.len(), w.len() * 12 * 72);
@@ -233,9 +235,11 @@ fn windows_cover_every_start_without_rereading() {
         .filter(|(_, t)| data.split_part(&t.sequence) == SplitPart::Train)
         .map(|(f, _)| f.clone())
         .collect();
-    let train_windows = windows::build(&train, enc.system, WindowSpec::default());
-    assert_eq!(train_windows.len(), 4 * 29);
-    let norm = Normaliser::fit(&train_windows);
+    let train_set = WindowSet::build(&train, enc.system, WindowSpec::default());
+    assert_eq!(train_set.len(), 4 * 29);
+    let norm = Normaliser::fit(&train_set);
+    let train_windows = train_set.informative_rows();
+    assert_eq!(train_windows.object_translation.len(), 4 * 39 * 3);
     let path = _dir.path().join("normalisation.json");
     norm.save(&path).unwrap();
     assert_eq!(Normaliser::load(&path).unwrap(), norm);

@@ -88,19 +88,12 @@ impl NpzFile {
 
     /// Reads a numeric or boolean array as f64, whatever its stored type.
     pub fn f64(&mut self, key: &str) -> Result<Array<f64>> {
-        self.read(key, "a numeric array", |npy, tc, size| {
-            Some(match (tc, size) {
-                (TypeChar::Float, 4) => convert::<f32, _>(npy, f64::from),
-                (TypeChar::Float, 8) => convert::<f64, _>(npy, |x| x),
-                (TypeChar::Int, 1) => convert::<i8, _>(npy, f64::from),
-                (TypeChar::Int, 2) => convert::<i16, _>(npy, f64::from),
-                (TypeChar::Int, 4) => convert::<i32, _>(npy, f64::from),
-                (TypeChar::Int, 8) => convert::<i64, _>(npy, |x| x as f64),
-                (TypeChar::Uint, 1) => convert::<u8, _>(npy, f64::from),
-                (TypeChar::Uint, 2) => convert::<u16, _>(npy, f64::from),
-                (TypeChar::Uint, 4) => convert::<u32, _>(npy, f64::from),
-                (TypeChar::Uint, 8) => convert::<u64, _>(npy, |x| x as f64),
-                (TypeChar::Bool, 1) => convert::<bool, _>(npy, |b| f64::from(u8::from(b))),
+        self.read(key, "a numeric array", |raw| {
+            use TypeChar::*;
+            Some(match (raw.kind, raw.size) {
+                (Float, 4) => raw.decode(f32::from_le_bytes, f32::from_be_bytes, f64::from),
+                (Float, 8) => raw.decode(f64::from_le_bytes, f64::from_be_bytes, |x| x),
+                (Int | Uint | Bool, _) => raw.integers()?.into_iter().map(|x| x as f64).collect(),
                 _ => return None,
             })
         })
@@ -109,36 +102,50 @@ impl NpzFile {
     /// Reads an integer array as i64 (`uint64` values above `i64::MAX` wrap to negative, so
     /// `4294967295` as uint32 stays `4294967295`, and `2^64 - 1` as uint64 reads as `-1`).
     pub fn i64(&mut self, key: &str) -> Result<Array<i64>> {
-        self.read(key, "an integer array", |npy, tc, size| {
-            Some(match (tc, size) {
-                (TypeChar::Int, 1) => convert::<i8, _>(npy, i64::from),
-                (TypeChar::Int, 2) => convert::<i16, _>(npy, i64::from),
-                (TypeChar::Int, 4) => convert::<i32, _>(npy, i64::from),
-                (TypeChar::Int, 8) => convert::<i64, _>(npy, |x| x),
-                (TypeChar::Uint, 1) => convert::<u8, _>(npy, i64::from),
-                (TypeChar::Uint, 2) => convert::<u16, _>(npy, i64::from),
-                (TypeChar::Uint, 4) => convert::<u32, _>(npy, i64::from),
-                (TypeChar::Uint, 8) => convert::<u64, _>(npy, |x| x as i64),
-                _ => return None,
-            })
+        self.read(key, "an integer array", |raw| match raw.kind {
+            TypeChar::Int | TypeChar::Uint => raw.integers(),
+            _ => None,
         })
     }
 
     /// Reads a fixed-width unicode array (`<U9` and the like), trailing NULs removed.
     pub fn strings(&mut self, key: &str) -> Result<Array<String>> {
-        self.read(key, "a unicode string array (<U)", |npy, tc, _| {
-            (tc == TypeChar::UnicodeStr).then(|| convert::<String, _>(npy, |s| s))
+        self.read(key, "a unicode string array (<U)", |raw| {
+            if raw.kind != TypeChar::UnicodeStr {
+                return None;
+            }
+            let width = 4 * raw.size as usize;
+            let unit = |c: &[u8]| {
+                let b = [c[0], c[1], c[2], c[3]];
+                if raw.big_endian {
+                    u32::from_be_bytes(b)
+                } else {
+                    u32::from_le_bytes(b)
+                }
+            };
+            Some(
+                raw.bytes
+                    .chunks_exact(width.max(1))
+                    .map(|item| {
+                        item.chunks_exact(4)
+                            .map(unit)
+                            .take_while(|&u| u != 0)
+                            .map(|u| char::from_u32(u).unwrap_or(char::REPLACEMENT_CHARACTER))
+                            .collect()
+                    })
+                    .collect(),
+            )
         })
     }
 
     /// Opens member `key`, checks that its declared size fits the member (so a forged header
-    /// cannot make us allocate), and decodes it with `decode`, which returns `None` for a dtype
-    /// it does not take.
+    /// cannot make us allocate), reads its raw bytes and decodes them with `decode`, which
+    /// returns `None` for a dtype it does not take.
     fn read<T>(
         &mut self,
         key: &str,
         expected: &'static str,
-        decode: impl FnOnce(NpyFile<&mut dyn Read>, TypeChar, u64) -> Option<std::io::Result<Vec<T>>>,
+        decode: impl FnOnce(&Raw) -> Option<Vec<T>>,
     ) -> Result<Array<T>> {
         let path = self.path.clone();
         if !self.contains(key) {
@@ -170,31 +177,36 @@ impl NpzFile {
                 expected,
             });
         };
-        let (type_char, size) = (type_str.type_char(), type_str.size_field());
         let item_bytes = type_str.num_bytes().unwrap_or(0) as u64;
         let declared = shape
             .iter()
             .try_fold(1u64, |acc, &d| acc.checked_mul(d as u64))
             .and_then(|n| n.checked_mul(item_bytes));
-        match declared {
-            Some(bytes) if bytes <= member_size => {}
+        let bytes = match declared {
+            Some(bytes) if bytes <= member_size => bytes as usize,
             _ => {
                 return Err(value_error(format!(
                     "shape {} of {type_str} needs more bytes than the member holds ({member_size})",
                     format_shape(&shape)
                 )));
             }
-        }
+        };
         let order = npy.order();
-        let found = type_str.to_string();
-        let data = decode(npy, type_char, size)
-            .ok_or_else(|| IoError::DType {
-                path: path.clone(),
-                key: key.into(),
-                found,
-                expected,
-            })?
+        let mut raw = Raw {
+            kind: type_str.type_char(),
+            size: type_str.size_field(),
+            big_endian: type_str.endianness() == npyz::Endianness::Big,
+            bytes: vec![0; bytes],
+        };
+        npy.into_inner()
+            .read_exact(&mut raw.bytes)
             .map_err(|e| value_error(format!("truncated or unreadable data: {e}")))?;
+        let data = decode(&raw).ok_or_else(|| IoError::DType {
+            path: path.clone(),
+            key: key.into(),
+            found: type_str.to_string(),
+            expected,
+        })?;
         let data = match order {
             Order::C => data,
             Order::Fortran => fortran_to_c(data, &shape),
@@ -203,14 +215,45 @@ impl NpzFile {
     }
 }
 
-fn convert<P: npyz::Deserialize, T>(
-    npy: NpyFile<&mut dyn Read>,
-    f: impl Fn(P) -> T,
-) -> std::io::Result<Vec<T>> {
-    npy.data::<P>()
-        .map_err(std::io::Error::other)?
-        .map(|r| r.map(&f))
-        .collect()
+/// The bytes of one array and how its items are stored.
+struct Raw {
+    kind: TypeChar,
+    /// The type string's size field: bytes per number, characters per `U` string.
+    size: u64,
+    big_endian: bool,
+    bytes: Vec<u8>,
+}
+
+impl Raw {
+    /// Decodes fixed-size items of `N` bytes with the right byte order, then widens them.
+    fn decode<P, T, const N: usize>(
+        &self,
+        le: fn([u8; N]) -> P,
+        be: fn([u8; N]) -> P,
+        widen: impl Fn(P) -> T,
+    ) -> Vec<T> {
+        let from = if self.big_endian { be } else { le };
+        self.bytes
+            .chunks_exact(N)
+            .map(|c| widen(from(c.try_into().expect("chunks of N bytes"))))
+            .collect()
+    }
+
+    /// Any integer or boolean dtype as i64.
+    fn integers(&self) -> Option<Vec<i64>> {
+        use TypeChar::*;
+        Some(match (self.kind, self.size) {
+            (Bool, 1) | (Uint, 1) => self.bytes.iter().map(|&b| i64::from(b)).collect(),
+            (Int, 1) => self.bytes.iter().map(|&b| i64::from(b as i8)).collect(),
+            (Int, 2) => self.decode(i16::from_le_bytes, i16::from_be_bytes, i64::from),
+            (Int, 4) => self.decode(i32::from_le_bytes, i32::from_be_bytes, i64::from),
+            (Int, 8) => self.decode(i64::from_le_bytes, i64::from_be_bytes, |x| x),
+            (Uint, 2) => self.decode(u16::from_le_bytes, u16::from_be_bytes, i64::from),
+            (Uint, 4) => self.decode(u32::from_le_bytes, u32::from_be_bytes, i64::from),
+            (Uint, 8) => self.decode(u64::from_le_bytes, u64::from_be_bytes, |x| x as i64),
+            _ => return None,
+        })
+    }
 }
 
 /// Reorders column-major data to row-major.
@@ -403,35 +446,100 @@ mod tests {
         );
     }
 
-    #[test]
-    fn forged_huge_shape_is_rejected_before_allocation() {
+    /// An .npz with one member written byte by byte: `descr`, `shape` (a Python tuple) and data.
+    fn handmade(
+        name: &str,
+        descr: &str,
+        shape: &str,
+        fortran: bool,
+        data: &[u8],
+    ) -> (tempfile::TempDir, PathBuf) {
         let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("huge.npz");
+        let path = dir.path().join("hand.npz");
         let mut npy = Vec::new();
         npy.extend_from_slice(b"\x93NUMPY\x01\x00");
+        let order = if fortran { "True" } else { "False" };
         let mut header =
-            "{'descr': '<f8', 'fortran_order': False, 'shape': (1000000000000, 3), }".to_string();
+            format!("{{'descr': '{descr}', 'fortran_order': {order}, 'shape': {shape}, }}");
         while (10 + header.len() + 1) % 64 != 0 {
             header.push(' ');
         }
         header.push('\n');
         npy.extend_from_slice(&(header.len() as u16).to_le_bytes());
         npy.extend_from_slice(header.as_bytes());
-        npy.extend_from_slice(&[0u8; 48]);
+        npy.extend_from_slice(data);
         let mut zip = ZipWriter::new(Cursor::new(Vec::new()));
-        zip.start_file(
-            "x.npy",
-            SimpleFileOptions::default().compression_method(CompressionMethod::Stored),
-        )
-        .unwrap();
+        let stored = SimpleFileOptions::default().compression_method(CompressionMethod::Stored);
+        zip.start_file(format!("{name}.npy"), stored).unwrap();
         zip.write_all(&npy).unwrap();
         std::fs::write(&path, zip.finish().unwrap().into_inner()).unwrap();
+        (dir, path)
+    }
+
+    #[test]
+    fn forged_huge_shape_is_rejected_before_allocation() {
+        let (_dir, path) = handmade("x", "<f8", "(1000000000000, 3)", false, &[0u8; 48]);
         let e = NpzFile::open(&path)
             .unwrap()
             .f64("x")
             .unwrap_err()
             .to_string();
         assert!(e.contains("needs more bytes"), "{e}");
+    }
+
+    #[test]
+    fn big_endian_small_integers_and_fortran_order() {
+        let data: Vec<u8> = [1.5f64, -2.0]
+            .iter()
+            .flat_map(|x| x.to_be_bytes())
+            .collect();
+        let (_d, path) = handmade("x", ">f8", "(2,)", false, &data);
+        assert_eq!(
+            NpzFile::open(&path).unwrap().f64("x").unwrap().data,
+            [1.5, -2.0]
+        );
+        let (_d, path) = handmade("x", "|i1", "(3,)", false, &[0xff, 0x01, 0x80]);
+        assert_eq!(
+            NpzFile::open(&path).unwrap().i64("x").unwrap().data,
+            [-1, 1, -128]
+        );
+        let (_d, path) = handmade("x", "|b1", "(2,)", false, &[1, 0]);
+        assert_eq!(
+            NpzFile::open(&path).unwrap().f64("x").unwrap().data,
+            [1.0, 0.0]
+        );
+        let data: Vec<u8> = [1i32, 4, 2, 5, 3, 6]
+            .iter()
+            .flat_map(|x| x.to_le_bytes())
+            .collect();
+        let (_d, path) = handmade("x", "<i4", "(2, 3)", true, &data);
+        assert_eq!(
+            NpzFile::open(&path).unwrap().i64("x").unwrap().data,
+            [1, 2, 3, 4, 5, 6]
+        );
+        let text: Vec<u8> = "ab\0"
+            .chars()
+            .flat_map(|c| (c as u32).to_be_bytes())
+            .collect();
+        let (_d, path) = handmade("x", ">U3", "(1,)", false, &text);
+        assert_eq!(
+            NpzFile::open(&path).unwrap().strings("x").unwrap().data,
+            ["ab"]
+        );
+        // Truncated data is an error, not a short array.
+        let (_d, path) = handmade("x", "<f8", "(2,)", false, &[0u8; 16]);
+        let mut f = NpzFile::open(&path).unwrap();
+        assert!(f.f64("x").is_ok());
+        let (_d, path) = handmade("x", "<f4", "(3,)", false, &[0u8; 10]);
+        let e = NpzFile::open(&path)
+            .unwrap()
+            .f64("x")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("needs more bytes") || e.contains("truncated"),
+            "{e}"
+        );
     }
 
     #[test]

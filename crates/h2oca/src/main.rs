@@ -2,6 +2,7 @@
 
 mod body;
 mod inspect;
+mod stats;
 mod windows;
 
 use std::process::ExitCode;
@@ -26,6 +27,7 @@ struct Cli {
 enum Command {
     Body(body::BodyArgs),
     Inspect(inspect::InspectArgs),
+    Stats(stats::StatsArgs),
     Windows(windows::WindowsArgs),
 }
 
@@ -51,6 +53,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Body(args) => body::run(args),
         Command::Inspect(args) => inspect::run(args),
+        Command::Stats(args) => stats::run(args),
         Command::Windows(args) => windows::run(args),
     };
     match result {

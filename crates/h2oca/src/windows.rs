@@ -7,10 +7,13 @@ use std::time::Instant;
 use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use h2oca_data::Dataset;
-use h2oca_data::coords::{self, CoordinateSystem, Encoding, RotationOffsetKind};
+use h2oca_data::Problem;
+use h2oca_data::coords::{self, CoordinateSystem, Encoding, Features, RotationOffsetKind};
+use h2oca_data::sequence::{OBJECT_FILE, SMPL_FILE};
 use h2oca_data::split::SplitPart;
-use h2oca_data::view::view;
-use h2oca_data::windows::{self, WindowSpec};
+use h2oca_data::view::views;
+use h2oca_data::windows::{WindowSet, WindowSpec};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::body::load_model;
@@ -72,15 +75,20 @@ pub struct WindowsArgs {
     json: bool,
 }
 
+/// One sequence's tracks as features, what was wrong with it, and the bytes read.
+type SequenceWork = (Vec<Features>, Vec<Problem>, u64);
+
 #[derive(Serialize)]
 struct Report {
     sequences: usize,
+    threads: usize,
     tracks: usize,
     frames: usize,
     windows: usize,
     bytes_read: u64,
-    read_s: f64,
-    view_s: f64,
+    /// Reading, camera views, coordinates and window index, all sequences in parallel.
+    read_and_view_s: f64,
+    /// Cutting every window once, in batches of 256.
     windows_s: f64,
     problems: Vec<String>,
 }
@@ -103,90 +111,112 @@ pub fn run(args: WindowsArgs) -> Result<()> {
         },
     };
     let mut problems = data.problems.clone();
-    let mut sequences = Vec::new();
-    let mut bytes_read = 0;
-    let started = Instant::now();
-    for name in data.sequence_names() {
-        let part = data.split_part(&name);
-        let wanted = match args.split {
-            SplitChoice::All => true,
-            SplitChoice::Train => part == SplitPart::Train,
-            SplitChoice::Test => part == SplitPart::Test,
-        };
-        if !wanted {
-            continue;
-        }
-        let seq = data.read_sequence(&name, &mut problems)?;
-        for file in [
-            h2oca_data::sequence::SMPL_FILE,
-            h2oca_data::sequence::OBJECT_FILE,
-        ] {
-            bytes_read += std::fs::metadata(seq.dir.join(file))
-                .map(|m| m.len())
-                .unwrap_or(0);
-        }
-        let rig = data.rig(&seq.date, &mut problems)?;
-        sequences.push((seq, rig));
-    }
-    let read_s = started.elapsed().as_secs_f64();
-
-    let started = Instant::now();
-    let mut features = Vec::new();
-    let mut frames = 0;
-    for (seq, rig) in &sequences {
-        for camera in &rig.cameras {
-            if args
-                .camera
-                .as_ref()
-                .is_some_and(|c| !c.contains(&camera.index))
-            {
-                continue;
+    let names: Vec<String> = data
+        .sequence_names()
+        .into_iter()
+        .filter(|name| {
+            let part = data.split_part(name);
+            match args.split {
+                SplitChoice::All => true,
+                SplitChoice::Train => part == SplitPart::Train,
+                SplitChoice::Test => part == SplitPart::Test,
             }
-            let track = view(seq, camera, &model)?;
-            frames += track.len();
-            features.push(coords::features(&track, encoding));
-        }
-    }
-    let view_s = started.elapsed().as_secs_f64();
-
-    let started = Instant::now();
+        })
+        .collect();
     let spec = WindowSpec {
         width: args.width,
         masked: 4.min(args.width - 1),
         stride: args.stride,
     };
-    let built = windows::build(&features, encoding.system, spec);
+
+    // Sequences in parallel; their tracks join the set in name order, so the result does not
+    // depend on the thread count.
+    let started = Instant::now();
+    let per_sequence: Vec<Result<SequenceWork>> = names
+        .par_iter()
+        .map(|name| {
+            let mut problems = Vec::new();
+            let seq = data.read_sequence(name, &mut problems)?;
+            let bytes = [SMPL_FILE, OBJECT_FILE]
+                .iter()
+                .map(|f| {
+                    std::fs::metadata(seq.dir.join(f))
+                        .map(|m| m.len())
+                        .unwrap_or(0)
+                })
+                .sum();
+            let rig = data.rig(&seq.date, &mut problems)?;
+            let cameras: Vec<_> = rig
+                .cameras
+                .iter()
+                .filter(|c| {
+                    args.camera
+                        .as_ref()
+                        .is_none_or(|wanted| wanted.contains(&c.index))
+                })
+                .cloned()
+                .collect();
+            let features = views(&seq, &cameras, &model)?
+                .iter()
+                .map(|track| coords::features(track, encoding))
+                .collect();
+            Ok((features, problems, bytes))
+        })
+        .collect();
+    let mut set = WindowSet::new(encoding.system, spec);
+    let (mut frames, mut tracks, mut bytes_read) = (0, 0, 0);
+    for result in per_sequence {
+        let (features, found, bytes) = result?;
+        problems.extend(found);
+        bytes_read += bytes;
+        for f in &features {
+            frames += f.len();
+            tracks += 1;
+            set.push(f);
+        }
+    }
+    problems.dedup();
+    let read_and_view_s = started.elapsed().as_secs_f64();
+
+    // Cut every window once, as a training epoch would.
+    let started = Instant::now();
+    let mut cut = 0;
+    let indices: Vec<usize> = (0..set.len()).collect();
+    for batch in indices.chunks(256) {
+        cut += set.batch(batch).len();
+    }
     let windows_s = started.elapsed().as_secs_f64();
 
     let report = Report {
-        sequences: sequences.len(),
-        tracks: features.len(),
+        sequences: names.len(),
+        threads: rayon::current_num_threads(),
+        tracks,
         frames,
-        windows: built.len(),
+        windows: cut,
         bytes_read,
-        read_s,
-        view_s,
+        read_and_view_s,
         windows_s,
         problems: problems.iter().map(|p| p.to_string()).collect(),
     };
     if args.json {
         crate::emit(&serde_json::to_string_pretty(&report)?)
     } else {
-        let mut text = format!(
+        let text = format!(
             "{} sequences, {} tracks (sequence x camera), {} frames -> {} windows of {}\n\
-             read {:.1} MB in {:.3} s; views and coordinates {:.3} s; windows {:.3} s\n",
+             read {:.1} MB and built the views in {:.3} s ({:.0} MB/s, {} threads); cut every window in {:.3} s\n",
             report.sequences,
             report.tracks,
             report.frames,
             report.windows,
             args.width,
             report.bytes_read as f64 / 1e6,
-            report.read_s,
-            report.view_s,
+            report.read_and_view_s,
+            report.bytes_read as f64 / 1e6 / report.read_and_view_s.max(1e-9),
+            report.threads,
             report.windows_s
         );
         for p in &report.problems {
-            text.push_str(&format!("warning: {p}\n"));
+            eprintln!("warning: {p}");
         }
         crate::emit(&text)
     }

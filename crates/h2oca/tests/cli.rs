@@ -274,3 +274,53 @@ fn windows_counts_every_window() {
     ]));
     assert_eq!(cross["windows"], 4 * (3 + 2));
 }
+
+#[test]
+fn stats_writes_figures_and_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    h2oca_data::fixtures::write_dataset(dir.path()).unwrap();
+    let out = dir.path().join("stats");
+    let report = json(&h2oca(&[
+        "stats",
+        "--data",
+        dir.path().to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]));
+    // The test split holds the 30-frame sequence, seen by 4 cameras.
+    assert_eq!(
+        report["sequences"],
+        serde_json::json!(["Date03_Sub03_boxsmall"])
+    );
+    assert_eq!(report["cameras"].as_array().unwrap().len(), 4);
+    for file in report["files"].as_array().unwrap() {
+        let path = Path::new(file.as_str().unwrap());
+        let bytes = std::fs::read(path).unwrap();
+        if path.extension().unwrap() == "png" {
+            assert!(
+                bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
+                "{}",
+                path.display()
+            );
+        }
+    }
+    let csv = std::fs::read_to_string(out.join("object_position_histograms.csv")).unwrap();
+    let total: u64 = csv
+        .lines()
+        .skip(1)
+        .filter(|l| l.starts_with("2,z,"))
+        .map(|l| l.rsplit(',').next().unwrap().parse::<u64>().unwrap())
+        .sum();
+    assert_eq!(total, 30);
+    let signs = std::fs::read_to_string(out.join("object_position_signs.csv")).unwrap();
+    assert!(signs.starts_with("camera,component,negative,non_negative\n"));
+    // No hidden temporary files are left behind.
+    assert!(
+        std::fs::read_dir(&out).unwrap().all(|e| !e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .starts_with('.'))
+    );
+}

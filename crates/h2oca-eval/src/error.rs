@@ -1,0 +1,11 @@
+use std::path::PathBuf;
+
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum EvalError {
+    #[error(transparent)]
+    Io(#[from] h2oca_io::IoError),
+    #[error("{}: drawing failed: {why}", path.display())]
+    Draw { path: PathBuf, why: String },
+}

@@ -74,37 +74,54 @@ impl Features {
     }
 }
 
-/// Offsets along a sequence, restarting at zero at every segment start.
+/// Offsets along a sequence, restarting at zero at every segment start: row `t` is
+/// `step(row t-1, row t)`.
 fn offsets_by_segment<T: Copy>(
     values: &[T],
     segments: &[std::ops::Range<usize>],
     zero: T,
-    diff: impl Fn(&[T]) -> Vec<T>,
+    step: impl Fn(&T, &T) -> T,
 ) -> Vec<T> {
     let mut out = vec![zero; values.len()];
     for seg in segments {
-        for (k, d) in diff(&values[seg.clone()]).into_iter().enumerate() {
-            out[seg.start + k + 1] = d;
+        for t in seg.start + 1..seg.end {
+            out[t] = step(&values[t - 1], &values[t]);
         }
     }
     out
+}
+
+fn triple(row: &[f64; 72], j: usize) -> Vec3 {
+    Vec3::new(row[3 * j], row[3 * j + 1], row[3 * j + 2])
 }
 
 fn joint_triples(rows: &[[f64; 72]], j: usize) -> Vec<Vec3> {
-    rows.iter()
-        .map(|r| Vec3::new(r[3 * j], r[3 * j + 1], r[3 * j + 2]))
-        .collect()
+    rows.iter().map(|r| triple(r, j)).collect()
 }
 
-/// Applies `f` to the 24 triples of every row, joint by joint.
-fn per_joint(rows: &[[f64; 72]], mut f: impl FnMut(&[Vec3]) -> Vec<Vec3>) -> Vec<[f64; 72]> {
-    let mut out = vec![[0.0; 72]; rows.len()];
-    for j in 0..JOINTS {
-        for (t, v) in f(&joint_triples(rows, j)).into_iter().enumerate() {
-            out[t][3 * j..3 * j + 3].copy_from_slice(v.as_slice());
+/// Row offsets of 24 triples: rotations by `rot`, or plain differences when `rot` is `None`.
+fn row_offsets(
+    rows: &[[f64; 72]],
+    segments: &[std::ops::Range<usize>],
+    rot: Option<RotationOffset>,
+) -> Vec<[f64; 72]> {
+    offsets_by_segment(rows, segments, [0.0; 72], |prev, next| {
+        let mut out = [0.0; 72];
+        match rot {
+            None | Some(RotationOffset::Componentwise) => {
+                for ((o, a), b) in out.iter_mut().zip(next).zip(prev) {
+                    *o = a - b;
+                }
+            }
+            Some(r) => {
+                for j in 0..JOINTS {
+                    let d = r.step(&triple(prev, j), &triple(next, j));
+                    out[3 * j..3 * j + 3].copy_from_slice(d.as_slice());
+                }
+            }
         }
-    }
-    out
+        out
+    })
 }
 
 /// The rows of `track` in `encoding`.
@@ -134,15 +151,10 @@ pub fn features(track: &Track, encoding: Encoding) -> Features {
         };
     }
     let zero = Vec3::zeros();
-    let pose = per_joint(&track.pose, |v| {
-        offsets_by_segment(v, &segments, zero, |s| rot.offsets(s))
-    });
-    let joints = per_joint(&joints, |v| {
-        offsets_by_segment(v, &segments, zero, offsets::differences)
-    });
-    let mut obj_rot = offsets_by_segment(&object_rotation, &segments, zero, |s| rot.offsets(s));
-    let mut obj_trans =
-        offsets_by_segment(&object_translation, &segments, zero, offsets::differences);
+    let pose = row_offsets(&track.pose, &segments, Some(rot));
+    let joints = row_offsets(&joints, &segments, None);
+    let mut obj_rot = offsets_by_segment(&object_rotation, &segments, zero, |a, b| rot.step(a, b));
+    let mut obj_trans = offsets_by_segment(&object_translation, &segments, zero, |a, b| b - a);
     if encoding.system == CoordinateSystem::CrossOffsets {
         let root = joint_triples(&pose, 0);
         let pelvis = joint_triples(&joints, 0);

@@ -85,6 +85,7 @@ struct WorldFrame {
     root: Vec3,
     j0: Vec3,
     joints: [Vec3; JOINTS],
+    object: RigidTransform,
 }
 
 /// [`view`] for several cameras at once: the body is posed once per frame in the world and
@@ -134,6 +135,7 @@ pub fn views(seq: &Sequence, cameras: &[Camera], body: &BodyModel) -> Result<Vec
             root: Vec3::new(stored[0], stored[1], stored[2]),
             j0: shaped.joints[0],
             joints,
+            object: RigidTransform::from_axis_angle(&seq.object_angles[t], &seq.object_trans[t]),
         });
         pose72.push(p);
     }
@@ -161,9 +163,7 @@ pub fn views(seq: &Sequence, cameras: &[Camera], body: &BodyModel) -> Result<Vec
                 track
                     .joints
                     .push(w.joints.map(|p| camera_from_world.apply(&p)));
-                let object =
-                    RigidTransform::from_axis_angle(&seq.object_angles[t], &seq.object_trans[t]);
-                track.object_pose.push(camera_from_world.compose(&object));
+                track.object_pose.push(camera_from_world.compose(&w.object));
             }
             track
         })

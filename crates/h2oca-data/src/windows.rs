@@ -114,16 +114,14 @@ impl WindowSet {
     /// Adds one track's rows and windows.
     pub fn push(&mut self, f: &Features) {
         let base = self.segment_start.len();
-        extend_f32(&mut self.pose, f.pose.iter().flatten());
-        extend_f32(&mut self.joints, f.joints.iter().flatten());
-        extend_f32(
-            &mut self.object_rotation,
-            f.object_rotation.iter().flat_map(|v| v.iter()),
-        );
-        extend_f32(
-            &mut self.object_translation,
-            f.object_translation.iter().flat_map(|v| v.iter()),
-        );
+        for (pose, joints) in f.pose.iter().zip(&f.joints) {
+            extend_f32(&mut self.pose, pose);
+            extend_f32(&mut self.joints, joints);
+        }
+        for (r, t) in f.object_rotation.iter().zip(&f.object_translation) {
+            extend_f32(&mut self.object_rotation, r.as_slice());
+            extend_f32(&mut self.object_translation, t.as_slice());
+        }
         let mut starts = vec![false; f.len()];
         for seg in &f.segments {
             starts[seg.start] = true;
@@ -142,12 +140,46 @@ impl WindowSet {
         self.tracks += 1;
     }
 
+    /// Moves `other`'s tracks and windows to the end of this set (same spec and system).
+    pub fn append(&mut self, mut other: WindowSet) {
+        assert!(
+            self.spec == other.spec && self.zero_first == other.zero_first,
+            "window sets of different kinds"
+        );
+        let (rows, tracks) = (self.segment_start.len(), self.tracks);
+        self.pose.append(&mut other.pose);
+        self.joints.append(&mut other.joints);
+        self.object_rotation.append(&mut other.object_rotation);
+        self.object_translation
+            .append(&mut other.object_translation);
+        self.segment_start.append(&mut other.segment_start);
+        self.windows
+            .extend(other.windows.into_iter().map(|(o, row)| {
+                let origin = WindowOrigin {
+                    track: o.track + tracks,
+                    start: o.start,
+                };
+                (origin, row + rows)
+            }));
+        self.tracks += other.tracks;
+    }
+
     pub fn len(&self) -> usize {
         self.windows.len()
     }
 
     pub fn is_empty(&self) -> bool {
         self.windows.is_empty()
+    }
+
+    /// How many tracks the set was built from.
+    pub fn tracks(&self) -> usize {
+        self.tracks
+    }
+
+    /// How many frame rows it holds.
+    pub fn frames(&self) -> usize {
+        self.segment_start.len()
     }
 
     pub fn spec(&self) -> WindowSpec {
@@ -216,13 +248,34 @@ impl WindowSet {
     }
 }
 
-fn extend_f32<'a>(rows: &mut Vec<f32>, values: impl Iterator<Item = &'a f64>) {
-    rows.extend(values.map(|&x| x as f32));
+fn extend_f32(rows: &mut Vec<f32>, values: &[f64]) {
+    rows.extend(values.iter().map(|&x| x as f32));
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn appended_sets_equal_one_built_set() {
+        use crate::coords::Features;
+        use h2oca_geometry::Vec3;
+        let track = |n: usize, k: f64| Features {
+            pose: (0..n).map(|t| [t as f64 * k; 72]).collect(),
+            joints: (0..n).map(|t| [t as f64 + k; 72]).collect(),
+            object_rotation: vec![Vec3::new(k, 0.0, 0.0); n],
+            object_translation: (0..n).map(|t| Vec3::new(0.0, t as f64, k)).collect(),
+            segments: vec![0..n / 2, n / 2..n],
+        };
+        let (a, b) = (track(30, 1.0), track(40, 2.0));
+        let spec = WindowSpec::default();
+        let whole = WindowSet::build(&[a.clone(), b.clone()], CoordinateSystem::Offsets, spec);
+        let mut parts = WindowSet::build(&[a], CoordinateSystem::Offsets, spec);
+        parts.append(WindowSet::build(&[b], CoordinateSystem::Offsets, spec));
+        assert_eq!(parts, whole);
+        assert_eq!(whole.len(), (15 - 11) * 2 + (20 - 11) * 2);
+        assert_eq!((whole.tracks(), whole.frames()), (2, 70));
+    }
 
     #[test]
     fn every_start_is_used() {

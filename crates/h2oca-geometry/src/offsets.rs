@@ -73,6 +73,16 @@ impl RotationOffset {
         }
     }
 
+    /// The offset from rotation vector `previous` to `next` (one step of [`Self::offsets`]).
+    pub fn step(self, previous: &Vec3, next: &Vec3) -> Vec3 {
+        match self {
+            Self::Componentwise => next - previous,
+            Self::Geodesic => {
+                rotation::log(&(rotation::exp(next) * rotation::exp(previous).transpose()))
+            }
+        }
+    }
+
     /// Integrates offsets from `first` back to rotation vectors. Component-wise integration
     /// returns the running sum itself (so it reproduces the input's branch); geodesic
     /// integration returns principal-branch vectors of the same rotations.

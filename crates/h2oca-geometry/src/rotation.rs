@@ -31,8 +31,7 @@ pub fn skew(v: &Vec3) -> Mat3 {
 /// The exponential map: the rotation matrix of a rotation vector (Rodrigues' formula in matrix
 /// form, `R = I + sin(theta)/theta [v]x + (1 - cos(theta))/theta^2 [v]x^2`).
 ///
-/// The coefficients are evaluated without cancellation: `(1 - cos)/theta^2` as
-/// `2 sin^2(theta/2)/theta^2`, and by their Taylor series near 0.
+/// Near 0 the coefficients come from their Taylor series.
 pub fn exp(aa: &Vec3) -> Mat3 {
     let theta2 = aa.norm_squared();
     let (a, b) = if theta2 < 1e-8 {
@@ -42,9 +41,11 @@ pub fn exp(aa: &Vec3) -> Mat3 {
             0.5 - theta2 / 24.0 + theta2 * theta2 / 720.0,
         )
     } else {
+        // 1 - cos(theta) loses digits relative to itself for small theta, but its absolute
+        // error stays at the rounding level, and so does R's.
         let theta = theta2.sqrt();
-        let half_sin = (0.5 * theta).sin();
-        (theta.sin() / theta, 2.0 * half_sin * half_sin / theta2)
+        let (s, c) = theta.sin_cos();
+        (s / theta, (1.0 - c) / theta2)
     };
     let k = skew(aa);
     Mat3::identity() + k * a + k * k * b

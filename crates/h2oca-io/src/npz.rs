@@ -454,18 +454,36 @@ mod tests {
         fortran: bool,
         data: &[u8],
     ) -> (tempfile::TempDir, PathBuf) {
+        handmade_version(1, name, descr, shape, fortran, data)
+    }
+
+    /// [`handmade`] with a chosen .npy format version (2 and 3 have a 4-byte header length).
+    fn handmade_version(
+        version: u8,
+        name: &str,
+        descr: &str,
+        shape: &str,
+        fortran: bool,
+        data: &[u8],
+    ) -> (tempfile::TempDir, PathBuf) {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("hand.npz");
         let mut npy = Vec::new();
-        npy.extend_from_slice(b"\x93NUMPY\x01\x00");
+        npy.extend_from_slice(b"\x93NUMPY");
+        npy.extend_from_slice(&[version, 0]);
         let order = if fortran { "True" } else { "False" };
         let mut header =
             format!("{{'descr': '{descr}', 'fortran_order': {order}, 'shape': {shape}, }}");
-        while (10 + header.len() + 1) % 64 != 0 {
+        let len_bytes = if version == 1 { 2 } else { 4 };
+        while (8 + len_bytes + header.len() + 1) % 64 != 0 {
             header.push(' ');
         }
         header.push('\n');
-        npy.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        if version == 1 {
+            npy.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        } else {
+            npy.extend_from_slice(&(header.len() as u32).to_le_bytes());
+        }
         npy.extend_from_slice(header.as_bytes());
         npy.extend_from_slice(data);
         let mut zip = ZipWriter::new(Cursor::new(Vec::new()));
@@ -485,6 +503,22 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("needs more bytes"), "{e}");
+    }
+
+    #[test]
+    fn npy_format_versions_two_and_three() {
+        let data: Vec<u8> = [0.25f32, 4.0]
+            .iter()
+            .flat_map(|x| x.to_le_bytes())
+            .collect();
+        for version in [2, 3] {
+            let (_d, path) = handmade_version(version, "x", "<f4", "(2,)", false, &data);
+            assert_eq!(
+                NpzFile::open(&path).unwrap().f64("x").unwrap().data,
+                [0.25, 4.0],
+                "v{version}"
+            );
+        }
     }
 
     #[test]

@@ -8,7 +8,7 @@ use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use h2oca_data::Dataset;
 use h2oca_data::Problem;
-use h2oca_data::coords::{self, CoordinateSystem, Encoding, Features, RotationOffsetKind};
+use h2oca_data::coords::{self, CoordinateSystem, Encoding, RotationOffsetKind};
 use h2oca_data::sequence::{OBJECT_FILE, SMPL_FILE};
 use h2oca_data::split::SplitPart;
 use h2oca_data::view::views;
@@ -75,8 +75,8 @@ pub struct WindowsArgs {
     json: bool,
 }
 
-/// One sequence's tracks as features, what was wrong with it, and the bytes read.
-type SequenceWork = (Vec<Features>, Vec<Problem>, u64);
+/// One sequence's windows, what was wrong with it, and the bytes read.
+type SequenceWork = (WindowSet, Vec<Problem>, u64);
 
 #[derive(Serialize)]
 struct Report {
@@ -156,25 +156,22 @@ pub fn run(args: WindowsArgs) -> Result<()> {
                 })
                 .cloned()
                 .collect();
-            let features = views(&seq, &cameras, &model)?
-                .iter()
-                .map(|track| coords::features(track, encoding))
-                .collect();
-            Ok((features, problems, bytes))
+            let mut set = WindowSet::new(encoding.system, spec);
+            for track in views(&seq, &cameras, &model)? {
+                set.push(&coords::features(&track, encoding));
+            }
+            Ok((set, problems, bytes))
         })
         .collect();
     let mut set = WindowSet::new(encoding.system, spec);
-    let (mut frames, mut tracks, mut bytes_read) = (0, 0, 0);
+    let mut bytes_read = 0;
     for result in per_sequence {
-        let (features, found, bytes) = result?;
+        let (part, found, bytes) = result?;
         problems.extend(found);
         bytes_read += bytes;
-        for f in &features {
-            frames += f.len();
-            tracks += 1;
-            set.push(f);
-        }
+        set.append(part);
     }
+    let (frames, tracks) = (set.frames(), set.tracks());
     problems.dedup();
     let read_and_view_s = started.elapsed().as_secs_f64();
 

@@ -114,6 +114,11 @@ impl WindowSet {
     /// Adds one track's rows and windows.
     pub fn push(&mut self, f: &Features) {
         let base = self.segment_start.len();
+        let n = f.len();
+        self.pose.reserve(n * 72);
+        self.joints.reserve(n * 72);
+        self.object_rotation.reserve(n * 3);
+        self.object_translation.reserve(n * 3);
         for (pose, joints) in f.pose.iter().zip(&f.joints) {
             extend_f32(&mut self.pose, pose);
             extend_f32(&mut self.joints, joints);
@@ -138,6 +143,23 @@ impl WindowSet {
         }
         self.segment_start.extend(starts);
         self.tracks += 1;
+    }
+
+    /// Joins sets in order (as [`Self::append`] one after the other), allocating once.
+    pub fn concat(system: CoordinateSystem, spec: WindowSpec, parts: Vec<WindowSet>) -> Self {
+        let mut out = Self::new(system, spec);
+        let rows: usize = parts.iter().map(|p| p.frames()).sum();
+        out.pose.reserve_exact(rows * 72);
+        out.joints.reserve_exact(rows * 72);
+        out.object_rotation.reserve_exact(rows * 3);
+        out.object_translation.reserve_exact(rows * 3);
+        out.segment_start.reserve_exact(rows);
+        out.windows
+            .reserve_exact(parts.iter().map(|p| p.len()).sum());
+        for part in parts {
+            out.append(part);
+        }
+        out
     }
 
     /// Moves `other`'s tracks and windows to the end of this set (same spec and system).

@@ -163,14 +163,15 @@ pub fn run(args: WindowsArgs) -> Result<()> {
             Ok((set, problems, bytes))
         })
         .collect();
-    let mut set = WindowSet::new(encoding.system, spec);
+    let mut parts = Vec::with_capacity(per_sequence.len());
     let mut bytes_read = 0;
     for result in per_sequence {
         let (part, found, bytes) = result?;
         problems.extend(found);
         bytes_read += bytes;
-        set.append(part);
+        parts.push(part);
     }
+    let set = WindowSet::concat(encoding.system, spec, parts);
     let (frames, tracks) = (set.frames(), set.tracks());
     problems.dedup();
     let read_and_view_s = started.elapsed().as_secs_f64();

@@ -147,6 +147,17 @@ impl BodyModel {
         frames
     }
 
+    /// The world frame `G_j` of every joint (no skinning): position and orientation.
+    pub fn joint_frames(
+        &self,
+        shaped: &Shaped,
+        pose: &[f64],
+        trans: &Vec3,
+    ) -> Result<Vec<RigidTransform>, BodyError> {
+        let rotations = self.rotations(pose)?;
+        Ok(self.kinematics(&shaped.joints, &rotations, trans))
+    }
+
     /// The posed joints alone (no skinning): what trackers need per frame.
     pub fn posed_joints(
         &self,

@@ -150,6 +150,7 @@ pub fn write_dataset(root: &Path) -> Result<()> {
     write_split(
         &root.join("split.json"),
         &[SEQUENCES[0].0.to_string()],
+        &[],
         &[SEQUENCES[1].0.to_string()],
     )
 }

@@ -104,9 +104,13 @@ pub fn write_intrinsics(path: &Path, k: &Intrinsics) -> Result<()> {
     )
 }
 
-/// `split.json`.
-pub fn write_split(path: &Path, train: &[String], test: &[String]) -> Result<()> {
-    write_json(path, &json!({"train": train, "test": test}))
+/// `split.json` (`val` left out when empty, as in BEHAVE's).
+pub fn write_split(path: &Path, train: &[String], val: &[String], test: &[String]) -> Result<()> {
+    if val.is_empty() {
+        write_json(path, &json!({"train": train, "test": test}))
+    } else {
+        write_json(path, &json!({"train": train, "val": val, "test": test}))
+    }
 }
 
 /// A frame name `t%08.3f` from whole milliseconds (`3033` is `t0003.033`).

@@ -16,6 +16,7 @@ pub mod normalise;
 pub mod sequence;
 pub mod split;
 pub mod stats;
+pub mod synth;
 pub mod template;
 pub mod view;
 pub mod windows;

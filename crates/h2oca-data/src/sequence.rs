@@ -93,6 +93,109 @@ pub struct Sequence {
     pub object_trans: Vec<Vec3>,
     /// Runs of consecutive frames (no gap in the frame times); windows never cross them.
     pub segments: Vec<Range<usize>>,
+    /// `annotations.npz`, when the sequence has one (the built-in dataset writes it).
+    pub annotations: Option<Annotations>,
+}
+
+/// Per-frame annotations beyond BEHAVE's files, joined to the frames by name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Annotations {
+    /// Per frame and camera, the fraction of the object hidden by the body.
+    pub occlusion: Vec<Vec<f32>>,
+    /// Per frame, who touches the object (see `synth::scenario::Contact`).
+    pub contact: Vec<u8>,
+    /// The floor as `(n, d)` in the world frame: a point's height above it is `n . p + d`.
+    pub floor: Option<[f64; 4]>,
+}
+
+pub const ANNOTATIONS_FILE: &str = "annotations.npz";
+
+/// Reads `annotations.npz` for the kept frames; frames it lacks are reported.
+fn read_annotations(
+    path: &Path,
+    frames: &[String],
+    problems: &mut Vec<Problem>,
+    name: &str,
+) -> Result<Annotations> {
+    let mut npz = NpzFile::open(path)?;
+    let times = frame_times(&mut npz)?;
+    let n = times.len();
+    let occlusion = npz.f64("occlusion")?;
+    let contact = npz.i64("contact")?;
+    let cameras = match occlusion.shape.as_slice() {
+        [t, k] if *t == n => *k,
+        found => {
+            return Err(h2oca_io::IoError::Shape {
+                path: path.to_path_buf(),
+                key: "occlusion".into(),
+                found: found.to_vec(),
+                expected: format!("({n}, cameras)"),
+            }
+            .into());
+        }
+    };
+    if contact.shape != [n] {
+        return Err(h2oca_io::IoError::Shape {
+            path: path.to_path_buf(),
+            key: "contact".into(),
+            found: contact.shape,
+            expected: format!("({n},)"),
+        }
+        .into());
+    }
+    let index: HashMap<&str, usize> = times
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (s.as_str(), i))
+        .collect();
+    let floor = if npz.contains("floor") {
+        let f = npz.f64("floor")?;
+        match f.data.as_slice() {
+            [a, b, c, d] if f.shape == [4] && (Vec3::new(*a, *b, *c).norm() - 1.0).abs() < 1e-6 => {
+                Some([*a, *b, *c, *d])
+            }
+            _ => {
+                return Err(DataError::field(
+                    path,
+                    "floor",
+                    "expected 4 values: a unit normal and an offset",
+                ));
+            }
+        }
+    } else {
+        None
+    };
+    let mut out = Annotations {
+        occlusion: Vec::with_capacity(frames.len()),
+        contact: Vec::with_capacity(frames.len()),
+        floor,
+    };
+    let mut missing = 0;
+    for f in frames {
+        match index.get(f.as_str()) {
+            Some(&i) => {
+                out.occlusion.push(
+                    occlusion.data[i * cameras..(i + 1) * cameras]
+                        .iter()
+                        .map(|&x| x as f32)
+                        .collect(),
+                );
+                out.contact.push(contact.data[i].clamp(0, 255) as u8);
+            }
+            None => {
+                missing += 1;
+                out.occlusion.push(vec![f32::NAN; cameras]);
+                out.contact.push(0);
+            }
+        }
+    }
+    if missing > 0 {
+        problems.push(Problem::new(
+            Some(name),
+            format!("{}: {missing} frames have no annotation", path.display()),
+        ));
+    }
+    Ok(out)
 }
 
 impl Sequence {
@@ -277,6 +380,7 @@ pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence
         object_angles: Vec::with_capacity(joined.len()),
         object_trans: Vec::with_capacity(joined.len()),
         segments: Vec::new(),
+        annotations: None,
     };
     let mut non_finite = Vec::new();
     for (i, j) in joined {
@@ -322,6 +426,15 @@ pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence
         ));
     }
     seq.segments = contiguous_runs(&ms);
+    let annotations = dir.join(ANNOTATIONS_FILE);
+    if annotations.is_file() {
+        seq.annotations = Some(read_annotations(
+            &annotations,
+            &seq.frame_times,
+            problems,
+            &name,
+        )?);
+    }
 
     // Object and gender: info.json, else the name and the subject table.
     let info_path = dir.join(INFO_FILE);

@@ -1,4 +1,5 @@
-//! The train/test split (`split.json`: `{"train": [...], "test": [...]}`).
+//! The split (`split.json`: `{"train": [...], "test": [...]}`, BEHAVE's, with an optional
+//! `"val"` list as the built-in dataset writes).
 
 use std::collections::HashSet;
 use std::path::Path;
@@ -12,6 +13,7 @@ use crate::{DataError, Result};
 #[serde(rename_all = "lowercase")]
 pub enum SplitPart {
     Train,
+    Val,
     Test,
     /// Named in neither list.
     None,
@@ -20,12 +22,15 @@ pub enum SplitPart {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Split {
     pub train: HashSet<String>,
+    pub val: HashSet<String>,
     pub test: HashSet<String>,
 }
 
 #[derive(Deserialize)]
 struct SplitFile {
     train: Vec<String>,
+    #[serde(default)]
+    val: Vec<String>,
     test: Vec<String>,
 }
 
@@ -59,14 +64,21 @@ impl Split {
         })?;
         let split = Self {
             train: file.train.into_iter().collect(),
+            val: file.val.into_iter().collect(),
             test: file.test.into_iter().collect(),
         };
-        if let Some(both) = split.train.intersection(&split.test).next() {
-            return Err(DataError::field(
-                path,
-                "train/test",
-                format!("`{both}` is in both lists"),
-            ));
+        for (a, b, names) in [
+            (&split.train, &split.test, "train/test"),
+            (&split.train, &split.val, "train/val"),
+            (&split.val, &split.test, "val/test"),
+        ] {
+            if let Some(both) = a.intersection(b).next() {
+                return Err(DataError::field(
+                    path,
+                    names,
+                    format!("`{both}` is in both lists"),
+                ));
+            }
         }
         Ok(split)
     }
@@ -76,6 +88,9 @@ impl Split {
         for candidate in [name, base_sequence_name(name)] {
             if self.train.contains(candidate) {
                 return SplitPart::Train;
+            }
+            if self.val.contains(candidate) {
+                return SplitPart::Val;
             }
             if self.test.contains(candidate) {
                 return SplitPart::Test;

@@ -139,3 +139,105 @@ pub fn write_position_figures(
     })?;
     Ok(vec![histograms, signs, hist_csv, signs_csv])
 }
+
+/// A debug view of one track, to judge the motion by eye: left, what the camera sees (stick
+/// figures of six frames from light to dark, the wrists' and the object's paths); right, the
+/// same seen from above (x against depth z).
+pub fn motion_debug_view(
+    path: &Path,
+    track: &h2oca_data::view::Track,
+    title: &str,
+) -> Result<(), EvalError> {
+    use h2oca_body::skeleton::SMPL_PARENTS;
+    let n = track.len().max(1);
+    let image = |p: &h2oca_geometry::Vec3| (p.x / p.z.max(0.1), p.y / p.z.max(0.1));
+    let mut lo = (f64::INFINITY, f64::INFINITY);
+    let mut hi = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let mut top_lo = (f64::INFINITY, f64::INFINITY);
+    let mut top_hi = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let grow = |lo: &mut (f64, f64), hi: &mut (f64, f64), q: (f64, f64)| {
+        lo.0 = lo.0.min(q.0);
+        lo.1 = lo.1.min(q.1);
+        hi.0 = hi.0.max(q.0);
+        hi.1 = hi.1.max(q.1);
+    };
+    for t in 0..track.len() {
+        for p in track.joints[t]
+            .iter()
+            .chain([&track.object_pose[t].translation])
+        {
+            grow(&mut lo, &mut hi, image(p));
+            grow(&mut top_lo, &mut top_hi, (p.x, p.z));
+        }
+    }
+    let pad = |lo: (f64, f64), hi: (f64, f64)| {
+        let s = ((hi.0 - lo.0).max(hi.1 - lo.1) * 0.55).max(0.05);
+        let c = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
+        (c.0 - s..c.0 + s, c.1 - s..c.1 + s)
+    };
+    let (ix, iy) = pad(lo, hi);
+    let (tx, tz) = pad(top_lo, top_hi);
+    png(path, (1200, 640), |root| {
+        let (top, body) = root.split_vertically(40);
+        top.titled(title, (FONT, 20)).map_err(|e| e.to_string())?;
+        let (left, right) = body.split_horizontally(600);
+        let mut view = ChartBuilder::on(&left)
+            .caption("seen by the camera", (FONT, 16))
+            .margin(10)
+            .build_cartesian_2d(ix.clone(), iy.end..iy.start)
+            .map_err(|e| e.to_string())?;
+        for k in 0..6 {
+            let t = k * (n - 1) / 5;
+            let shade = RGBColor(200 - 35 * k as u8, 200 - 35 * k as u8, 255);
+            let js = &track.joints[t];
+            view.draw_series(SMPL_PARENTS.iter().enumerate().filter_map(|(j, p)| {
+                p.map(|p| {
+                    PathElement::new(vec![image(&js[p]), image(&js[j])], shade.stroke_width(2))
+                })
+            }))
+            .map_err(|e| e.to_string())?;
+        }
+        let trail =
+            |f: &dyn Fn(usize) -> h2oca_geometry::Vec3| (0..track.len()).map(f).collect::<Vec<_>>();
+        for (points, colour) in [
+            (trail(&|t| track.joints[t][20]), RED),
+            (trail(&|t| track.joints[t][21]), MAGENTA),
+            (trail(&|t| track.object_pose[t].translation), GREEN),
+        ] {
+            view.draw_series(std::iter::once(PathElement::new(
+                points.iter().map(image).collect::<Vec<_>>(),
+                colour.stroke_width(2),
+            )))
+            .map_err(|e| e.to_string())?;
+        }
+        let mut above = ChartBuilder::on(&right)
+            .caption(
+                "from above: x against depth (pelvis black, wrists red/magenta, object green)",
+                (FONT, 14),
+            )
+            .margin(10)
+            .x_label_area_size(25)
+            .y_label_area_size(35)
+            .build_cartesian_2d(tx, tz)
+            .map_err(|e| e.to_string())?;
+        above
+            .configure_mesh()
+            .label_style((FONT, 11))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for (points, colour) in [
+            (trail(&|t| track.joints[t][0]), BLACK),
+            (trail(&|t| track.joints[t][20]), RED),
+            (trail(&|t| track.joints[t][21]), MAGENTA),
+            (trail(&|t| track.object_pose[t].translation), GREEN),
+        ] {
+            above
+                .draw_series(std::iter::once(PathElement::new(
+                    points.iter().map(|p| (p.x, p.z)).collect::<Vec<_>>(),
+                    colour.stroke_width(2),
+                )))
+                .map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    })
+}

@@ -3,6 +3,7 @@
 mod body;
 mod inspect;
 mod stats;
+mod synth;
 mod windows;
 
 use std::process::ExitCode;
@@ -28,6 +29,7 @@ enum Command {
     Body(body::BodyArgs),
     Inspect(inspect::InspectArgs),
     Stats(stats::StatsArgs),
+    Synth(synth::SynthArgs),
     Windows(windows::WindowsArgs),
 }
 
@@ -54,6 +56,7 @@ fn main() -> ExitCode {
         Command::Body(args) => body::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Stats(args) => stats::run(args),
+        Command::Synth(args) => synth::run(args),
         Command::Windows(args) => windows::run(args),
     };
     match result {

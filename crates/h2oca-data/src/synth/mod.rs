@@ -1,0 +1,497 @@
+//! The built-in dataset: synthetic human-object interaction written in BEHAVE's layout, so
+//! that everything downstream reads it through the BEHAVE reader alone.
+//!
+//! Each sequence is scripted in a gravity-aligned scene (y up, floor at y = 0) with the
+//! built-in body model, then written in BEHAVE's world frame, which is camera 1's (y down,
+//! tilted), with the `J0`-correct move of the SMPL parameters. Four cameras stand on a ring
+//! looking at the scene. Next to each sequence, `annotations.npz` holds per frame the
+//! fraction of the object hidden by the body in each camera and who touches the object.
+
+pub mod motion;
+pub mod objects;
+pub mod occlusion;
+pub mod scenario;
+
+use std::f64::consts::TAU;
+use std::path::Path;
+
+use h2oca_body::{BodyModel, builtin};
+use h2oca_geometry::{Mat3, RigidTransform, Vec3, rotation};
+use h2oca_io::NpzWriter;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use crate::calib::{Intrinsics, extrinsic_path, intrinsics_path};
+use crate::dataset::{PARAMS_DIR, SPLIT_FILE};
+use crate::layout::{
+    frame_names_30fps, write_extrinsic, write_info, write_intrinsics, write_object_fit_all,
+    write_smpl_fit_all, write_split,
+};
+use crate::sequence::Gender;
+use crate::template::OBJECTS;
+use crate::view::move_human;
+use crate::{DataError, Result};
+
+use motion::Body;
+use objects::ObjectTemplate;
+use occlusion::DepthCamera;
+use scenario::{Frame, Interaction};
+
+pub use crate::sequence::ANNOTATIONS_FILE;
+pub const BODY_MODEL_FILE: &str = "body_models/builtin.npz";
+
+/// Noise that makes the human parameters look like an avatar regressor's output
+/// (thesis §3.2, Table A.1): white jitter plus a slowly drifting bias.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AvatarNoise {
+    pub jitter_cm: f64,
+    pub jitter_deg: f64,
+    pub bias_cm: f64,
+    pub bias_deg: f64,
+}
+
+/// What to generate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthConfig {
+    pub sequences: usize,
+    pub frames: usize,
+    /// Object names (BEHAVE's); empty for all 20.
+    pub objects: Vec<String>,
+    /// Interactions; empty for all.
+    pub interactions: Vec<Interaction>,
+    pub seed: u64,
+    pub noise: Option<AvatarNoise>,
+}
+
+impl Default for SynthConfig {
+    fn default() -> Self {
+        Self {
+            sequences: 24,
+            frames: 300,
+            objects: Vec::new(),
+            interactions: Vec::new(),
+            seed: 0,
+            noise: None,
+        }
+    }
+}
+
+/// One subject: a body shape, a gender, a capture date, and a split part.
+struct Subject {
+    name: String,
+    date: String,
+    gender: Gender,
+    betas: [f64; 10],
+}
+
+/// BEHAVE's subject table (Sub01-05 male, Sub06-08 female), one date each.
+fn subjects(rng: &mut impl Rng) -> Vec<Subject> {
+    (1..=8)
+        .map(|k| {
+            let mut betas = [0.0; 10];
+            for (i, b) in betas.iter_mut().enumerate() {
+                let scale = if i < 4 { 0.9 } else { 0.4 };
+                *b = normal(rng) * scale;
+            }
+            Subject {
+                name: format!("Sub{k:02}"),
+                date: format!("Date{k:02}"),
+                gender: if k <= 5 { Gender::Male } else { Gender::Female },
+                betas,
+            }
+        })
+        .collect()
+}
+
+/// Held out whole: Sub03 is the test subject (like BEHAVE's Date03), Sub08 validation.
+fn split_of(subject: &str) -> &'static str {
+    match subject {
+        "Sub03" => "test",
+        "Sub08" => "val",
+        _ => "train",
+    }
+}
+
+fn shuffle<T>(items: &mut [T], rng: &mut impl Rng) {
+    for i in (1..items.len()).rev() {
+        items.swap(i, rng.random_range(0..=i));
+    }
+}
+
+fn normal(rng: &mut impl Rng) -> f64 {
+    let u1: f64 = rng.random_range(f64::EPSILON..1.0);
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (TAU * u2).cos()
+}
+
+/// Camera k of the ring: 2 to 3.5 m from the scene centre, 1 to 1.6 m high, looking at it
+/// (camera axes x right, y down, z forward), as the scene-from-camera transform.
+fn ring_camera(k: usize, rng: &mut impl Rng) -> RigidTransform {
+    let centre = Vec3::new(0.0, 0.8, 0.0);
+    let angle = TAU * k as f64 / 4.0 + rng.random_range(-0.3..0.3);
+    let radius = rng.random_range(2.0..3.5);
+    let eye = Vec3::new(
+        radius * angle.sin(),
+        rng.random_range(1.0..1.6),
+        radius * angle.cos(),
+    );
+    let forward = (centre - eye).normalize();
+    let right = forward.cross(&Vec3::y()).normalize();
+    let down = forward.cross(&right);
+    RigidTransform::new(Mat3::from_columns(&[right, down, forward]), eye)
+}
+
+fn intrinsics(k: usize) -> Intrinsics {
+    // Azure-Kinect-like colour cameras, each slightly different.
+    let d = k as f64;
+    Intrinsics {
+        width: 2048,
+        height: 1536,
+        fx: 976.0 + 2.0 * d,
+        fy: 976.1 + 2.0 * d,
+        cx: 1018.0 + d,
+        cy: 779.0 - d,
+        distortion: vec![0.0; 8],
+    }
+}
+
+/// A summary of what was written.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SynthSummary {
+    pub sequences: Vec<String>,
+    pub frames: usize,
+    pub objects: Vec<String>,
+    pub train: usize,
+    pub val: usize,
+    pub test: usize,
+}
+
+/// The planned sequences: (name, subject index, object, interaction).
+fn plan(
+    config: &SynthConfig,
+    rng: &mut impl Rng,
+) -> Result<Vec<(String, usize, String, Interaction)>> {
+    let objects: Vec<String> = if config.objects.is_empty() {
+        OBJECTS.iter().map(|(n, _)| n.to_string()).collect()
+    } else {
+        config.objects.clone()
+    };
+    // Each interaction with the objects that take it, so that every interaction gets its share.
+    let mut by_interaction: Vec<(Interaction, Vec<String>)> = Vec::new();
+    for &i in &Interaction::ALL {
+        if !config.interactions.is_empty() && !config.interactions.contains(&i) {
+            continue;
+        }
+        let mut takers = Vec::new();
+        for name in &objects {
+            let template = objects::template(name).ok_or_else(|| {
+                DataError::dataset(
+                    name,
+                    "unknown object: expected one of BEHAVE's 20 names (boxsmall, chairwood, ...)",
+                )
+            })?;
+            if Interaction::for_handling(template.handling).contains(&i) {
+                takers.push(name.clone());
+            }
+        }
+        if !takers.is_empty() {
+            shuffle(&mut takers, rng);
+            by_interaction.push((i, takers));
+        }
+    }
+    if by_interaction.is_empty() {
+        return Err(DataError::dataset(
+            "synth",
+            "no object takes any of the chosen interactions",
+        ));
+    }
+    let n = by_interaction.len();
+    let combos: Vec<(String, Interaction)> = (0..n * objects.len())
+        .filter_map(|k| {
+            let (i, takers) = &by_interaction[k % n];
+            takers.get(k / n).map(|o| (o.clone(), *i))
+        })
+        .collect();
+    let order = [0usize, 2, 7, 1, 3, 4, 5, 6]; // Sub01, Sub03 (test), Sub08 (val), ...
+    let mut names = std::collections::HashSet::new();
+    let mut out = Vec::with_capacity(config.sequences);
+    let mut k = 0;
+    while out.len() < config.sequences {
+        if k >= combos.len() * order.len() {
+            return Err(DataError::dataset(
+                "synth",
+                format!(
+                    "only {} distinct sequences exist for these objects and interactions",
+                    out.len()
+                ),
+            ));
+        }
+        let (object, interaction) = &combos[k % combos.len()];
+        let subject = order[(k / combos.len() + k) % order.len()];
+        k += 1;
+        let name = format!(
+            "Date{:02}_Sub{:02}_{object}_{}",
+            subject + 1,
+            subject + 1,
+            interaction.action()
+        );
+        if names.insert(name.clone()) {
+            out.push((name, subject, object.clone(), *interaction));
+        }
+    }
+    Ok(out)
+}
+
+/// Generates the dataset into `out` (which must be empty or absent). `progress` is called
+/// once per finished sequence.
+pub fn generate(
+    config: &SynthConfig,
+    out: &Path,
+    progress: &(dyn Fn() + Sync),
+) -> Result<SynthSummary> {
+    if config.frames < 30 {
+        return Err(DataError::dataset(out, "--frames must be at least 30"));
+    }
+    if out.exists()
+        && std::fs::read_dir(out)
+            .map(|mut d| d.next().is_some())
+            .unwrap_or(true)
+    {
+        return Err(DataError::dataset(
+            out,
+            "the output folder exists and is not empty",
+        ));
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| DataError::dataset(out, format!("cannot create it: {e}")))?;
+
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let people = subjects(&mut rng);
+    let plan = plan(config, &mut rng)?;
+    let cameras: Vec<RigidTransform> = (0..4).map(|k| ring_camera(k, &mut rng)).collect();
+    // BEHAVE's world is camera 1's frame.
+    let world_from_scene = cameras[1].inverse();
+
+    let model = builtin::model();
+    let body_path = out.join(BODY_MODEL_FILE);
+    std::fs::create_dir_all(body_path.parent().expect("has a parent"))
+        .map_err(|e| DataError::dataset(out, e.to_string()))?;
+    model.save_npz(&body_path)?;
+    for person in &people {
+        for (k, scene_from_camera) in cameras.iter().enumerate() {
+            write_extrinsic(
+                &extrinsic_path(out, &person.date, k),
+                &world_from_scene.compose(scene_from_camera),
+            )?;
+        }
+    }
+    for k in 0..4 {
+        write_intrinsics(&intrinsics_path(out, k), &intrinsics(k))?;
+    }
+    let mut used_objects: Vec<String> = plan.iter().map(|p| p.2.clone()).collect();
+    used_objects.sort();
+    used_objects.dedup();
+    for name in &used_objects {
+        let t = objects::template(name).expect("planned objects exist");
+        write_template(out, name, &t)?;
+    }
+
+    let results: Vec<Result<()>> = plan
+        .par_iter()
+        .enumerate()
+        .map(|(i, (name, subject, object, interaction))| {
+            let seed = config
+                .seed
+                .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                .wrapping_add(i as u64 + 1);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let person = &people[*subject];
+            let template = objects::template(object).expect("planned objects exist");
+            let written = write_sequence(
+                out,
+                name,
+                person,
+                &template,
+                *interaction,
+                config,
+                &model,
+                &cameras,
+                &world_from_scene,
+                &mut rng,
+            );
+            progress();
+            written
+        })
+        .collect();
+    results.into_iter().collect::<Result<Vec<()>>>()?;
+
+    let names: Vec<String> = plan.iter().map(|p| p.0.clone()).collect();
+    let part = |which: &str| -> Vec<String> {
+        plan.iter()
+            .filter(|p| split_of(&people[p.1].name) == which)
+            .map(|p| p.0.clone())
+            .collect()
+    };
+    let (train, val, test) = (part("train"), part("val"), part("test"));
+    write_split(&out.join(SPLIT_FILE), &train, &val, &test)?;
+    Ok(SynthSummary {
+        frames: names.len() * config.frames,
+        sequences: names,
+        objects: used_objects,
+        train: train.len(),
+        val: val.len(),
+        test: test.len(),
+    })
+}
+
+/// The template as BEHAVE ships them: not centred (shifted by an arbitrary offset), binary PLY.
+fn write_template(out: &Path, name: &str, t: &ObjectTemplate) -> Result<()> {
+    let file = OBJECTS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, f)| *f)
+        .expect("a BEHAVE object");
+    let path = out.join("objects").join(name).join(file);
+    std::fs::create_dir_all(path.parent().expect("has a parent"))
+        .map_err(|e| DataError::dataset(out, e.to_string()))?;
+    let offset = Vec3::new(0.55, 1.0, 0.15);
+    let vertices: Vec<[f64; 3]> = t
+        .mesh
+        .vertices
+        .iter()
+        .map(|v| (v + offset).into())
+        .collect();
+    h2oca_io::ply::write_mesh(&path, &vertices, &t.mesh.faces)?;
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn write_sequence(
+    out: &Path,
+    name: &str,
+    person: &Subject,
+    template: &ObjectTemplate,
+    interaction: Interaction,
+    config: &SynthConfig,
+    model: &BodyModel,
+    cameras: &[RigidTransform],
+    world_from_scene: &RigidTransform,
+    rng: &mut ChaCha8Rng,
+) -> Result<()> {
+    let body = Body::new(model, &person.betas);
+    let frames: Vec<Frame> = scenario::generate(interaction, &body, template, config.frames, rng);
+    let j0 = body.shaped.joints[0];
+    let times = frame_names_30fps(3000, frames.len());
+
+    let noise = config.noise.map(|n| Drift::new(n, rng));
+    let mut poses = Vec::with_capacity(frames.len() * 156);
+    let (mut trans, mut angles, mut positions) = (Vec::new(), Vec::new(), Vec::new());
+    let mut occlusion = Vec::with_capacity(frames.len() * cameras.len());
+    let mut contact = Vec::with_capacity(frames.len());
+    let mut depth: Vec<DepthCamera> = cameras
+        .iter()
+        .enumerate()
+        .map(|(k, c)| DepthCamera::new(c, &intrinsics(k), 0.125))
+        .collect();
+    let step = (template.mesh.vertices.len() / 300).max(1);
+    for (t, f) in frames.iter().enumerate() {
+        let (mut pose72, mut tr) = f.pose.params(&body);
+        // Occlusion from the clean body.
+        let posed = model.pose(&body.shaped, &pose72, &tr)?;
+        let object_points: Vec<Vec3> = template
+            .mesh
+            .vertices
+            .iter()
+            .step_by(step)
+            .map(|v| f.object.apply(v))
+            .collect();
+        for cam in depth.iter_mut() {
+            cam.draw(&posed.vertices, &model.faces);
+            occlusion.push(cam.hidden_fraction(&object_points) as f32);
+        }
+        contact.push(f.contact as u8);
+        if let Some(drift) = &noise {
+            drift.apply(t, &mut pose72, &mut tr, rng);
+        }
+        // Into BEHAVE's world frame, root about J0.
+        let root = Vec3::new(pose72[0], pose72[1], pose72[2]);
+        let (root_w, trans_w) = move_human(&root, &tr, &j0, world_from_scene);
+        pose72[..3].copy_from_slice(root_w.as_slice());
+        let smplh = h2oca_body::skeleton::smpl_pose_to_smplh(&pose72)?;
+        poses.extend(smplh);
+        trans.push(trans_w);
+        let object_w = world_from_scene.compose(&f.object);
+        angles.push(object_w.axis_angle());
+        positions.push(object_w.translation);
+    }
+    let dir = out.join(PARAMS_DIR).join(name);
+    let betas = vec![person.betas; frames.len()];
+    write_smpl_fit_all(
+        &dir.join(crate::sequence::SMPL_FILE),
+        &times,
+        &poses,
+        &betas,
+        &trans,
+    )?;
+    write_object_fit_all(
+        &dir.join(crate::sequence::OBJECT_FILE),
+        &times,
+        &angles,
+        &positions,
+    )?;
+    write_info(
+        &dir.join(crate::sequence::INFO_FILE),
+        template.name,
+        person.gender,
+    )?;
+    let mut w = NpzWriter::new(true);
+    w.add_strings("frame_times", &[times.len()], &times);
+    w.add("occlusion", &[frames.len(), cameras.len()], &occlusion);
+    w.add("contact", &[frames.len()], &contact);
+    // The scene's floor (y = 0) in the world: height = up . p + d.
+    let scene_from_world = world_from_scene.inverse();
+    let up = scene_from_world.rotation.transpose() * Vec3::y();
+    let d = scene_from_world.translation.y;
+    w.add("floor", &[4], &[up.x, up.y, up.z, d]);
+    w.write(&dir.join(ANNOTATIONS_FILE))?;
+    Ok(())
+}
+
+/// Avatar-regressor-like noise: per frame, white jitter; over the sequence, a bias drifting
+/// as a slow sinusoid with a random phase.
+struct Drift {
+    noise: AvatarNoise,
+    phase: f64,
+    axis: Vec3,
+    direction: Vec3,
+}
+
+impl Drift {
+    fn new(noise: AvatarNoise, rng: &mut impl Rng) -> Self {
+        let phase = rng.random_range(0.0..TAU);
+        let axis = Vec3::new(normal(rng), normal(rng), normal(rng)).normalize();
+        let direction = Vec3::new(normal(rng), normal(rng), normal(rng)).normalize();
+        Self {
+            noise,
+            phase,
+            axis,
+            direction,
+        }
+    }
+
+    fn apply(&self, t: usize, pose: &mut [f64], trans: &mut Vec3, rng: &mut impl Rng) {
+        let slow = (TAU * t as f64 / 90.0 + self.phase).sin();
+        let n = &self.noise;
+        *trans += self.direction * (n.bias_cm / 100.0 * slow);
+        *trans += Vec3::new(normal(rng), normal(rng), normal(rng)) * (n.jitter_cm / 100.0);
+        for j in 0..pose.len() / 3 {
+            let jitter =
+                Vec3::new(normal(rng), normal(rng), normal(rng)) * n.jitter_deg.to_radians();
+            let bias = self.axis * (n.bias_deg.to_radians() * slow);
+            let a = Vec3::new(pose[3 * j], pose[3 * j + 1], pose[3 * j + 2]);
+            let noisy = rotation::compose(&(jitter + bias), &a);
+            pose[3 * j..3 * j + 3].copy_from_slice(noisy.as_slice());
+        }
+    }
+}

@@ -1,0 +1,773 @@
+//! Scripted interactions (thesis §1.1) in a gravity-aligned scene: the person's pose and the
+//! object's pose in every frame, and who touches the object.
+//!
+//! While an object is held, its pose is set first and the arms are solved by IK so that each
+//! wrist sits on its grasp point with a fixed grip orientation: the object is then rigid
+//! relative to the wrists. Objects carried on the back or in one hand follow that joint's
+//! frame. Otherwise the object rests upright on the floor, or slides on it while pushed.
+
+use std::f64::consts::{PI, TAU};
+
+use h2oca_geometry::{Mat3, RigidTransform, Vec3, rotation};
+use rand::Rng;
+
+use super::motion::{Body, CHEST, Pose, Side, rot_y};
+use super::objects::{Handling, ObjectTemplate};
+
+/// What the person does with the object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Interaction {
+    LiftAndPutDown,
+    Hug,
+    CarryWalking,
+    PushPull,
+    HoldOneHand,
+    CarryOnBack,
+    SitOn,
+    LeanOn,
+}
+
+impl Interaction {
+    pub const ALL: [Interaction; 8] = [
+        Interaction::LiftAndPutDown,
+        Interaction::Hug,
+        Interaction::CarryWalking,
+        Interaction::PushPull,
+        Interaction::HoldOneHand,
+        Interaction::CarryOnBack,
+        Interaction::SitOn,
+        Interaction::LeanOn,
+    ];
+
+    /// The action word of the sequence name, in BEHAVE's style.
+    pub fn action(self) -> &'static str {
+        match self {
+            Interaction::LiftAndPutDown => "lift",
+            Interaction::Hug => "hug",
+            Interaction::CarryWalking => "move",
+            Interaction::PushPull => "push",
+            Interaction::HoldOneHand => "hand",
+            Interaction::CarryOnBack => "back",
+            Interaction::SitOn => "sit",
+            Interaction::LeanOn => "lean",
+        }
+    }
+
+    pub fn from_action(action: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|i| i.action() == action)
+    }
+
+    /// The interactions an object's handling allows.
+    pub fn for_handling(h: Handling) -> &'static [Interaction] {
+        use Interaction::*;
+        match h {
+            Handling::TwoHands => &[LiftAndPutDown, CarryWalking, PushPull, Hug],
+            Handling::OneHand => &[HoldOneHand],
+            Handling::Seat => &[SitOn],
+            Handling::Support => &[LeanOn],
+            Handling::Back => &[CarryOnBack],
+        }
+    }
+}
+
+/// Who touches the object in a frame (saved as `contact` in `annotations.npz`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Contact {
+    None = 0,
+    LeftHand = 1,
+    RightHand = 2,
+    BothHands = 3,
+    Back = 4,
+    Seat = 5,
+    Lean = 6,
+}
+
+/// One generated frame, in the scene.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    pub pose: Pose,
+    /// The centred template's pose.
+    pub object: RigidTransform,
+    pub contact: Contact,
+}
+
+fn smooth(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
+/// Progress through phase `[a, b]` of a script at time `u`, smoothed.
+fn phase(u: f64, a: f64, b: f64) -> f64 {
+    smooth((u - a) / (b - a))
+}
+
+fn forward(heading: f64) -> Vec3 {
+    Vec3::new(heading.sin(), 0.0, heading.cos())
+}
+
+fn left(heading: f64) -> Vec3 {
+    Vec3::new(heading.cos(), 0.0, -heading.sin())
+}
+
+/// The object standing upright on the floor at `xz` with its front turned by `yaw`.
+fn on_floor(t: &ObjectTemplate, xz: Vec3, yaw: f64) -> RigidTransform {
+    RigidTransform::new(rot_y(yaw), Vec3::new(xz.x, t.bottom(), xz.z))
+}
+
+/// Grip orientations in the object's frame: two hands on the sides (palms inwards, fingers
+/// forward), or on the near face (palms forwards, fingers up), per side.
+fn side_grip(side: Side) -> Mat3 {
+    let (x, y, z) = (Vec3::x(), Vec3::y(), Vec3::z());
+    match side {
+        Side::Left => Mat3::from_columns(&[z, x, y]),
+        Side::Right => Mat3::from_columns(&[-z, -x, y]),
+    }
+}
+
+fn face_grip(side: Side) -> Mat3 {
+    let (x, y, z) = (Vec3::x(), Vec3::y(), Vec3::z());
+    match side {
+        Side::Left => Mat3::from_columns(&[y, -z, -x]),
+        Side::Right => Mat3::from_columns(&[-y, -z, x]),
+    }
+}
+
+/// Where the hands hold an object: grasp points and grip orientations in its frame.
+#[derive(Debug, Clone, Copy)]
+struct Grip {
+    points: [Vec3; 2],
+    rotations: [Mat3; 2],
+}
+
+impl Grip {
+    fn sides(t: &ObjectTemplate) -> Self {
+        let c = t.box_centre;
+        let hx = t.half_extent.x;
+        Self {
+            points: [c + Vec3::new(hx, 0.0, 0.0), c - Vec3::new(hx, 0.0, 0.0)],
+            rotations: [side_grip(Side::Left), side_grip(Side::Right)],
+        }
+    }
+
+    fn near_face(t: &ObjectTemplate) -> Self {
+        let c = t.box_centre;
+        let h = t.half_extent;
+        Self {
+            points: [
+                c + Vec3::new(0.6 * h.x, 0.8 * h.y, -h.z),
+                c + Vec3::new(-0.6 * h.x, 0.8 * h.y, -h.z),
+            ],
+            rotations: [face_grip(Side::Left), face_grip(Side::Right)],
+        }
+    }
+
+    fn top(t: &ObjectTemplate, spread: f64) -> Self {
+        let c = t.box_centre;
+        let h = t.half_extent;
+        let palm_down = |side: Side| rot_y(-side.sign() * PI / 2.0);
+        Self {
+            points: [
+                c + Vec3::new(spread * h.x, h.y + 0.03, -0.7 * h.z),
+                c + Vec3::new(-spread * h.x, h.y + 0.03, -0.7 * h.z),
+            ],
+            rotations: [palm_down(Side::Left), palm_down(Side::Right)],
+        }
+    }
+
+    /// The world wrist targets when the object is at `object`.
+    fn targets(&self, object: &RigidTransform) -> [(Vec3, Mat3); 2] {
+        [0, 1].map(|k| {
+            (
+                object.apply(&self.points[k]),
+                object.rotation * self.rotations[k],
+            )
+        })
+    }
+}
+
+const SIDES: [Side; 2] = [Side::Left, Side::Right];
+
+fn elbow_pole(heading: f64, side: Side) -> Vec3 {
+    -Vec3::y() + left(heading) * (0.6 * side.sign()) - forward(heading) * 0.3
+}
+
+/// The wrist positions of a relaxed pose (where reaching starts and releasing ends).
+fn relaxed_wrists(pose: &Pose, body: &Body) -> [Vec3; 2] {
+    let frames = pose.frames(body);
+    SIDES.map(|s| frames[s.wrist()].translation)
+}
+
+/// Puts both hands on `grip` of `object`, blended by `reach` from the relaxed wrist positions
+/// (0) to the grasp points (1). Returns the largest miss.
+fn hands_on(
+    pose: &mut Pose,
+    body: &Body,
+    heading: f64,
+    grip: &Grip,
+    object: &RigidTransform,
+    reach: f64,
+) -> f64 {
+    let relaxed = relaxed_wrists(pose, body);
+    let relaxed_frames = pose.frames(body);
+    let targets = grip.targets(object);
+    let mut miss: f64 = 0.0;
+    for (k, side) in SIDES.iter().enumerate() {
+        let (p, r) = targets[k];
+        let target = relaxed[k] + (p - relaxed[k]) * reach;
+        let hand = if reach >= 1.0 {
+            r
+        } else {
+            rotation::slerp(&relaxed_frames[side.wrist()].rotation, &r, reach)
+        };
+        miss = miss.max(pose.reach(body, *side, &target, &hand, &elbow_pole(heading, *side)));
+    }
+    miss
+}
+
+/// How far in front of the shoulders an object can be held by `grip`, found by moving the
+/// object towards the body until both grasp points are within 95 % of the arm's reach.
+fn reachable(
+    pose: &Pose,
+    body: &Body,
+    grip: &Grip,
+    mut object: RigidTransform,
+    heading: f64,
+) -> RigidTransform {
+    let limit = 0.95 * (body.arm.0 + body.arm.1);
+    let frames = pose.frames(body);
+    for _ in 0..200 {
+        let worst = SIDES
+            .iter()
+            .enumerate()
+            .map(|(k, s)| (object.apply(&grip.points[k]) - frames[s.shoulder()].translation).norm())
+            .fold(0.0, f64::max);
+        if worst <= limit {
+            break;
+        }
+        object.translation -= forward(heading) * 0.01;
+    }
+    object
+}
+
+/// Moves a held object towards the shoulders until both grasp points are within 97 % of the
+/// arm's reach (along the floor only when `level`), so that the IK always lands the wrists on
+/// them. An object already within reach is left where it is.
+fn fit_in_reach(
+    pose: &Pose,
+    body: &Body,
+    grip: &Grip,
+    mut object: RigidTransform,
+    level: bool,
+) -> RigidTransform {
+    let limit = 0.97 * (body.arm.0 + body.arm.1);
+    let frames = pose.frames(body);
+    let shoulders = SIDES.map(|s| frames[s.shoulder()].translation);
+    for _ in 0..50 {
+        let gaps = [0, 1].map(|k| object.apply(&grip.points[k]) - shoulders[k]);
+        let excess = gaps
+            .iter()
+            .map(|g| g.norm() - limit)
+            .fold(f64::NEG_INFINITY, f64::max);
+        if excess <= 0.0 {
+            break;
+        }
+        let mut towards = -(gaps[0] + gaps[1]);
+        if level {
+            towards.y = 0.0;
+        }
+        object.translation += towards.normalize() * (excess + 1e-3);
+    }
+    object
+}
+
+/// The lowest bend at which both grasp points of `object` are within reach.
+fn bend_to_reach(body: &Body, stand: &Pose, grip: &Grip, object: &RigidTransform) -> Option<f64> {
+    let limit = 0.95 * (body.arm.0 + body.arm.1);
+    (0..=50).map(|k| k as f64 / 50.0).find(|&b| {
+        let mut p = stand.clone();
+        p.bend(b);
+        p.ground(body);
+        let frames = p.frames(body);
+        SIDES.iter().enumerate().all(|(k, s)| {
+            (object.apply(&grip.points[k]) - frames[s.shoulder()].translation).norm() <= limit
+        })
+    })
+}
+
+/// Scripts one interaction of `frames` frames at 30 fps.
+pub fn generate(
+    interaction: Interaction,
+    body: &Body,
+    object: &ObjectTemplate,
+    frames: usize,
+    rng: &mut impl Rng,
+) -> Vec<Frame> {
+    let heading = rng.random_range(0.0..TAU);
+    let start = Vec3::new(
+        rng.random_range(-0.3..0.3),
+        0.0,
+        rng.random_range(-0.3..0.3),
+    );
+    let script = Script {
+        body,
+        object,
+        heading,
+        start,
+        turn: rng.random_range(-0.8..0.8),
+        distance: rng.random_range(1.0..2.0),
+        sway: rng.random_range(0.05..0.15),
+        depth: Default::default(),
+        gap: Default::default(),
+    };
+    (0..frames)
+        .map(|t| {
+            let u = t as f64 / (frames.max(2) - 1) as f64;
+            match interaction {
+                Interaction::LiftAndPutDown => script.lift(u, false),
+                Interaction::Hug => script.lift(u, true),
+                Interaction::CarryWalking => script.carry(u),
+                Interaction::PushPull => script.push_pull(u),
+                Interaction::HoldOneHand => script.one_hand(u),
+                Interaction::CarryOnBack => script.on_back(u),
+                Interaction::SitOn => script.sit(u),
+                Interaction::LeanOn => script.lean(u),
+            }
+        })
+        .collect()
+}
+
+/// The random choices of one sequence and the scripts that use them.
+struct Script<'a> {
+    body: &'a Body<'a>,
+    object: &'a ObjectTemplate,
+    heading: f64,
+    /// The pelvis's start on the floor plane.
+    start: Vec3,
+    /// Heading change over a walk (radians).
+    turn: f64,
+    /// Length of a walk (metres).
+    distance: f64,
+    /// Amplitude of small movements while holding.
+    sway: f64,
+    /// How deep to bend to reach the object where it is picked up and put down (found once).
+    depth: [std::cell::OnceCell<f64>; 2],
+    /// How far ahead a pushed object sits (found once).
+    gap: std::cell::OnceCell<(f64, f64)>,
+}
+
+impl Script<'_> {
+    fn standing(&self, xz: Vec3, heading: f64) -> Pose {
+        let mut p = Pose::standing(Vec3::new(xz.x, 1.0, xz.z), heading);
+        p.ground(self.body);
+        p
+    }
+
+    /// Where the object rests at the start: on the floor in front of the person.
+    fn floor_pose(&self, xz: Vec3, heading: f64, gap: f64) -> RigidTransform {
+        on_floor(
+            self.object,
+            xz + forward(heading) * (gap + self.object.half_extent.z),
+            heading,
+        )
+    }
+
+    /// The pose of an object held by `grip` in front of the chest (closer when hugged).
+    fn held_pose(
+        &self,
+        pose: &Pose,
+        heading: f64,
+        grip: &Grip,
+        hug: bool,
+        wobble: f64,
+    ) -> RigidTransform {
+        let frames = pose.frames(self.body);
+        let chest = frames[CHEST].translation;
+        let t = self.object;
+        let out = if hug { 0.12 } else { 0.28 };
+        let centre = chest + forward(heading) * (out + t.half_extent.z)
+            - Vec3::y() * (0.18 + 0.2 * t.half_extent.y)
+            + Vec3::y() * (0.05 * wobble);
+        let object = RigidTransform::new(
+            rot_y(heading + 0.1 * wobble),
+            centre - rot_y(heading) * t.box_centre,
+        );
+        reachable(pose, self.body, grip, object, heading)
+    }
+
+    /// Lift from the floor, hold (hugged or in front), put back down.
+    fn lift(&self, u: f64, hug: bool) -> Frame {
+        let grip = Grip::sides(self.object);
+        let stand = self.standing(self.start, self.heading);
+        let floor = self.floor_pose(self.start, self.heading, 0.25);
+        let depth = *self.depth[0]
+            .get_or_init(|| bend_to_reach(self.body, &stand, &grip, &floor).unwrap_or(1.0));
+        let down =
+            phase(u, 0.15, 0.3) - phase(u, 0.3, 0.45) + phase(u, 0.6, 0.75) - phase(u, 0.75, 0.9);
+        let mut pose = stand.clone();
+        pose.bend(depth * down);
+        pose.ground(self.body);
+        let wobble =
+            (u * 12.0).sin() * phase(u, 0.45, 0.5) * (1.0 - phase(u, 0.55, 0.6)) * self.sway * 5.0;
+        let held = (0.3..0.75).contains(&u);
+        let lifted = phase(u, 0.3, 0.45) * (1.0 - phase(u, 0.6, 0.75));
+        let object = if held {
+            let carried = self.held_pose(&pose, self.heading, &grip, hug, wobble);
+            fit_in_reach(
+                &pose,
+                self.body,
+                &grip,
+                blend(&floor, &carried, lifted),
+                false,
+            )
+        } else {
+            floor
+        };
+        let reach = if held {
+            1.0
+        } else {
+            phase(u, 0.15, 0.3).min(1.0 - phase(u, 0.75, 0.9))
+        };
+        if reach > 0.0 {
+            hands_on(&mut pose, self.body, self.heading, &grip, &object, reach);
+        }
+        let contact = if held {
+            Contact::BothHands
+        } else {
+            Contact::None
+        };
+        Frame {
+            pose,
+            object,
+            contact,
+        }
+    }
+
+    /// Pick up, walk a curved path carrying it, put it down.
+    fn carry(&self, u: f64) -> Frame {
+        let grip = Grip::sides(self.object);
+        let walk = phase(u, 0.3, 0.75);
+        let heading = self.heading + self.turn * walk;
+        let travelled = self.distance * walk;
+        // Integrate the curved path: heading changes linearly with the distance.
+        let xz = self.start + path_offset(self.heading, self.turn, self.distance, walk);
+        let stand = self.standing(xz, heading);
+        let pick = self.floor_pose(self.start, self.heading, 0.25);
+        let end_xz = self.start + path_offset(self.heading, self.turn, self.distance, 1.0);
+        let place = self.floor_pose(end_xz, self.heading + self.turn, 0.25);
+        let stand_pick = self.standing(self.start, self.heading);
+        let stand_place = self.standing(end_xz, self.heading + self.turn);
+        let depth_pick = *self.depth[0]
+            .get_or_init(|| bend_to_reach(self.body, &stand_pick, &grip, &pick).unwrap_or(1.0));
+        let depth_place = *self.depth[1]
+            .get_or_init(|| bend_to_reach(self.body, &stand_place, &grip, &place).unwrap_or(1.0));
+        let down_pick = phase(u, 0.1, 0.2) - phase(u, 0.2, 0.3);
+        let down_place = phase(u, 0.75, 0.85) - phase(u, 0.85, 0.95);
+        let mut pose = stand;
+        pose.walk(travelled / 0.7 * PI, (walk * (1.0 - walk) * 4.0).min(1.0));
+        pose.bend(depth_pick * down_pick + depth_place * down_place);
+        pose.ground(self.body);
+        let held = (0.2..0.85).contains(&u);
+        let lifted = phase(u, 0.2, 0.3) * (1.0 - phase(u, 0.75, 0.85));
+        let object = if !held {
+            if u < 0.5 { pick } else { place }
+        } else {
+            let carried = self.held_pose(&pose, heading, &grip, false, 0.0);
+            let rest = if u < 0.5 { pick } else { place };
+            fit_in_reach(
+                &pose,
+                self.body,
+                &grip,
+                blend(&rest, &carried, lifted),
+                false,
+            )
+        };
+        let reach = if held {
+            1.0
+        } else {
+            phase(u, 0.1, 0.2).max(0.0).min(1.0 - phase(u, 0.85, 0.95))
+        };
+        if reach > 0.0 {
+            hands_on(&mut pose, self.body, heading, &grip, &object, reach);
+        }
+        Frame {
+            pose,
+            object,
+            contact: if held {
+                Contact::BothHands
+            } else {
+                Contact::None
+            },
+        }
+    }
+
+    /// Push the object along the floor, then pull it back part of the way, bent over it as
+    /// far as its height needs.
+    fn push_pull(&self, u: f64) -> Frame {
+        let grip = Grip::near_face(self.object);
+        let (gap, lean) = *self.gap.get_or_init(|| self.push_stance(&grip));
+        let there = phase(u, 0.2, 0.5) * self.distance * 0.8;
+        let back = phase(u, 0.55, 0.8) * self.distance * 0.4;
+        let shift = forward(self.heading) * (there - back);
+        let mut pose = self.standing(self.start + shift, self.heading);
+        let stride = (there + back) / 0.6 * PI;
+        let moving = (phase(u, 0.2, 0.25) - phase(u, 0.45, 0.5) + phase(u, 0.55, 0.6)
+            - phase(u, 0.75, 0.8))
+        .max(0.0);
+        pose.walk(stride, 0.4 * moving);
+        pose.bend(lean * (phase(u, 0.1, 0.2) - phase(u, 0.8, 0.9)));
+        pose.ground(self.body);
+        // The object keeps its distance in front of the pelvis: it slides with the person.
+        let start = on_floor(
+            self.object,
+            self.start + forward(self.heading) * gap,
+            self.heading,
+        );
+        let object = RigidTransform::new(start.rotation, start.translation + shift);
+        let held = (0.2..0.8).contains(&u);
+        let object = if held {
+            fit_in_reach(&pose, self.body, &grip, object, true)
+        } else {
+            object
+        };
+        let reach = if held {
+            1.0
+        } else {
+            phase(u, 0.1, 0.2).min(1.0 - phase(u, 0.8, 0.9))
+        };
+        if reach > 0.0 {
+            hands_on(&mut pose, self.body, self.heading, &grip, &object, reach);
+        }
+        Frame {
+            pose,
+            object,
+            contact: if held {
+                Contact::BothHands
+            } else {
+                Contact::None
+            },
+        }
+    }
+
+    /// How far ahead of the pelvis the pushed object's centre sits, and how deep to bend so
+    /// that its near face is in easy reach: the farthest gap that some bend reaches.
+    fn push_stance(&self, grip: &Grip) -> (f64, f64) {
+        let stand = self.standing(self.start, self.heading);
+        let half = self.object.half_extent.z;
+        for k in 0..=20 {
+            let gap = half + 0.5 - 0.02 * k as f64;
+            let object = on_floor(
+                self.object,
+                self.start + forward(self.heading) * gap,
+                self.heading,
+            );
+            // Leave a margin for the gait's sway.
+            if let Some(b) = bend_to_reach(self.body, &stand, grip, &object) {
+                if b < 0.95 {
+                    return (gap, (b + 0.05).min(1.0));
+                }
+            }
+        }
+        (half + 0.1, 1.0)
+    }
+
+    /// Pick it up with the right hand, move it about, put it back.
+    fn one_hand(&self, u: f64) -> Frame {
+        let side = Side::Right;
+        let grip = Grip::top(self.object, 0.0);
+        let floor = on_floor(
+            self.object,
+            self.start + forward(self.heading) * 0.45 - left(self.heading) * 0.2,
+            self.heading,
+        );
+        let stand = self.standing(self.start, self.heading);
+        let (grasp_point, grasp_rot) = grip.targets(&floor)[1];
+        // Bend until the grasp point is within reach of the right shoulder.
+        let limit = 0.95 * (self.body.arm.0 + self.body.arm.1);
+        let depth = *self.depth[0].get_or_init(|| {
+            (0..=50)
+                .map(|k| k as f64 / 50.0)
+                .find(|&b| {
+                    let mut p = stand.clone();
+                    p.bend(b);
+                    p.ground(self.body);
+                    (grasp_point - p.frames(self.body)[side.shoulder()].translation).norm() <= limit
+                })
+                .unwrap_or(1.0)
+        });
+        let down =
+            phase(u, 0.1, 0.25) - phase(u, 0.25, 0.4) + phase(u, 0.7, 0.85) - phase(u, 0.85, 0.95);
+        let mut pose = stand;
+        pose.bend(depth * down);
+        pose.ground(self.body);
+        let held = (0.25..0.85).contains(&u);
+        let frames = pose.frames(self.body);
+        let shoulder = frames[side.shoulder()].translation;
+        // The wrist's path: reach down, lift to a hold point, circle, return, let go.
+        let hold = shoulder + forward(self.heading) * 0.35 - Vec3::y() * 0.3;
+        let angle = TAU * phase(u, 0.4, 0.7);
+        let circle =
+            (left(self.heading) * angle.sin() + Vec3::y() * (1.0 - angle.cos())) * self.sway;
+        let up = phase(u, 0.25, 0.4) * (1.0 - phase(u, 0.7, 0.85));
+        let relaxed = relaxed_wrists(&pose, self.body)[1];
+        let reach = if held {
+            1.0
+        } else {
+            phase(u, 0.1, 0.25).min(1.0 - phase(u, 0.85, 0.95))
+        };
+        let target = if held {
+            grasp_point + (hold + circle - grasp_point) * up
+        } else {
+            relaxed + (grasp_point - relaxed) * reach
+        };
+        let hand = if held {
+            rot_y(0.3 * (angle.sin())) * grasp_rot
+        } else {
+            rotation::slerp(&frames[side.wrist()].rotation, &grasp_rot, reach)
+        };
+        if reach > 0.0 {
+            pose.reach(
+                self.body,
+                side,
+                &target,
+                &hand,
+                &elbow_pole(self.heading, side),
+            );
+        }
+        let object = if held {
+            // Rigid with the wrist: the grasp made at the floor pose, carried along.
+            let wrist = pose.frames(self.body)[side.wrist()];
+            let grasp = RigidTransform::new(grasp_rot, grasp_point);
+            wrist.compose(&grasp.inverse().compose(&floor))
+        } else {
+            floor
+        };
+        Frame {
+            pose,
+            object,
+            contact: if held {
+                Contact::RightHand
+            } else {
+                Contact::None
+            },
+        }
+    }
+
+    /// Walk with the object on the back.
+    fn on_back(&self, u: f64) -> Frame {
+        let walk = phase(u, 0.1, 0.9);
+        let heading = self.heading + self.turn * walk;
+        let xz = self.start + path_offset(self.heading, self.turn, self.distance * 1.5, walk);
+        let mut pose = self.standing(xz, heading);
+        pose.walk(
+            self.distance * 1.5 * walk / 0.7 * PI,
+            (walk * (1.0 - walk) * 4.0).min(1.0),
+        );
+        pose.ground(self.body);
+        // Fixed to the chest frame, behind the back.
+        let rest = self.standing(Vec3::zeros(), 0.0);
+        let chest_rest = rest.frames(self.body)[CHEST];
+        let t = self.object;
+        let behind = RigidTransform::new(
+            Mat3::identity(),
+            chest_rest.translation
+                - Vec3::z() * (0.14 + t.half_extent.z)
+                - Vec3::y() * 0.12
+                - t.box_centre,
+        );
+        let offset = chest_rest.inverse().compose(&behind);
+        let object = pose.frames(self.body)[CHEST].compose(&offset);
+        Frame {
+            pose,
+            object,
+            contact: Contact::Back,
+        }
+    }
+
+    /// Walk to a seat, turn, sit down, get up and walk away.
+    fn sit(&self, u: f64) -> Frame {
+        let seat_yaw = self.heading + PI;
+        let seat_xz = self.start + forward(self.heading) * 1.6;
+        let object = on_floor(self.object, seat_xz, seat_yaw);
+        let seat_top = self.object.top() + self.object.bottom();
+        let approach = phase(u, 0.0, 0.25);
+        let turn = phase(u, 0.25, 0.35);
+        let down = phase(u, 0.35, 0.5) - phase(u, 0.7, 0.85);
+        let away = phase(u, 0.85, 1.0);
+        let heading = self.heading + PI * turn;
+        let before = seat_xz - forward(self.heading) * 0.45;
+        let mut xz =
+            self.start + (before - self.start) * approach + forward(seat_yaw) * (0.5 * away);
+        // Settle back over the seat while sitting down.
+        xz += forward(self.heading) * (0.3 * down);
+        let mut pose = self.standing(xz, heading);
+        pose.walk(
+            (approach * 1.2 + away * 0.5) / 0.7 * TAU,
+            ((approach * (1.0 - approach)) + away * (1.0 - away)) * 4.0,
+        );
+        pose.sit(down);
+        pose.ground(self.body);
+        // Never below the seat.
+        let pelvis_floor = seat_top + 0.08;
+        if down > 0.9 && pose.pelvis.y < pelvis_floor {
+            pose.pelvis.y = pelvis_floor;
+        }
+        Frame {
+            pose,
+            object,
+            contact: if down > 0.9 {
+                Contact::Seat
+            } else {
+                Contact::None
+            },
+        }
+    }
+
+    /// Walk to a table, lean on it with both hands, step back.
+    fn lean(&self, u: f64) -> Frame {
+        let table = on_floor(
+            self.object,
+            self.start + forward(self.heading) * (0.45 + self.object.half_extent.z),
+            self.heading,
+        );
+        let grip = Grip::top(self.object, 0.5);
+        let lean = phase(u, 0.15, 0.3) - phase(u, 0.7, 0.85);
+        let mut pose = self.standing(self.start, self.heading);
+        pose.bend(0.35 * lean);
+        pose.ground(self.body);
+        let held = (0.3..0.7).contains(&u);
+        let reach = if held {
+            1.0
+        } else {
+            phase(u, 0.15, 0.3).min(1.0 - phase(u, 0.7, 0.85))
+        };
+        if reach > 0.0 {
+            hands_on(&mut pose, self.body, self.heading, &grip, &table, reach);
+        }
+        Frame {
+            pose,
+            object: table,
+            contact: if held { Contact::Lean } else { Contact::None },
+        }
+    }
+}
+
+/// Where a walk of `distance` metres that turns by `turn` radians ends up after fraction `s`.
+fn path_offset(heading: f64, turn: f64, distance: f64, s: f64) -> Vec3 {
+    // Midpoint rule over 32 steps: exact enough for a smooth curve.
+    let steps = 32;
+    (0..steps)
+        .map(|k| {
+            let f = (k as f64 + 0.5) / steps as f64 * s;
+            forward(heading + turn * f) * (distance * s / steps as f64)
+        })
+        .sum()
+}
+
+/// Interpolates two poses: translations linearly, rotations along the geodesic.
+fn blend(a: &RigidTransform, b: &RigidTransform, s: f64) -> RigidTransform {
+    RigidTransform::new(
+        rotation::slerp(&a.rotation, &b.rotation, s),
+        a.translation + (b.translation - a.translation) * s,
+    )
+}

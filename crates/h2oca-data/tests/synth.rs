@@ -1,0 +1,268 @@
+//! The built-in dataset, read back through the BEHAVE reader alone: contacts are rigid, objects
+//! at rest stay still on the floor, the split holds out subjects, the same seed gives the same
+//! bytes.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use h2oca_body::BodyModel;
+use h2oca_data::Dataset;
+use h2oca_data::split::SplitPart;
+use h2oca_data::synth::scenario::{Contact, Interaction};
+use h2oca_data::synth::{BODY_MODEL_FILE, SynthConfig, generate};
+use h2oca_data::view::view;
+use h2oca_geometry::{RigidTransform, Vec3, rotation};
+
+fn small(seed: u64) -> SynthConfig {
+    SynthConfig {
+        sequences: 10,
+        frames: 90,
+        seed,
+        ..SynthConfig::default()
+    }
+}
+
+fn make(dir: &Path, config: &SynthConfig) {
+    generate(config, dir, &|| {}).unwrap();
+}
+
+/// The largest change of `rel` over a run of frames: (metres, degrees).
+fn drift(rel: &[RigidTransform]) -> (f64, f64) {
+    let first = rel[0];
+    rel.iter().fold((0.0f64, 0.0f64), |(t, r), x| {
+        (
+            t.max((x.translation - first.translation).norm()),
+            r.max(rotation::angle_between(&x.rotation, &first.rotation).to_degrees()),
+        )
+    })
+}
+
+#[test]
+fn contacts_are_rigid_and_objects_at_rest_stay_on_the_floor() {
+    let dir = tempfile::tempdir().unwrap();
+    make(dir.path(), &small(3));
+    let data = Dataset::open(dir.path()).unwrap();
+    let model = BodyModel::from_npz(dir.path().join(BODY_MODEL_FILE)).unwrap();
+    let mut seen = BTreeMap::new();
+    for name in data.sequence_names() {
+        let mut problems = Vec::new();
+        let seq = data.read_sequence(&name, &mut problems).unwrap();
+        assert!(problems.is_empty(), "{problems:?}");
+        let notes = seq.annotations.clone().expect("annotations.npz");
+        let floor = notes.floor.expect("the floor plane");
+        let height = |p: &Vec3| Vec3::new(floor[0], floor[1], floor[2]).dot(p) + floor[3];
+        let rig = data.rig(&seq.date, &mut Vec::new()).unwrap();
+        assert_eq!(rig.cameras.len(), 4);
+        let track = view(&seq, &rig.cameras[2], &model).unwrap();
+        let template = data.template(&seq.object).unwrap();
+        let camera_from_world = rig.cameras[2].world_from_camera.inverse();
+        let floor_in_camera = |p: &Vec3| height(&camera_from_world.inverse().apply(p));
+        let shaped = model.shape(&seq.betas[0]).unwrap();
+
+        let mut run: Vec<(u8, Vec<[RigidTransform; 2]>)> = Vec::new();
+        for t in 0..seq.len() {
+            let c = notes.contact[t];
+            *seen.entry(c).or_insert(0) += 1;
+            let frames = model
+                .joint_frames(&shaped, &track.pose[t], &track.trans[t])
+                .unwrap();
+            let object = track.object_pose[t];
+            let rel = [20, 21].map(|j| frames[j].inverse().compose(&object));
+            let rel = if c == Contact::Back as u8 {
+                [frames[9].inverse().compose(&object); 2]
+            } else {
+                rel
+            };
+            match run.last_mut() {
+                Some((last, items)) if *last == c => items.push(rel),
+                _ => run.push((c, vec![rel])),
+            }
+            // Resting objects: still, and on the floor without going through it.
+            let touched = matches!(c, 1..=4);
+            if !touched {
+                let lowest = template
+                    .posed(&object)
+                    .iter()
+                    .map(floor_in_camera)
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    lowest > -1e-3,
+                    "{name} frame {t}: object {lowest} m below the floor"
+                );
+                assert!(
+                    lowest < 1e-3,
+                    "{name} frame {t}: resting object floats {lowest} m"
+                );
+                if t > 0 && !matches!(notes.contact[t - 1], 1..=4) {
+                    let moved = (object.translation - track.object_pose[t - 1].translation).norm();
+                    assert!(
+                        moved < 1e-9,
+                        "{name} frame {t}: resting object moved {moved} m"
+                    );
+                }
+            }
+        }
+        for (c, items) in &run {
+            let wrists: &[usize] = match *c {
+                x if x == Contact::BothHands as u8 => &[0, 1],
+                x if x == Contact::LeftHand as u8 => &[0],
+                x if x == Contact::RightHand as u8 => &[1],
+                x if x == Contact::Back as u8 => &[0],
+                _ => &[],
+            };
+            for &w in wrists {
+                let rel: Vec<RigidTransform> = items.iter().map(|r| r[w]).collect();
+                let (dt, dr) = drift(&rel);
+                assert!(
+                    dt < 1e-3 && dr < 0.1,
+                    "{name}: contact {c} drifts {dt} m, {dr} deg"
+                );
+            }
+        }
+        // The body stays on the floor.
+        let lowest_joint = track
+            .joints
+            .iter()
+            .flatten()
+            .map(floor_in_camera)
+            .fold(f64::INFINITY, f64::min);
+        assert!(lowest_joint > 0.0, "{name}: a joint below the floor");
+        // Occlusion fractions are fractions.
+        assert!(
+            notes
+                .occlusion
+                .iter()
+                .flatten()
+                .all(|x| (0.0..=1.0).contains(x))
+        );
+    }
+    // Every kind of contact happens somewhere.
+    for c in [
+        Contact::None,
+        Contact::BothHands,
+        Contact::RightHand,
+        Contact::Back,
+        Contact::Seat,
+        Contact::Lean,
+    ] {
+        assert!(
+            seen.contains_key(&(c as u8)),
+            "no frame with {c:?}: {seen:?}"
+        );
+    }
+}
+
+#[test]
+fn split_holds_out_subjects() {
+    let dir = tempfile::tempdir().unwrap();
+    make(dir.path(), &small(5));
+    let data = Dataset::open(dir.path()).unwrap();
+    let mut parts: BTreeMap<String, SplitPart> = BTreeMap::new();
+    for name in data.sequence_names() {
+        let subject = name.split('_').nth(1).unwrap().to_string();
+        let part = data.split_part(&name);
+        assert_ne!(part, SplitPart::None, "{name}");
+        if let Some(previous) = parts.insert(subject.clone(), part) {
+            assert_eq!(previous, part, "{subject} is in two parts");
+        }
+    }
+    let counted = |p: SplitPart| parts.values().filter(|&&x| x == p).count();
+    assert!(
+        counted(SplitPart::Train) >= 1
+            && counted(SplitPart::Val) >= 1
+            && counted(SplitPart::Test) >= 1
+    );
+    // Both genders.
+    let report = data.inspect();
+    assert!(report.problems.is_empty(), "{:?}", report.problems);
+    let genders: std::collections::HashSet<_> = report.sequences.iter().map(|s| s.gender).collect();
+    assert_eq!(genders.len(), 2);
+}
+
+fn all_bytes(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.insert(
+                    p.strip_prefix(dir).unwrap().display().to_string(),
+                    std::fs::read(&p).unwrap(),
+                );
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn same_seed_same_bytes() {
+    let (a, b, c) = (
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+    );
+    let config = SynthConfig {
+        sequences: 3,
+        frames: 40,
+        seed: 11,
+        objects: vec!["boxsmall".into(), "chairwood".into()],
+        interactions: vec![
+            Interaction::LiftAndPutDown,
+            Interaction::SitOn,
+            Interaction::PushPull,
+        ],
+        ..SynthConfig::default()
+    };
+    make(a.path(), &config);
+    make(b.path(), &config);
+    make(
+        c.path(),
+        &SynthConfig {
+            seed: 12,
+            ..config.clone()
+        },
+    );
+    let (fa, fb, fc) = (
+        all_bytes(a.path()),
+        all_bytes(b.path()),
+        all_bytes(c.path()),
+    );
+    assert_eq!(fa.keys().collect::<Vec<_>>(), fb.keys().collect::<Vec<_>>());
+    for (k, v) in &fa {
+        assert!(
+            v == &fb[k],
+            "{k} differs between two runs with the same seed"
+        );
+    }
+    assert_ne!(fa, fc, "another seed gives other data");
+}
+
+#[test]
+fn refuses_a_non_empty_folder_and_unknown_objects() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("keep.txt"), "mine").unwrap();
+    let e = generate(&small(1), dir.path(), &|| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not empty"), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("keep.txt")).unwrap(),
+        "mine"
+    );
+    let empty = tempfile::tempdir().unwrap();
+    let config = SynthConfig {
+        objects: vec!["spaceship".into()],
+        ..small(1)
+    };
+    let e = generate(&config, &empty.path().join("d"), &|| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("spaceship") && e.contains("unknown object"),
+        "{e}"
+    );
+}

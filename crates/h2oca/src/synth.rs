@@ -1,0 +1,141 @@
+//! `h2oca synth`: write the built-in synthetic dataset in BEHAVE's layout.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::Args;
+use h2oca_data::synth::scenario::Interaction;
+use h2oca_data::synth::{AvatarNoise, SynthConfig, generate};
+use indicatif::{ProgressBar, ProgressStyle};
+
+#[derive(Args)]
+#[command(
+    about = "Generate the built-in synthetic human-object interaction dataset",
+    long_about = "Generate synthetic human-object interaction in BEHAVE's layout: the built-in \
+                  body model (saved in the dataset) lifting, carrying, pushing and pulling, \
+                  holding, hugging, sitting on, leaning on and carrying on the back BEHAVE's 20 \
+                  objects, seen by four calibrated cameras on a ring. Every sequence has \
+                  annotations.npz with the fraction of the object hidden by the body per camera \
+                  and who touches the object. The split holds out whole subjects (Sub03 test, \
+                  Sub08 validation). The same seed gives the same bytes.",
+    after_help = "Examples:\n  \
+        h2oca synth --out target/synthetic\n  \
+        h2oca synth --out data/boxes --objects boxsmall,boxlarge --interactions lift,move --sequences 8\n  \
+        h2oca synth --out data/noisy --avatar-noise 1.5,3,2,2 --seed 7\n\n\
+        Interactions: lift, hug, move (carry while walking), push (push and pull), hand (one hand), \
+        back, sit, lean."
+)]
+pub struct SynthArgs {
+    /// Output folder (must be empty or absent).
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, default_value_t = 24)]
+    sequences: usize,
+    /// Frames per sequence (30 fps).
+    #[arg(long, default_value_t = 300)]
+    frames: usize,
+    /// Objects to use (comma-separated BEHAVE names); all 20 by default.
+    #[arg(long, value_delimiter = ',')]
+    objects: Vec<String>,
+    /// Interactions to use (comma-separated action words); all by default.
+    #[arg(long, value_delimiter = ',')]
+    interactions: Vec<String>,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Avatar-regressor noise on the human parameters: JITTER_CM,JITTER_DEG,BIAS_CM,BIAS_DEG.
+    #[arg(long, value_delimiter = ',', num_args = 1)]
+    avatar_noise: Option<Vec<f64>>,
+    /// Also write a debug view of each sequence's motion (seen by camera 1 and from above) to
+    /// <out>/debug/<sequence>.png.
+    #[arg(long)]
+    debug_view: bool,
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: SynthArgs) -> Result<()> {
+    if args.sequences == 0 || args.sequences > 10_000 {
+        bail!("--sequences must be between 1 and 10000");
+    }
+    if args.frames > 100_000 {
+        bail!("--frames must be at most 100000");
+    }
+    let interactions = args
+        .interactions
+        .iter()
+        .map(|a| {
+            Interaction::from_action(a).ok_or_else(|| {
+                let known: Vec<&str> = Interaction::ALL.iter().map(|i| i.action()).collect();
+                anyhow::anyhow!(
+                    "--interactions: unknown `{a}` (expected one of {})",
+                    known.join(", ")
+                )
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let noise = match args.avatar_noise.as_deref() {
+        None => None,
+        Some([jc, jd, bc, bd]) if [jc, jd, bc, bd].iter().all(|x| x.is_finite() && **x >= 0.0) => {
+            Some(AvatarNoise {
+                jitter_cm: *jc,
+                jitter_deg: *jd,
+                bias_cm: *bc,
+                bias_deg: *bd,
+            })
+        }
+        Some(_) => bail!(
+            "--avatar-noise: expected four non-negative numbers JITTER_CM,JITTER_DEG,BIAS_CM,BIAS_DEG"
+        ),
+    };
+    let config = SynthConfig {
+        sequences: args.sequences,
+        frames: args.frames,
+        objects: args.objects,
+        interactions,
+        seed: args.seed,
+        noise,
+    };
+    let bar = ProgressBar::new(config.sequences as u64).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} sequences, {per_sec}, ETA {eta}")
+            .expect("a valid template"),
+    );
+    let summary = generate(&config, &args.out, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    if args.debug_view {
+        write_debug_views(&args.out)?;
+    }
+    if args.json {
+        return crate::emit(&serde_json::to_string_pretty(&summary)?);
+    }
+    crate::emit(&format!(
+        "wrote {} sequences ({} frames, {} objects) to {}: {} train, {} val, {} test\n",
+        summary.sequences.len(),
+        summary.frames,
+        summary.objects.len(),
+        args.out.display(),
+        summary.train,
+        summary.val,
+        summary.test
+    ))
+}
+
+/// Reads the dataset back through the BEHAVE reader and draws each sequence's motion.
+fn write_debug_views(root: &std::path::Path) -> Result<()> {
+    let data = h2oca_data::Dataset::open(root)?;
+    let model = crate::body::load_model(
+        &root
+            .join(h2oca_data::synth::BODY_MODEL_FILE)
+            .display()
+            .to_string(),
+    )?;
+    let dir = root.join("debug");
+    std::fs::create_dir_all(&dir)?;
+    for name in data.sequence_names() {
+        let seq = data.read_sequence(&name, &mut Vec::new())?;
+        let rig = data.rig(&seq.date, &mut Vec::new())?;
+        let camera = rig.camera(1).unwrap_or(&rig.cameras[0]);
+        let track = h2oca_data::view::view(&seq, camera, &model)?;
+        h2oca_eval::figures::motion_debug_view(&dir.join(format!("{name}.png")), &track, &name)?;
+    }
+    Ok(())
+}

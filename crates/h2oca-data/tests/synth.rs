@@ -77,6 +77,18 @@ fn contacts_are_rigid_and_objects_at_rest_stay_on_the_floor() {
                 Some((last, items)) if *last == c => items.push(rel),
                 _ => run.push((c, vec![rel])),
             }
+            // A held box stays in front of the body, not inside it: its centre is at least a
+            // torso's half depth from the pelvis-to-neck axis.
+            if c == Contact::BothHands as u8 && !name.ends_with("_push") {
+                let (pelvis, neck) = (track.joints[t][0], track.joints[t][12]);
+                let axis = (neck - pelvis).normalize();
+                let rel = object.translation - pelvis;
+                let off_axis = (rel - axis * rel.dot(&axis)).norm();
+                assert!(
+                    off_axis > 0.15,
+                    "{name} frame {t}: the object is {off_axis} m from the body axis"
+                );
+            }
             // Resting objects: still, and on the floor without going through it.
             let touched = matches!(c, 1..=4);
             if !touched {

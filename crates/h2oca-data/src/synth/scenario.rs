@@ -192,6 +192,10 @@ fn elbow_pole(heading: f64, side: Side) -> Vec3 {
     -Vec3::y() + left(heading) * (0.6 * side.sign()) - forward(heading) * 0.3
 }
 
+fn shoulder_mid(frames: &[RigidTransform]) -> Vec3 {
+    (frames[Side::Left.shoulder()].translation + frames[Side::Right.shoulder()].translation) / 2.0
+}
+
 /// The wrist positions of a relaxed pose (where reaching starts and releasing ends).
 fn relaxed_wrists(pose: &Pose, body: &Body) -> [Vec3; 2] {
     let frames = pose.frames(body);
@@ -372,7 +376,8 @@ impl Script<'_> {
         )
     }
 
-    /// The pose of an object held by `grip` in front of the chest (closer when hugged).
+    /// The pose of an object held by `grip` in front of the chest (closer when hugged): its
+    /// near side a hand's breadth from the body, as low below the shoulders as the arms allow.
     fn held_pose(
         &self,
         pose: &Pose,
@@ -382,17 +387,58 @@ impl Script<'_> {
         wobble: f64,
     ) -> RigidTransform {
         let frames = pose.frames(self.body);
-        let chest = frames[CHEST].translation;
+        let mid = shoulder_mid(&frames);
         let t = self.object;
-        let out = if hug { 0.12 } else { 0.28 };
-        let centre = chest + forward(heading) * (out + t.half_extent.z)
-            - Vec3::y() * (0.18 + 0.2 * t.half_extent.y)
-            + Vec3::y() * (0.05 * wobble);
-        let object = RigidTransform::new(
-            rot_y(heading + 0.1 * wobble),
-            centre - rot_y(heading) * t.box_centre,
-        );
+        let rotation = rot_y(heading + 0.1 * wobble);
+        let out = t.half_extent.z + if hug { 0.1 } else { 0.2 };
+        let reach = 0.9 * (self.body.arm.0 + self.body.arm.1);
+        let lateral = SIDES
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                let g = rotation * (grip.points[k] - t.box_centre);
+                (mid + g - frames[s.shoulder()].translation)
+                    .dot(&left(heading))
+                    .abs()
+            })
+            .fold(0.0, f64::max);
+        let drop = (reach * reach - lateral * lateral - out * out)
+            .max(0.0)
+            .sqrt()
+            .min(0.35);
+        let centre = mid + forward(heading) * out - Vec3::y() * (drop - 0.05 * wobble);
+        let object = RigidTransform::new(rotation, centre - rotation * t.box_centre);
         reachable(pose, self.body, grip, object, heading)
+    }
+
+    /// A held object on its way between rest (`lifted` 0) and held (1): its offset from the
+    /// shoulders is interpolated, and the set of offsets both hands reach is convex, so every
+    /// step between two reachable ends is reachable too. `grasped` is the pose that took it
+    /// from rest.
+    fn lifting(
+        &self,
+        pose: &Pose,
+        grasped: &Pose,
+        rest: &RigidTransform,
+        held: &RigidTransform,
+        lifted: f64,
+    ) -> RigidTransform {
+        let now = shoulder_mid(&pose.frames(self.body));
+        let then = shoulder_mid(&grasped.frames(self.body));
+        let from = rest.translation - then;
+        let to = held.translation - now;
+        RigidTransform::new(
+            rotation::slerp(&rest.rotation, &held.rotation, lifted),
+            now + from + (to - from) * lifted,
+        )
+    }
+
+    /// The pose that reaches an object at rest: `stand` bent by `depth`.
+    fn bent(&self, stand: &Pose, depth: f64) -> Pose {
+        let mut p = stand.clone();
+        p.bend(depth);
+        p.ground(self.body);
+        p
     }
 
     /// Lift from the floor, hold (hugged or in front), put back down.
@@ -404,22 +450,15 @@ impl Script<'_> {
             .get_or_init(|| bend_to_reach(self.body, &stand, &grip, &floor).unwrap_or(1.0));
         let down =
             phase(u, 0.15, 0.3) - phase(u, 0.3, 0.45) + phase(u, 0.6, 0.75) - phase(u, 0.75, 0.9);
-        let mut pose = stand.clone();
-        pose.bend(depth * down);
-        pose.ground(self.body);
+        let mut pose = self.bent(&stand, depth * down);
         let wobble =
             (u * 12.0).sin() * phase(u, 0.45, 0.5) * (1.0 - phase(u, 0.55, 0.6)) * self.sway * 5.0;
         let held = (0.3..0.75).contains(&u);
         let lifted = phase(u, 0.3, 0.45) * (1.0 - phase(u, 0.6, 0.75));
         let object = if held {
             let carried = self.held_pose(&pose, self.heading, &grip, hug, wobble);
-            fit_in_reach(
-                &pose,
-                self.body,
-                &grip,
-                blend(&floor, &carried, lifted),
-                false,
-            )
+            let moving = self.lifting(&pose, &self.bent(&stand, depth), &floor, &carried, lifted);
+            fit_in_reach(&pose, self.body, &grip, moving, false)
         } else {
             floor
         };
@@ -449,11 +488,9 @@ impl Script<'_> {
         let walk = phase(u, 0.3, 0.75);
         let heading = self.heading + self.turn * walk;
         let travelled = self.distance * walk;
-        // Integrate the curved path: heading changes linearly with the distance.
         let xz = self.start + path_offset(self.heading, self.turn, self.distance, walk);
-        let stand = self.standing(xz, heading);
-        let pick = self.floor_pose(self.start, self.heading, 0.25);
         let end_xz = self.start + path_offset(self.heading, self.turn, self.distance, 1.0);
+        let pick = self.floor_pose(self.start, self.heading, 0.25);
         let place = self.floor_pose(end_xz, self.heading + self.turn, 0.25);
         let stand_pick = self.standing(self.start, self.heading);
         let stand_place = self.standing(end_xz, self.heading + self.turn);
@@ -463,29 +500,30 @@ impl Script<'_> {
             .get_or_init(|| bend_to_reach(self.body, &stand_place, &grip, &place).unwrap_or(1.0));
         let down_pick = phase(u, 0.1, 0.2) - phase(u, 0.2, 0.3);
         let down_place = phase(u, 0.75, 0.85) - phase(u, 0.85, 0.95);
-        let mut pose = stand;
+        let mut pose = self.standing(xz, heading);
         pose.walk(travelled / 0.7 * PI, (walk * (1.0 - walk) * 4.0).min(1.0));
         pose.bend(depth_pick * down_pick + depth_place * down_place);
         pose.ground(self.body);
         let held = (0.2..0.85).contains(&u);
         let lifted = phase(u, 0.2, 0.3) * (1.0 - phase(u, 0.75, 0.85));
-        let object = if !held {
-            if u < 0.5 { pick } else { place }
-        } else {
+        let first_half = u < 0.5;
+        let rest = if first_half { pick } else { place };
+        let object = if held {
             let carried = self.held_pose(&pose, heading, &grip, false, 0.0);
-            let rest = if u < 0.5 { pick } else { place };
-            fit_in_reach(
-                &pose,
-                self.body,
-                &grip,
-                blend(&rest, &carried, lifted),
-                false,
-            )
+            let grasped = if first_half {
+                self.bent(&stand_pick, depth_pick)
+            } else {
+                self.bent(&stand_place, depth_place)
+            };
+            let moving = self.lifting(&pose, &grasped, &rest, &carried, lifted);
+            fit_in_reach(&pose, self.body, &grip, moving, false)
+        } else {
+            rest
         };
         let reach = if held {
             1.0
         } else {
-            phase(u, 0.1, 0.2).max(0.0).min(1.0 - phase(u, 0.85, 0.95))
+            phase(u, 0.1, 0.2).min(1.0 - phase(u, 0.85, 0.95))
         };
         if reach > 0.0 {
             hands_on(&mut pose, self.body, heading, &grip, &object, reach);
@@ -762,12 +800,4 @@ fn path_offset(heading: f64, turn: f64, distance: f64, s: f64) -> Vec3 {
             forward(heading + turn * f) * (distance * s / steps as f64)
         })
         .sum()
-}
-
-/// Interpolates two poses: translations linearly, rotations along the geodesic.
-fn blend(a: &RigidTransform, b: &RigidTransform, s: f64) -> RigidTransform {
-    RigidTransform::new(
-        rotation::slerp(&a.rotation, &b.rotation, s),
-        a.translation + (b.translation - a.translation) * s,
-    )
 }

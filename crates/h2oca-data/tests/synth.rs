@@ -16,7 +16,7 @@ use h2oca_geometry::{RigidTransform, Vec3, rotation};
 fn small(seed: u64) -> SynthConfig {
     SynthConfig {
         sequences: 10,
-        frames: 90,
+        frames: 240,
         seed,
         ..SynthConfig::default()
     }
@@ -77,6 +77,20 @@ fn contacts_are_rigid_and_objects_at_rest_stay_on_the_floor() {
                 Some((last, items)) if *last == c => items.push(rel),
                 _ => run.push((c, vec![rel])),
             }
+            // Smooth motion, no jumps: at 30 fps the object and the hands move under 3 m/s
+            // (these sequences are short, so their motions are quick).
+            if t > 0 {
+                let step = (object.translation - track.object_pose[t - 1].translation).norm();
+                assert!(
+                    step < 3.0 / 30.0,
+                    "{name} frame {t}: the object jumps {step} m"
+                );
+                let wrist_step = (track.joints[t][21] - track.joints[t - 1][21]).norm();
+                assert!(
+                    wrist_step < 3.0 / 30.0,
+                    "{name} frame {t}: the right wrist jumps {wrist_step} m"
+                );
+            }
             // A held box stays in front of the body, not inside it: its centre is at least a
             // torso's half depth from the pelvis-to-neck axis.
             if c == Contact::BothHands as u8 && !name.ends_with("_push") {
@@ -90,7 +104,7 @@ fn contacts_are_rigid_and_objects_at_rest_stay_on_the_floor() {
                 );
             }
             // Resting objects: still, and on the floor without going through it.
-            let touched = matches!(c, 1..=4);
+            let touched = matches!(c, 1..=4 | 7);
             if !touched {
                 let lowest = template
                     .posed(&object)
@@ -105,7 +119,7 @@ fn contacts_are_rigid_and_objects_at_rest_stay_on_the_floor() {
                     lowest < 1e-3,
                     "{name} frame {t}: resting object floats {lowest} m"
                 );
-                if t > 0 && !matches!(notes.contact[t - 1], 1..=4) {
+                if t > 0 && !matches!(notes.contact[t - 1], 1..=4 | 7) {
                     let moved = (object.translation - track.object_pose[t - 1].translation).norm();
                     assert!(
                         moved < 1e-9,
@@ -119,7 +133,7 @@ fn contacts_are_rigid_and_objects_at_rest_stay_on_the_floor() {
                 x if x == Contact::BothHands as u8 => &[0, 1],
                 x if x == Contact::LeftHand as u8 => &[0],
                 x if x == Contact::RightHand as u8 => &[1],
-                x if x == Contact::Back as u8 => &[0],
+                x if x == Contact::Back as u8 || x == Contact::RightFoot as u8 => &[0],
                 _ => &[],
             };
             for &w in wrists {

@@ -2,6 +2,7 @@
 
 mod body;
 mod inspect;
+mod split_choice;
 mod stats;
 mod synth;
 mod windows;

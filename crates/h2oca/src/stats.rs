@@ -4,19 +4,13 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, ValueEnum};
+use clap::Args;
+
+use crate::split_choice::SplitChoice;
 use h2oca_data::Dataset;
-use h2oca_data::split::SplitPart;
 use h2oca_data::stats::{CameraPositions, object_positions};
 use h2oca_geometry::Vec3;
 use serde::Serialize;
-
-#[derive(Clone, Copy, PartialEq, ValueEnum)]
-enum SplitChoice {
-    Train,
-    Test,
-    All,
-}
 
 #[derive(Args)]
 #[command(
@@ -60,21 +54,12 @@ pub fn run(args: StatsArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating the output folder {}", args.out.display()))?;
     let data = Dataset::open(&args.data)?;
-    let wanted = |part: SplitPart| match args.split {
-        SplitChoice::All => true,
-        SplitChoice::Train => part == SplitPart::Train,
-        SplitChoice::Test => part == SplitPart::Test,
-    };
     let names: Vec<String> = data
         .sequence_names()
         .into_iter()
-        .filter(|n| wanted(data.split_part(n)))
+        .filter(|n| args.split.accepts(data.split_part(n)))
         .collect();
-    let split = match args.split {
-        SplitChoice::Train => "train",
-        SplitChoice::Test => "test",
-        SplitChoice::All => "all",
-    };
+    let split = args.split.name();
     if names.is_empty() {
         bail!(
             "{}: no sequence in the {split} split (use --split all for every sequence)",

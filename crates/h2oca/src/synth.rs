@@ -19,16 +19,20 @@ use indicatif::{ProgressBar, ProgressStyle};
                   and who touches the object. The split holds out whole subjects (Sub03 test, \
                   Sub08 validation). The same seed gives the same bytes.",
     after_help = "Examples:\n  \
-        h2oca synth --out target/synthetic\n  \
+        h2oca synth --out target/synthetic --overwrite --debug-view\n  \
         h2oca synth --out data/boxes --objects boxsmall,boxlarge --interactions lift,move --sequences 8\n  \
         h2oca synth --out data/noisy --avatar-noise 1.5,3,2,2 --seed 7\n\n\
         Interactions: lift, hug, move (carry while walking), push (push and pull), hand (one hand), \
         back, sit, lean."
 )]
 pub struct SynthArgs {
-    /// Output folder (must be empty or absent).
+    /// Output folder (must be empty or absent, unless --overwrite).
     #[arg(long)]
     out: PathBuf,
+    /// Replace the output folder if it holds a dataset this command made before (anything
+    /// else is never deleted).
+    #[arg(long)]
+    overwrite: bool,
     #[arg(long, default_value_t = 24)]
     sequences: usize,
     /// Frames per sequence (30 fps).
@@ -95,6 +99,17 @@ pub fn run(args: SynthArgs) -> Result<()> {
         seed: args.seed,
         noise,
     };
+    if args.overwrite && args.out.exists() {
+        let made_here = args.out.join(h2oca_data::synth::BODY_MODEL_FILE).is_file()
+            && args.out.join(h2oca_data::dataset::SPLIT_FILE).is_file();
+        if !made_here {
+            bail!(
+                "{}: --overwrite only replaces a dataset made by h2oca synth, and this folder is not one",
+                args.out.display()
+            );
+        }
+        std::fs::remove_dir_all(&args.out)?;
+    }
     let bar = ProgressBar::new(config.sequences as u64).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} sequences, {per_sec}, ETA {eta}")
             .expect("a valid template"),

@@ -10,13 +10,13 @@ use h2oca_data::Dataset;
 use h2oca_data::Problem;
 use h2oca_data::coords::{self, CoordinateSystem, Encoding, RotationOffsetKind};
 use h2oca_data::sequence::{OBJECT_FILE, SMPL_FILE};
-use h2oca_data::split::SplitPart;
 use h2oca_data::view::views;
 use h2oca_data::windows::{WindowSet, WindowSpec};
 use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::body::load_model;
+use crate::split_choice::SplitChoice;
 
 #[derive(Clone, Copy, ValueEnum)]
 enum System {
@@ -29,13 +29,6 @@ enum System {
 enum RotationOffsets {
     Componentwise,
     Geodesic,
-}
-
-#[derive(Clone, Copy, PartialEq, ValueEnum)]
-enum SplitChoice {
-    Train,
-    Test,
-    All,
 }
 
 #[derive(Args)]
@@ -114,14 +107,7 @@ pub fn run(args: WindowsArgs) -> Result<()> {
     let names: Vec<String> = data
         .sequence_names()
         .into_iter()
-        .filter(|name| {
-            let part = data.split_part(name);
-            match args.split {
-                SplitChoice::All => true,
-                SplitChoice::Train => part == SplitPart::Train,
-                SplitChoice::Test => part == SplitPart::Test,
-            }
-        })
+        .filter(|name| args.split.accepts(data.split_part(name)))
         .collect();
     let spec = WindowSpec {
         width: args.width,

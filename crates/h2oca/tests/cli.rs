@@ -324,3 +324,81 @@ fn stats_writes_figures_and_numbers() {
             .starts_with('.'))
     );
 }
+
+#[test]
+fn synth_then_inspect_windows_and_stats() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("synthetic");
+    let d = data.to_str().unwrap();
+    let made = json(&h2oca(&[
+        "synth",
+        "--out",
+        d,
+        "--sequences",
+        "9",
+        "--frames",
+        "60",
+        "--json",
+    ]));
+    assert_eq!(made["sequences"].as_array().unwrap().len(), 9);
+    assert_eq!(made["frames"], 540);
+    // Again into the same folder: refused, unless --overwrite.
+    let again = h2oca(&["synth", "--out", d, "--sequences", "2", "--frames", "60"]);
+    assert_eq!(again.status.code(), Some(1));
+    assert!(stderr(&again).contains("not empty"), "{}", stderr(&again));
+    let report = json(&h2oca(&["inspect", "--data", d, "--json"]));
+    assert_eq!(report["sequences"].as_array().unwrap().len(), 9);
+    assert_eq!(report["problems"], serde_json::json!([]));
+    let windows = json(&h2oca(&["windows", "--data", d, "--json"]));
+    assert_eq!(windows["windows"], 9 * 4 * (60 - 11));
+    let val = json(&h2oca(&[
+        "windows", "--data", d, "--split", "val", "--json",
+    ]));
+    assert!(val["windows"].as_u64().unwrap() > 0);
+    let stats = dir.path().join("stats");
+    let o = h2oca(&["stats", "--data", d, "--out", stats.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Objects seen from the ring's cameras are mostly 1.5 to 3.5 m deep.
+    let csv = std::fs::read_to_string(stats.join("object_position_histograms.csv")).unwrap();
+    let (mut inside, mut all) = (0u64, 0u64);
+    for line in csv
+        .lines()
+        .skip(1)
+        .filter(|l| l.split(',').nth(1) == Some("z"))
+    {
+        let f: Vec<&str> = line.split(',').collect();
+        let (lo, hi, n): (f64, f64, u64) = (
+            f[2].parse().unwrap(),
+            f[3].parse().unwrap(),
+            f[4].parse().unwrap(),
+        );
+        all += n;
+        if lo >= 1.0 && hi <= 4.0 {
+            inside += n;
+        }
+    }
+    assert!(
+        inside as f64 > 0.8 * all as f64,
+        "{inside} of {all} in 1-4 m"
+    );
+    let o = h2oca(&[
+        "synth",
+        "--out",
+        d,
+        "--sequences",
+        "2",
+        "--frames",
+        "60",
+        "--overwrite",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let keep = dir.path().join("mine");
+    std::fs::create_dir_all(&keep).unwrap();
+    std::fs::write(keep.join("notes.txt"), "precious").unwrap();
+    let o = h2oca(&["synth", "--out", keep.to_str().unwrap(), "--overwrite"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(
+        std::fs::read_to_string(keep.join("notes.txt")).unwrap(),
+        "precious"
+    );
+}

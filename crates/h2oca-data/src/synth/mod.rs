@@ -191,7 +191,7 @@ fn plan(
                     "unknown object: expected one of BEHAVE's 20 names (boxsmall, chairwood, ...)",
                 )
             })?;
-            if Interaction::for_handling(template.handling).contains(&i) {
+            if Interaction::for_object(&template).contains(&i) {
                 takers.push(name.clone());
             }
         }

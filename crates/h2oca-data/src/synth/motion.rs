@@ -241,8 +241,8 @@ impl Pose {
         self.pelvis.y -= lowest;
     }
 
-    /// Two-bone IK: turns the shoulder and elbow of `side` so that its wrist lands on
-    /// `target`, bending the elbow towards `pole`, and turns the wrist to world orientation
+    /// Two-bone IK for an arm: turns the shoulder and elbow of `side` so that its wrist lands
+    /// on `target`, bending the elbow towards `pole`, and turns the wrist to world orientation
     /// `hand`. Returns how far the target was beyond reach (0 when reached exactly).
     pub fn reach(
         &mut self,
@@ -252,15 +252,52 @@ impl Pose {
         hand: &Mat3,
         pole: &Vec3,
     ) -> f64 {
-        let (s, e, w) = (side.shoulder(), side.elbow(), side.wrist());
+        self.two_bone(
+            body,
+            [side.shoulder(), side.elbow(), side.wrist()],
+            target,
+            hand,
+            pole,
+        )
+    }
+
+    /// Two-bone IK for a leg: hip and knee turned so that the ankle lands on `target` (knee
+    /// towards `pole`), the ankle turned to world orientation `foot`.
+    pub fn step_to(
+        &mut self,
+        body: &Body,
+        side: Side,
+        target: &Vec3,
+        foot: &Mat3,
+        pole: &Vec3,
+    ) -> f64 {
+        let hip = match side {
+            Side::Left => LEFT_HIP,
+            Side::Right => RIGHT_HIP,
+        };
+        self.two_bone(body, [hip, hip + 3, hip + 6], target, foot, pole)
+    }
+
+    /// Turns joints `root` and `middle` of a chain `[root, middle, end]` so that `end` lands on
+    /// `target`, bending towards `pole`, and sets `end`'s world orientation to `end_rotation`.
+    fn two_bone(
+        &mut self,
+        body: &Body,
+        [s, e, w]: [usize; 3],
+        target: &Vec3,
+        end_rotation: &Mat3,
+        pole: &Vec3,
+    ) -> f64 {
         let joints = &body.shaped.joints;
-        let (a, b) = body.arm;
-        // Shoulder frame with the shoulder's own rotation reset.
+        let (a, b) = (
+            (joints[e] - joints[s]).norm(),
+            (joints[w] - joints[e]).norm(),
+        );
         self.local[s] = Mat3::identity();
         self.local[e] = Mat3::identity();
         let frames = self.frames(body);
-        let shoulder = frames[s].translation;
-        let to_target = target - shoulder;
+        let root = frames[s].translation;
+        let to_target = target - root;
         let d_raw = to_target.norm();
         let d = d_raw.clamp((a - b).abs() + 1e-6, a + b - 1e-6);
         let u = to_target / d_raw.max(1e-12);
@@ -271,20 +308,17 @@ impl Pose {
         } else {
             u.cross(&Vec3::y()).normalize()
         };
-        let elbow = shoulder + (u * cos_alpha + w_dir * (1.0 - cos_alpha * cos_alpha).sqrt()) * a;
-        let wrist = shoulder + u * d;
+        let middle = root + (u * cos_alpha + w_dir * (1.0 - cos_alpha * cos_alpha).sqrt()) * a;
+        let end = root + u * d;
 
-        // Shoulder: turn the upper arm onto the elbow.
         let parent_rot = frames[s].rotation;
         let upper_rest = parent_rot * (joints[e] - joints[s]);
-        let shoulder_world = align(&upper_rest, &(elbow - shoulder)) * parent_rot;
-        self.local[s] = parent_rot.transpose() * shoulder_world;
-        // Elbow: turn the forearm onto the wrist.
-        let fore_rest = shoulder_world * (joints[w] - joints[e]);
-        let elbow_world = align(&fore_rest, &(wrist - elbow)) * shoulder_world;
-        self.local[e] = shoulder_world.transpose() * elbow_world;
-        // Wrist: the hand's orientation.
-        self.local[w] = elbow_world.transpose() * hand;
+        let root_world = align(&upper_rest, &(middle - root)) * parent_rot;
+        self.local[s] = parent_rot.transpose() * root_world;
+        let lower_rest = root_world * (joints[w] - joints[e]);
+        let middle_world = align(&lower_rest, &(end - middle)) * root_world;
+        self.local[e] = root_world.transpose() * middle_world;
+        self.local[w] = middle_world.transpose() * end_rotation;
         (d_raw - d).max(0.0)
     }
 }

@@ -25,10 +25,11 @@ pub enum Interaction {
     CarryOnBack,
     SitOn,
     LeanOn,
+    Kick,
 }
 
 impl Interaction {
-    pub const ALL: [Interaction; 8] = [
+    pub const ALL: [Interaction; 9] = [
         Interaction::LiftAndPutDown,
         Interaction::Hug,
         Interaction::CarryWalking,
@@ -37,6 +38,7 @@ impl Interaction {
         Interaction::CarryOnBack,
         Interaction::SitOn,
         Interaction::LeanOn,
+        Interaction::Kick,
     ];
 
     /// The action word of the sequence name, in BEHAVE's style.
@@ -50,11 +52,21 @@ impl Interaction {
             Interaction::CarryOnBack => "back",
             Interaction::SitOn => "sit",
             Interaction::LeanOn => "lean",
+            Interaction::Kick => "kick",
         }
     }
 
     pub fn from_action(action: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|i| i.action() == action)
+    }
+
+    /// The interactions an object takes: its handling's, and kicking for balls.
+    pub fn for_object(t: &ObjectTemplate) -> Vec<Interaction> {
+        let mut out = Self::for_handling(t.handling).to_vec();
+        if matches!(t.name, "basketball" | "yogaball") {
+            out.push(Interaction::Kick);
+        }
+        out
     }
 
     /// The interactions an object's handling allows.
@@ -81,6 +93,7 @@ pub enum Contact {
     Back = 4,
     Seat = 5,
     Lean = 6,
+    RightFoot = 7,
 }
 
 /// One generated frame, in the scene.
@@ -336,6 +349,7 @@ pub fn generate(
                 Interaction::CarryOnBack => script.on_back(u),
                 Interaction::SitOn => script.sit(u),
                 Interaction::LeanOn => script.lean(u),
+                Interaction::Kick => script.kick(u),
             }
         })
         .collect()
@@ -485,7 +499,7 @@ impl Script<'_> {
     /// Pick up, walk a curved path carrying it, put it down.
     fn carry(&self, u: f64) -> Frame {
         let grip = Grip::sides(self.object);
-        let walk = phase(u, 0.3, 0.75);
+        let walk = phase(u, 0.3, 0.7);
         let heading = self.heading + self.turn * walk;
         let travelled = self.distance * walk;
         let xz = self.start + path_offset(self.heading, self.turn, self.distance, walk);
@@ -498,14 +512,14 @@ impl Script<'_> {
             .get_or_init(|| bend_to_reach(self.body, &stand_pick, &grip, &pick).unwrap_or(1.0));
         let depth_place = *self.depth[1]
             .get_or_init(|| bend_to_reach(self.body, &stand_place, &grip, &place).unwrap_or(1.0));
-        let down_pick = phase(u, 0.1, 0.2) - phase(u, 0.2, 0.3);
-        let down_place = phase(u, 0.75, 0.85) - phase(u, 0.85, 0.95);
+        let down_pick = phase(u, 0.05, 0.15) - phase(u, 0.15, 0.3);
+        let down_place = phase(u, 0.7, 0.85) - phase(u, 0.85, 0.95);
         let mut pose = self.standing(xz, heading);
         pose.walk(travelled / 0.7 * PI, (walk * (1.0 - walk) * 4.0).min(1.0));
         pose.bend(depth_pick * down_pick + depth_place * down_place);
         pose.ground(self.body);
-        let held = (0.2..0.85).contains(&u);
-        let lifted = phase(u, 0.2, 0.3) * (1.0 - phase(u, 0.75, 0.85));
+        let held = (0.15..0.85).contains(&u);
+        let lifted = phase(u, 0.15, 0.3) * (1.0 - phase(u, 0.7, 0.85));
         let first_half = u < 0.5;
         let rest = if first_half { pick } else { place };
         let object = if held {
@@ -523,7 +537,7 @@ impl Script<'_> {
         let reach = if held {
             1.0
         } else {
-            phase(u, 0.1, 0.2).min(1.0 - phase(u, 0.85, 0.95))
+            phase(u, 0.05, 0.15).min(1.0 - phase(u, 0.85, 0.95))
         };
         if reach > 0.0 {
             hands_on(&mut pose, self.body, heading, &grip, &object, reach);
@@ -786,6 +800,68 @@ impl Script<'_> {
             pose,
             object: table,
             contact: if held { Contact::Lean } else { Contact::None },
+        }
+    }
+
+    /// Push a ball along the floor with the right foot: swing the foot back, bring it to the
+    /// ball, roll the ball forward with it (the ankle moving level, the foot flat, the body
+    /// following), step back beside the standing foot.
+    fn kick(&self, u: f64) -> Frame {
+        let side = Side::Right;
+        let t = self.object;
+        let (fwd, up) = (forward(self.heading), Vec3::y());
+        let roll = self.distance * 0.25;
+        let pushing = phase(u, 0.45, 0.6);
+        let base = self.start + fwd * (roll * pushing);
+        let pose0 = self.standing(base, self.heading);
+        let ankle0 = pose0.frames(self.body)[super::motion::RIGHT_ANKLE];
+        let rest0 =
+            self.standing(self.start, self.heading).frames(self.body)[super::motion::RIGHT_ANKLE];
+        // The ball rests just ahead of the right foot; the ankle meets it 10 cm ahead of its
+        // stance, 2 cm up, and keeps that place relative to the body while pushing.
+        let ball_rest = on_floor(
+            t,
+            rest0.translation + fwd * (0.22 + t.half_extent.z),
+            self.heading,
+        );
+        let contact = ankle0.translation + fwd * 0.1 + up * 0.02;
+        let back = ankle0.translation - fwd * 0.2 + up * 0.12;
+        let swing_back = phase(u, 0.2, 0.3);
+        let to_ball = phase(u, 0.3, 0.45);
+        let home = phase(u, 0.6, 0.75);
+        let target = if u < 0.3 {
+            ankle0.translation + (back - ankle0.translation) * swing_back
+        } else if u < 0.45 {
+            back + (contact - back) * to_ball
+        } else if u < 0.6 {
+            contact
+        } else {
+            contact + (ankle0.translation - contact) * home + up * (0.24 * home * (1.0 - home))
+        };
+        let mut pose = pose0.clone();
+        if (0.2..0.75).contains(&u) {
+            pose.step_to(self.body, side, &target, &ankle0.rotation, &fwd);
+        }
+        let held = (0.45..0.6).contains(&u);
+        let object = if held {
+            // Rigid with the ankle frame: the ball goes where the foot goes.
+            let start_contact =
+                RigidTransform::new(rest0.rotation, rest0.translation + fwd * 0.1 + up * 0.02);
+            let ankle = pose.frames(self.body)[super::motion::RIGHT_ANKLE];
+            ankle.compose(&start_contact.inverse().compose(&ball_rest))
+        } else if u < 0.45 {
+            ball_rest
+        } else {
+            RigidTransform::new(ball_rest.rotation, ball_rest.translation + fwd * roll)
+        };
+        Frame {
+            pose,
+            object,
+            contact: if held {
+                Contact::RightFoot
+            } else {
+                Contact::None
+            },
         }
     }
 }

@@ -15,6 +15,27 @@ use crate::layout::{
 use crate::sequence::Gender;
 use crate::{DataError, Result};
 
+/// The real BEHAVE sample: `$H2OCA_BEHAVE_SAMPLE`, by default `../shared/behave-sample` beside
+/// the project. `None`, with the reason on stderr, when it is missing; in CI (`CI` set) a
+/// missing sample is a failure, not a skip.
+pub fn behave_sample_dir() -> Option<std::path::PathBuf> {
+    let dir = std::env::var_os("H2OCA_BEHAVE_SAMPLE")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| {
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/behave-sample")
+        });
+    if dir.is_dir() {
+        return Some(dir);
+    }
+    let msg = format!(
+        "the BEHAVE sample folder {} is missing; set H2OCA_BEHAVE_SAMPLE to its path",
+        dir.display()
+    );
+    assert!(std::env::var_os("CI").is_none(), "{msg}");
+    eprintln!("skipped: {msg}");
+    None
+}
+
 /// The sequences the fixture writes: (name, frames, gender).
 pub const SEQUENCES: [(&str, usize, Gender); 2] = [
     ("Date05_Sub06_boxsmall_hand", 40, Gender::Female),

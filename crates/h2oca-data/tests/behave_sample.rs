@@ -1,8 +1,6 @@
 //! The reader on the real BEHAVE files in `$H2OCA_BEHAVE_SAMPLE` (default
 //! `../shared/behave-sample` beside the project), checked against the values its README lists.
 
-use std::path::PathBuf;
-
 use h2oca_body::builtin;
 use h2oca_data::Dataset;
 use h2oca_data::sequence::Gender;
@@ -13,23 +11,7 @@ use h2oca_geometry::{RigidTransform, Vec3};
 
 const SEQ: &str = "Date01_Sub01_backpack_back";
 
-fn sample_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("H2OCA_BEHAVE_SAMPLE")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/behave-sample")
-        });
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    let msg = format!(
-        "the BEHAVE sample folder {} is missing; set H2OCA_BEHAVE_SAMPLE to its path",
-        dir.display()
-    );
-    assert!(std::env::var_os("CI").is_none(), "{msg}");
-    eprintln!("skipped: {msg}");
-    None
-}
+use h2oca_data::fixtures::behave_sample_dir as sample_dir;
 
 #[test]
 fn sequence_values_match_the_release() {

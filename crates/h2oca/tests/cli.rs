@@ -166,21 +166,10 @@ fn bad_input_fails_with_a_clear_message() {
 
 #[test]
 fn body_reads_behave_parameters() {
-    let sample = std::env::var_os("H2OCA_BEHAVE_SAMPLE")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/behave-sample")
-        });
-    let file = sample.join("behave-30fps-params-v1/Date01_Sub01_backpack_back/smpl_fit_all.npz");
-    if !file.exists() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "BEHAVE sample missing: {}",
-            file.display()
-        );
-        eprintln!("skipped: BEHAVE sample missing at {}", file.display());
+    let Some(sample) = h2oca_data::fixtures::behave_sample_dir() else {
         return;
-    }
+    };
+    let file = sample.join("behave-30fps-params-v1/Date01_Sub01_backpack_back/smpl_fit_all.npz");
     let rest = json(&h2oca(&["body", "--json"]));
     let o = json(&h2oca(&[
         "body",

@@ -105,6 +105,18 @@ pub struct Frame {
     pub contact: Contact,
 }
 
+impl Frame {
+    /// A frame whose object is touched by `contact` while `held`.
+    fn new(pose: Pose, object: RigidTransform, held: bool, contact: Contact) -> Self {
+        let contact = if held { contact } else { Contact::None };
+        Self {
+            pose,
+            object,
+            contact,
+        }
+    }
+}
+
 fn smooth(x: f64) -> f64 {
     let x = x.clamp(0.0, 1.0);
     x * x * (3.0 - 2.0 * x)
@@ -455,6 +467,26 @@ impl Script<'_> {
         p
     }
 
+    /// The frame of a two-hand interaction: hands on `grip` while `held`, else blended by
+    /// `ramp` between relaxed and reaching (0 leaves the arms relaxed).
+    #[allow(clippy::too_many_arguments)]
+    fn hands_frame(
+        &self,
+        mut pose: Pose,
+        heading: f64,
+        grip: &Grip,
+        object: RigidTransform,
+        held: bool,
+        ramp: f64,
+        contact: Contact,
+    ) -> Frame {
+        let reach = if held { 1.0 } else { ramp };
+        if reach > 0.0 {
+            hands_on(&mut pose, self.body, heading, grip, &object, reach);
+        }
+        Frame::new(pose, object, held, contact)
+    }
+
     /// Lift from the floor, hold (hugged or in front), put back down.
     fn lift(&self, u: f64, hug: bool) -> Frame {
         let grip = Grip::sides(self.object);
@@ -464,7 +496,7 @@ impl Script<'_> {
             .get_or_init(|| bend_to_reach(self.body, &stand, &grip, &floor).unwrap_or(1.0));
         let down =
             phase(u, 0.15, 0.3) - phase(u, 0.3, 0.45) + phase(u, 0.6, 0.75) - phase(u, 0.75, 0.9);
-        let mut pose = self.bent(&stand, depth * down);
+        let pose = self.bent(&stand, depth * down);
         let wobble =
             (u * 12.0).sin() * phase(u, 0.45, 0.5) * (1.0 - phase(u, 0.55, 0.6)) * self.sway * 5.0;
         let held = (0.3..0.75).contains(&u);
@@ -476,24 +508,15 @@ impl Script<'_> {
         } else {
             floor
         };
-        let reach = if held {
-            1.0
-        } else {
-            phase(u, 0.15, 0.3).min(1.0 - phase(u, 0.75, 0.9))
-        };
-        if reach > 0.0 {
-            hands_on(&mut pose, self.body, self.heading, &grip, &object, reach);
-        }
-        let contact = if held {
-            Contact::BothHands
-        } else {
-            Contact::None
-        };
-        Frame {
+        self.hands_frame(
             pose,
+            self.heading,
+            &grip,
             object,
-            contact,
-        }
+            held,
+            phase(u, 0.15, 0.3).min(1.0 - phase(u, 0.75, 0.9)),
+            Contact::BothHands,
+        )
     }
 
     /// Pick up, walk a curved path carrying it, put it down.
@@ -534,23 +557,15 @@ impl Script<'_> {
         } else {
             rest
         };
-        let reach = if held {
-            1.0
-        } else {
-            phase(u, 0.05, 0.15).min(1.0 - phase(u, 0.85, 0.95))
-        };
-        if reach > 0.0 {
-            hands_on(&mut pose, self.body, heading, &grip, &object, reach);
-        }
-        Frame {
+        self.hands_frame(
             pose,
+            heading,
+            &grip,
             object,
-            contact: if held {
-                Contact::BothHands
-            } else {
-                Contact::None
-            },
-        }
+            held,
+            phase(u, 0.05, 0.15).min(1.0 - phase(u, 0.85, 0.95)),
+            Contact::BothHands,
+        )
     }
 
     /// Push the object along the floor, then pull it back part of the way, bent over it as
@@ -582,23 +597,15 @@ impl Script<'_> {
         } else {
             object
         };
-        let reach = if held {
-            1.0
-        } else {
-            phase(u, 0.1, 0.2).min(1.0 - phase(u, 0.8, 0.9))
-        };
-        if reach > 0.0 {
-            hands_on(&mut pose, self.body, self.heading, &grip, &object, reach);
-        }
-        Frame {
+        self.hands_frame(
             pose,
+            self.heading,
+            &grip,
             object,
-            contact: if held {
-                Contact::BothHands
-            } else {
-                Contact::None
-            },
-        }
+            held,
+            phase(u, 0.1, 0.2).min(1.0 - phase(u, 0.8, 0.9)),
+            Contact::BothHands,
+        )
     }
 
     /// How far ahead of the pelvis the pushed object's centre sits, and how deep to bend so
@@ -694,15 +701,7 @@ impl Script<'_> {
         } else {
             floor
         };
-        Frame {
-            pose,
-            object,
-            contact: if held {
-                Contact::RightHand
-            } else {
-                Contact::None
-            },
-        }
+        Frame::new(pose, object, held, Contact::RightHand)
     }
 
     /// Walk with the object on the back.
@@ -788,19 +787,15 @@ impl Script<'_> {
         pose.bend(0.35 * lean);
         pose.ground(self.body);
         let held = (0.3..0.7).contains(&u);
-        let reach = if held {
-            1.0
-        } else {
-            phase(u, 0.15, 0.3).min(1.0 - phase(u, 0.7, 0.85))
-        };
-        if reach > 0.0 {
-            hands_on(&mut pose, self.body, self.heading, &grip, &table, reach);
-        }
-        Frame {
+        self.hands_frame(
             pose,
-            object: table,
-            contact: if held { Contact::Lean } else { Contact::None },
-        }
+            self.heading,
+            &grip,
+            table,
+            held,
+            phase(u, 0.15, 0.3).min(1.0 - phase(u, 0.7, 0.85)),
+            Contact::Lean,
+        )
     }
 
     /// Push a ball along the floor with the right foot: swing the foot back, bring it to the
@@ -854,15 +849,7 @@ impl Script<'_> {
         } else {
             RigidTransform::new(ball_rest.rotation, ball_rest.translation + fwd * roll)
         };
-        Frame {
-            pose,
-            object,
-            contact: if held {
-                Contact::RightFoot
-            } else {
-                Contact::None
-            },
-        }
+        Frame::new(pose, object, held, Contact::RightFoot)
     }
 }
 

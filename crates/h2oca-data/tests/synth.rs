@@ -292,3 +292,71 @@ fn refuses_a_non_empty_folder_and_unknown_objects() {
         "{e}"
     );
 }
+
+#[test]
+fn avatar_noise_perturbs_the_human_only() {
+    use h2oca_data::synth::AvatarNoise;
+    let (clean, noisy) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let config = SynthConfig {
+        sequences: 2,
+        frames: 90,
+        seed: 4,
+        objects: vec!["boxmedium".into()],
+        interactions: vec![Interaction::CarryWalking],
+        ..SynthConfig::default()
+    };
+    make(clean.path(), &config);
+    let noise = AvatarNoise {
+        jitter_cm: 2.0,
+        jitter_deg: 3.0,
+        bias_cm: 4.0,
+        bias_deg: 2.0,
+    };
+    make(
+        noisy.path(),
+        &SynthConfig {
+            noise: Some(noise),
+            ..config
+        },
+    );
+    let (a, b) = (
+        Dataset::open(clean.path()).unwrap(),
+        Dataset::open(noisy.path()).unwrap(),
+    );
+    for name in a.sequence_names() {
+        let (sa, sb) = (
+            a.read_sequence(&name, &mut Vec::new()).unwrap(),
+            b.read_sequence(&name, &mut Vec::new()).unwrap(),
+        );
+        assert_eq!(
+            sa.object_trans, sb.object_trans,
+            "the object is ground truth, untouched"
+        );
+        assert_eq!(sa.object_angles, sb.object_angles);
+        let n = sa.len() as f64;
+        let trans_err = sa
+            .trans
+            .iter()
+            .zip(&sb.trans)
+            .map(|(x, y)| (x - y).norm())
+            .sum::<f64>()
+            / n;
+        // Jitter of 2 cm per axis and a 4 cm drifting bias: a few centimetres on average.
+        assert!(
+            (0.02..0.08).contains(&trans_err),
+            "{name}: mean translation noise {trans_err} m"
+        );
+        let angle_err = (0..sa.len())
+            .map(|t| {
+                let (p, q) = (sa.pose(t), sb.pose(t));
+                let r = |v: &[f64]| rotation::exp(&Vec3::new(v[3], v[4], v[5]));
+                rotation::angle_between(&r(p), &r(q)).to_degrees()
+            })
+            .sum::<f64>()
+            / n;
+        assert!(
+            (2.0..10.0).contains(&angle_err),
+            "{name}: mean joint noise {angle_err} degrees"
+        );
+    }
+}

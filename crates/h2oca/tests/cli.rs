@@ -347,7 +347,7 @@ fn synth_then_inspect_windows_and_stats() {
     let stats = dir.path().join("stats");
     let o = h2oca(&["stats", "--data", d, "--out", stats.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    // Objects seen from the ring's cameras are mostly 1.5 to 3.5 m deep.
+    // Objects seen from the ring's cameras are mostly 1.5 to 3.5 m deep (thesis Fig 3.1).
     let csv = std::fs::read_to_string(stats.join("object_position_histograms.csv")).unwrap();
     let (mut inside, mut all) = (0u64, 0u64);
     for line in csv
@@ -362,7 +362,7 @@ fn synth_then_inspect_windows_and_stats() {
             f[4].parse().unwrap(),
         );
         all += n;
-        if lo >= 1.0 && hi <= 4.0 {
+        if lo >= 1.5 - 1e-9 && hi <= 3.5 + 1e-9 {
             inside += n;
         }
     }

@@ -347,7 +347,7 @@ mod tests {
         for (name, _) in OBJECTS {
             let t = template(name).unwrap_or_else(|| panic!("no template for {name}"));
             let n = t.mesh.vertices.len();
-            assert!((100..=1700).contains(&n), "{name}: {n} vertices");
+            assert!((200..=1700).contains(&n), "{name}: {n} vertices");
             let mean = t.mesh.vertex_mean();
             assert!(mean.norm() < 1e-12, "{name} is centred");
             let mut edges: HashMap<(u32, u32), i32> = HashMap::new();

@@ -23,7 +23,7 @@ fn small(seed: u64) -> SynthConfig {
 }
 
 fn make(dir: &Path, config: &SynthConfig) {
-    generate(config, dir, &|| {}).unwrap();
+    generate(config, dir, false, &|| {}).unwrap();
 }
 
 /// The largest change of `rel` over a run of frames: (metres, degrees).
@@ -271,7 +271,7 @@ fn same_seed_same_bytes() {
 fn refuses_a_non_empty_folder_and_unknown_objects() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("keep.txt"), "mine").unwrap();
-    let e = generate(&small(1), dir.path(), &|| {})
+    let e = generate(&small(1), dir.path(), false, &|| {})
         .unwrap_err()
         .to_string();
     assert!(e.contains("not empty"), "{e}");
@@ -284,7 +284,7 @@ fn refuses_a_non_empty_folder_and_unknown_objects() {
         objects: vec!["spaceship".into()],
         ..small(1)
     };
-    let e = generate(&config, &empty.path().join("d"), &|| {})
+    let e = generate(&config, &empty.path().join("d"), false, &|| {})
         .unwrap_err()
         .to_string();
     assert!(
@@ -359,4 +359,53 @@ fn avatar_noise_perturbs_the_human_only() {
             "{name}: mean joint noise {angle_err} degrees"
         );
     }
+}
+
+#[test]
+fn an_interrupted_run_resumes_to_the_same_bytes() {
+    let (whole, broken) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let config = SynthConfig {
+        sequences: 3,
+        frames: 40,
+        seed: 9,
+        ..SynthConfig::default()
+    };
+    make(whole.path(), &config);
+    make(broken.path(), &config);
+    // As if killed while writing the second sequence and before the split: its last file and
+    // split.json are missing.
+    let names = Dataset::open(broken.path()).unwrap().sequence_names();
+    let seq = broken.path().join("behave-30fps-params-v1").join(&names[1]);
+    std::fs::remove_file(seq.join("annotations.npz")).unwrap();
+    std::fs::remove_file(seq.join("object_fit_all.npz")).unwrap();
+    std::fs::remove_file(broken.path().join("split.json")).unwrap();
+    let e = generate(
+        &SynthConfig {
+            seed: 10,
+            ..config.clone()
+        },
+        broken.path(),
+        true,
+        &|| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("other settings"), "{e}");
+    let count = std::sync::atomic::AtomicUsize::new(0);
+    generate(&config, broken.path(), true, &|| {
+        count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    })
+    .unwrap();
+    assert_eq!(count.into_inner(), 3);
+    assert!(
+        all_bytes(whole.path()) == all_bytes(broken.path()),
+        "resumed data differs"
+    );
+    let e = generate(&config, tempfile::tempdir().unwrap().path(), true, &|| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("synth.toml") && e.contains("cannot resume"),
+        "{e}"
+    );
 }

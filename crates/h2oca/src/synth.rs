@@ -31,8 +31,12 @@ pub struct SynthArgs {
     out: PathBuf,
     /// Replace the output folder if it holds a dataset this command made before (anything
     /// else is never deleted).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "resume")]
     overwrite: bool,
+    /// Finish a run that was interrupted: keep the sequences it completed (the settings must
+    /// be the same, as saved in synth.toml).
+    #[arg(long)]
+    resume: bool,
     #[arg(long, default_value_t = 24)]
     sequences: usize,
     /// Frames per sequence (30 fps).
@@ -114,7 +118,7 @@ pub fn run(args: SynthArgs) -> Result<()> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} sequences, {per_sec}, ETA {eta}")
             .expect("a valid template"),
     );
-    let summary = generate(&config, &args.out, &|| bar.inc(1))?;
+    let summary = generate(&config, &args.out, args.resume, &|| bar.inc(1))?;
     bar.finish_and_clear();
     if args.debug_view {
         write_debug_views(&args.out)?;

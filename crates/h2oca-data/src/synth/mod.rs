@@ -40,10 +40,11 @@ use scenario::{Frame, Interaction};
 
 pub use crate::sequence::ANNOTATIONS_FILE;
 pub const BODY_MODEL_FILE: &str = "body_models/builtin.npz";
+pub const CONFIG_FILE: &str = "synth.toml";
 
 /// Noise that makes the human parameters look like an avatar regressor's output
 /// (thesis §3.2, Table A.1): white jitter plus a slowly drifting bias.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct AvatarNoise {
     pub jitter_cm: f64,
     pub jitter_deg: f64,
@@ -51,8 +52,9 @@ pub struct AvatarNoise {
     pub bias_deg: f64,
 }
 
-/// What to generate.
-#[derive(Debug, Clone, PartialEq)]
+/// What to generate; saved as `synth.toml` in the dataset, so that an interrupted run can be
+/// resumed and a run repeated exactly.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SynthConfig {
     pub sequences: usize,
     pub frames: usize,
@@ -243,28 +245,49 @@ fn plan(
     Ok(out)
 }
 
-/// Generates the dataset into `out` (which must be empty or absent). `progress` is called
-/// once per finished sequence.
+/// Generates the dataset into `out`, which must be empty or absent; or, with `resume`, a
+/// dataset an interrupted run of the same configuration left there, whose finished sequences
+/// are kept. `progress` is called once per finished sequence.
 pub fn generate(
     config: &SynthConfig,
     out: &Path,
+    resume: bool,
     progress: &(dyn Fn() + Sync),
 ) -> Result<SynthSummary> {
     if config.frames < 30 {
         return Err(DataError::dataset(out, "--frames must be at least 30"));
     }
-    if out.exists()
-        && std::fs::read_dir(out)
-            .map(|mut d| d.next().is_some())
-            .unwrap_or(true)
-    {
-        return Err(DataError::dataset(
-            out,
-            "the output folder exists and is not empty",
-        ));
+    let config_path = out.join(CONFIG_FILE);
+    if resume {
+        let text = std::fs::read_to_string(&config_path).map_err(|e| {
+            DataError::dataset(&config_path, format!("cannot resume without it: {e}"))
+        })?;
+        let earlier: SynthConfig = toml::from_str(&text)
+            .map_err(|e| DataError::field(&config_path, "config", format!("malformed: {e}")))?;
+        if &earlier != config {
+            return Err(DataError::dataset(
+                &config_path,
+                "cannot resume: the dataset was begun with other settings",
+            ));
+        }
+    } else {
+        let occupied = out.exists()
+            && std::fs::read_dir(out)
+                .map(|mut d| d.next().is_some())
+                .unwrap_or(true);
+        if occupied {
+            return Err(DataError::dataset(
+                out,
+                "the output folder exists and is not empty",
+            ));
+        }
+        std::fs::create_dir_all(out)
+            .map_err(|e| DataError::dataset(out, format!("cannot create it: {e}")))?;
+        let text = toml::to_string(config).expect("the config serialises");
+        h2oca_io::write_atomic(&config_path, |w| {
+            std::io::Write::write_all(w, text.as_bytes())
+        })?;
     }
-    std::fs::create_dir_all(out)
-        .map_err(|e| DataError::dataset(out, format!("cannot create it: {e}")))?;
 
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let people = subjects(&mut rng);

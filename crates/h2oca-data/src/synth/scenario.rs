@@ -14,17 +14,26 @@ use rand::Rng;
 use super::motion::{Body, CHEST, Pose, Side, rot_y};
 use super::objects::{Handling, ObjectTemplate};
 
-/// What the person does with the object.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// What the person does with the object (named by its action word in configs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Interaction {
+    #[serde(rename = "lift")]
     LiftAndPutDown,
+    #[serde(rename = "hug")]
     Hug,
+    #[serde(rename = "move")]
     CarryWalking,
+    #[serde(rename = "push")]
     PushPull,
+    #[serde(rename = "hand")]
     HoldOneHand,
+    #[serde(rename = "back")]
     CarryOnBack,
+    #[serde(rename = "sit")]
     SitOn,
+    #[serde(rename = "lean")]
     LeanOn,
+    #[serde(rename = "kick")]
     Kick,
 }
 

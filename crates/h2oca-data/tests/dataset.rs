@@ -352,3 +352,38 @@ fn rotation_matrices_are_checked() {
     let t = read_extrinsic(&path).unwrap();
     assert!((t.rotation - r).abs().max() < 1e-15, "row-major");
 }
+
+#[test]
+fn sequences_may_sit_one_level_down_and_templates_may_be_obj() {
+    let dir = tempfile::tempdir().unwrap();
+    fixtures::write_dataset(dir.path()).unwrap();
+    let params = dir.path().join("behave-30fps-params-v1");
+    std::fs::create_dir_all(params.join("sequences")).unwrap();
+    for (name, _, _) in SEQUENCES {
+        std::fs::rename(params.join(name), params.join("sequences").join(name)).unwrap();
+    }
+    let data = Dataset::open(dir.path()).unwrap();
+    assert_eq!(data.sequence_names().len(), 2);
+    assert_eq!(
+        data.read_sequence(SEQUENCES[1].0, &mut Vec::new())
+            .unwrap()
+            .len(),
+        30
+    );
+
+    // A full scan as OBJ (a quad and a triangle), vertex order kept.
+    let obj = dir.path().join("scan.obj");
+    std::fs::write(
+        &obj,
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nf 1 2 3 4\nf 1 2 5\n",
+    )
+    .unwrap();
+    let mesh = h2oca_data::mesh::read_mesh(&obj).unwrap();
+    assert_eq!(mesh.vertices.len(), 5);
+    assert_eq!(mesh.vertices[4], Vec3::new(0.0, 0.0, 1.0));
+    assert_eq!(mesh.faces.len(), 3);
+    let bad = dir.path().join("bad.obj");
+    std::fs::write(&bad, "v 0 0 0\nf 1 2 3\n").unwrap();
+    let e = h2oca_data::mesh::read_mesh(&bad).unwrap_err().to_string();
+    assert!(e.contains("bad.obj"), "{e}");
+}

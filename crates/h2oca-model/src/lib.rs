@@ -1,1 +1,9 @@
-//! The H2O-CA networks, their losses, training strategies and checkpoints (see `DESIGN.md` §2).
+//! The H2O-CA networks (burn), their losses, training strategies and checkpoints
+//! (see `DESIGN.md` §2). The network matches the original exactly (reference
+//! `original-h2oca.md` §3), its quirks selectable, its bugs fixed.
+
+pub mod encoding;
+pub mod h2oca;
+pub mod transformer;
+
+pub use h2oca::{H2oca, H2ocaConfig, Prediction};

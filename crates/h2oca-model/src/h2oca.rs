@@ -1,0 +1,154 @@
+//! H2O-CA (reference `original-h2oca.md` §3.1-3.2): two independent encoder-decoder
+//! transformers. Rotation: SMPL pose offsets (encoder) to object rotation offsets (decoder);
+//! translation: joint offsets to object translation offsets. The object's last `masked`
+//! decoder tokens are zeroed after the positional encoding is added, so they carry nothing.
+//! Field names follow the original's `CombinedTrans` state-dict keys.
+
+use burn::module::Module;
+use burn::nn::{Linear, LinearConfig};
+use burn::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::encoding::{DecoderMask, PositionalEncoding};
+use crate::transformer::{Transformer, TransformerSizes};
+
+/// Every size and choice of the network; the defaults are the original's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct H2ocaConfig {
+    pub d_model: usize,
+    pub heads: usize,
+    pub encoder_layers: usize,
+    pub decoder_layers: usize,
+    pub feed_forward: usize,
+    pub dropout: f64,
+    /// Frames per window.
+    pub window: usize,
+    /// Trailing frames the decoder does not see.
+    pub masked: usize,
+    pub pose_dim: usize,
+    pub joint_dim: usize,
+    pub positional_encoding: PositionalEncoding,
+    pub decoder_mask: DecoderMask,
+}
+
+impl Default for H2ocaConfig {
+    fn default() -> Self {
+        Self {
+            d_model: 128,
+            heads: 4,
+            encoder_layers: 2,
+            decoder_layers: 1,
+            feed_forward: 2048,
+            dropout: 0.05,
+            window: 12,
+            masked: 4,
+            pose_dim: 72,
+            joint_dim: 72,
+            positional_encoding: PositionalEncoding::Original,
+            decoder_mask: DecoderMask::Original,
+        }
+    }
+}
+
+impl H2ocaConfig {
+    fn sizes(&self) -> TransformerSizes {
+        TransformerSizes {
+            d_model: self.d_model,
+            heads: self.heads,
+            encoder_layers: self.encoder_layers,
+            decoder_layers: self.decoder_layers,
+            feed_forward: self.feed_forward,
+            dropout: self.dropout,
+        }
+    }
+
+    pub fn init(&self, device: &Device) -> H2oca {
+        let embed = |i: usize| LinearConfig::new(i, self.d_model).init(device);
+        let head = || LinearConfig::new(self.d_model, 3).init(device);
+        H2oca {
+            mlp_smpl_pose: embed(self.pose_dim),
+            mlp_smpl_joints: embed(self.joint_dim),
+            mlp_obj_pose: embed(3),
+            mlp_obj_trans: embed(3),
+            mlp_output_pose: head(),
+            mlp_output_trans: head(),
+            transformer_model_pose: Transformer::new(&self.sizes(), device),
+            transformer_model_trans: Transformer::new(&self.sizes(), device),
+            config: self.clone(),
+        }
+    }
+}
+
+/// The network's output: object rotation and translation offsets for every frame
+/// (`[B, window, 3]`; the last `masked` are the predictions).
+pub struct Prediction {
+    pub rotation: Tensor<3>,
+    pub translation: Tensor<3>,
+}
+
+#[derive(Module, Debug)]
+pub struct H2oca {
+    pub mlp_smpl_pose: Linear,
+    pub mlp_smpl_joints: Linear,
+    pub mlp_obj_pose: Linear,
+    pub mlp_obj_trans: Linear,
+    pub mlp_output_pose: Linear,
+    pub mlp_output_trans: Linear,
+    pub transformer_model_pose: Transformer,
+    pub transformer_model_trans: Transformer,
+    #[module(skip)]
+    pub config: H2ocaConfig,
+}
+
+impl H2oca {
+    /// Inputs `[B, window, pose_dim]`, `[B, window, joint_dim]`, `[B, window, 3]` twice.
+    pub fn forward(
+        &self,
+        pose: Tensor<3>,
+        joints: Tensor<3>,
+        object_rotation: Tensor<3>,
+        object_translation: Tensor<3>,
+    ) -> Prediction {
+        let c = &self.config;
+        let device = pose.device();
+        let pe = Tensor::<1>::from_floats(
+            c.positional_encoding.table(c.window, c.d_model).as_slice(),
+            &device,
+        )
+        .reshape([1, c.window, c.d_model]);
+        let visible = c.window - c.masked.min(c.window);
+        // Keeps the first `visible` decoder tokens, zeroes the rest (after the encoding is added).
+        let keep = Tensor::<1>::from_floats(
+            (0..c.window)
+                .map(|t| if t < visible { 1.0f32 } else { 0.0 })
+                .collect::<Vec<_>>()
+                .as_slice(),
+            &device,
+        )
+        .reshape([1, c.window, 1]);
+        let mask = Tensor::<1, Bool>::from_bool(
+            TensorData::new(
+                c.decoder_mask.table(c.window, c.masked),
+                [c.window * c.window],
+            ),
+            &device,
+        )
+        .reshape([c.window, c.window]);
+
+        let src_pose = self.mlp_smpl_pose.forward(pose) + pe.clone();
+        let src_joints = self.mlp_smpl_joints.forward(joints) + pe.clone();
+        let tgt_rot = (self.mlp_obj_pose.forward(object_rotation) + pe.clone()) * keep.clone();
+        let tgt_trans = (self.mlp_obj_trans.forward(object_translation) + pe) * keep;
+        let rot = self
+            .transformer_model_pose
+            .forward(src_pose, tgt_rot, Some(mask.clone()));
+        let trans = self
+            .transformer_model_trans
+            .forward(src_joints, tgt_trans, Some(mask));
+        Prediction {
+            rotation: self.mlp_output_pose.forward(rot),
+            translation: self.mlp_output_trans.forward(trans),
+        }
+    }
+}

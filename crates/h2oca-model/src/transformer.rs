@@ -1,0 +1,255 @@
+//! A post-norm encoder-decoder Transformer laid out as PyTorch's `nn.Transformer` (reference
+//! `original-h2oca.md` §3.5): packed Q/K/V in-projection, exact GELU, LayerNorm eps 1e-5, a final
+//! norm after each stack, dropout on residual branches, the feed-forward and attention weights.
+//! Parameter names follow PyTorch's state-dict keys.
+
+use burn::module::{Module, Param};
+use burn::nn::{
+    Dropout, DropoutConfig, Gelu, Initializer, LayerNorm, LayerNormConfig, Linear, LinearConfig,
+};
+use burn::prelude::*;
+use burn::tensor::activation::softmax;
+use burn::tensor::module::linear;
+
+/// Sizes of one Transformer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TransformerSizes {
+    pub d_model: usize,
+    pub heads: usize,
+    pub encoder_layers: usize,
+    pub decoder_layers: usize,
+    pub feed_forward: usize,
+    pub dropout: f64,
+}
+
+/// Multi-head attention with PyTorch's packed projection (`in_proj_weight` `[3d, d]`).
+#[derive(Module, Debug)]
+pub struct MultiHeadAttention {
+    pub in_proj_weight: Param<Tensor<2>>,
+    pub in_proj_bias: Param<Tensor<1>>,
+    pub out_proj: Linear,
+    pub dropout: Dropout,
+    pub heads: usize,
+}
+
+impl MultiHeadAttention {
+    pub fn new(d: usize, heads: usize, dropout: f64, device: &Device) -> Self {
+        assert!(
+            d % heads == 0,
+            "d_model {d} is not a multiple of {heads} heads"
+        );
+        let xavier = Initializer::XavierUniform { gain: 1.0 };
+        Self {
+            // PyTorch draws the packed weight as one [3d, d] matrix: fan_in d, fan_out 3d.
+            in_proj_weight: xavier.init_with([3 * d, d], Some(d), Some(3 * d), device),
+            in_proj_bias: Initializer::Zeros.init([3 * d], device),
+            out_proj: LinearConfig::new(d, d)
+                .with_initializer(Initializer::XavierUniform { gain: 1.0 })
+                .init(device)
+                .zero_bias(),
+            dropout: DropoutConfig::new(dropout).init(),
+            heads,
+        }
+    }
+
+    /// `query` `[B, Tq, d]` attends to `memory` `[B, Tk, d]`; `mask` `[Tq, Tk]` blocks where true.
+    pub fn forward(
+        &self,
+        query: Tensor<3>,
+        memory: Tensor<3>,
+        mask: Option<Tensor<2, Bool>>,
+    ) -> Tensor<3> {
+        let [b, tq, d] = query.dims();
+        let tk = memory.dims()[1];
+        let h = self.heads;
+        let w = self.in_proj_weight.val();
+        let bias = self.in_proj_bias.val();
+        let project = |x: Tensor<3>, k: usize| {
+            let wk = w.clone().slice(s![k * d..(k + 1) * d, ..]).transpose();
+            let bk = bias.clone().slice(s![k * d..(k + 1) * d]);
+            linear(x, wk, Some(bk))
+        };
+        let split = |x: Tensor<3>, t: usize| x.reshape([b, t, h, d / h]).swap_dims(1, 2);
+        let q = split(project(query, 0), tq);
+        let k = split(project(memory.clone(), 1), tk);
+        let v = split(project(memory, 2), tk);
+        let mut scores = q.matmul(k.swap_dims(2, 3)) * (1.0 / ((d / h) as f64).sqrt());
+        if let Some(mask) = mask {
+            let mask: Tensor<4, Bool> = mask.unsqueeze::<4>().expand([b, h, tq, tk]);
+            scores = scores.mask_fill(mask, f32::NEG_INFINITY);
+        }
+        let weights = self.dropout.forward(softmax(scores, 3));
+        let out = weights.matmul(v).swap_dims(1, 2).reshape([b, tq, d]);
+        self.out_proj.forward(out)
+    }
+}
+
+/// Zeroing a linear layer's bias (PyTorch's attention projections start with zero biases).
+trait ZeroBias {
+    fn zero_bias(self) -> Self;
+}
+
+impl ZeroBias for Linear {
+    fn zero_bias(mut self) -> Self {
+        if let Some(b) = &self.bias {
+            let shape = b.val().dims();
+            self.bias = Some(Initializer::Zeros.init(shape, &b.val().device()));
+        }
+        self
+    }
+}
+
+/// PyTorch's feed-forward: `linear2(dropout(gelu(linear1(x))))`, Xavier weights.
+fn feed_forward(d: usize, ff: usize, device: &Device) -> (Linear, Linear) {
+    let xavier = Initializer::XavierUniform { gain: 1.0 };
+    // Biases keep PyTorch's default U(+-1/sqrt(fan_in)), which is KaimingUniform(1/sqrt(3)).
+    let default_bias = LinearConfig::new(d, ff).initializer;
+    let with = |i, o| {
+        let mut l = LinearConfig::new(i, o)
+            .with_initializer(xavier.clone())
+            .init(device);
+        l.bias = Some(default_bias.init_with([o], Some(i), Some(o), device));
+        l
+    };
+    (with(d, ff), with(ff, d))
+}
+
+#[derive(Module, Debug)]
+pub struct EncoderLayer {
+    pub self_attn: MultiHeadAttention,
+    pub linear1: Linear,
+    pub linear2: Linear,
+    pub norm1: LayerNorm,
+    pub norm2: LayerNorm,
+    pub dropout: Dropout,
+    pub gelu: Gelu,
+}
+
+impl EncoderLayer {
+    pub fn new(s: &TransformerSizes, device: &Device) -> Self {
+        let (linear1, linear2) = feed_forward(s.d_model, s.feed_forward, device);
+        Self {
+            self_attn: MultiHeadAttention::new(s.d_model, s.heads, s.dropout, device),
+            linear1,
+            linear2,
+            norm1: LayerNormConfig::new(s.d_model).init(device),
+            norm2: LayerNormConfig::new(s.d_model).init(device),
+            dropout: DropoutConfig::new(s.dropout).init(),
+            gelu: Gelu::new(),
+        }
+    }
+
+    pub fn forward(&self, x: Tensor<3>, mask: Option<Tensor<2, Bool>>) -> Tensor<3> {
+        let a = self.self_attn.forward(x.clone(), x.clone(), mask);
+        let x = self.norm1.forward(x + self.dropout.forward(a));
+        let f = self.linear2.forward(
+            self.dropout
+                .forward(self.gelu.forward(self.linear1.forward(x.clone()))),
+        );
+        self.norm2.forward(x + self.dropout.forward(f))
+    }
+}
+
+#[derive(Module, Debug)]
+pub struct DecoderLayer {
+    pub self_attn: MultiHeadAttention,
+    pub multihead_attn: MultiHeadAttention,
+    pub linear1: Linear,
+    pub linear2: Linear,
+    pub norm1: LayerNorm,
+    pub norm2: LayerNorm,
+    pub norm3: LayerNorm,
+    pub dropout: Dropout,
+    pub gelu: Gelu,
+}
+
+impl DecoderLayer {
+    pub fn new(s: &TransformerSizes, device: &Device) -> Self {
+        let (linear1, linear2) = feed_forward(s.d_model, s.feed_forward, device);
+        Self {
+            self_attn: MultiHeadAttention::new(s.d_model, s.heads, s.dropout, device),
+            multihead_attn: MultiHeadAttention::new(s.d_model, s.heads, s.dropout, device),
+            linear1,
+            linear2,
+            norm1: LayerNormConfig::new(s.d_model).init(device),
+            norm2: LayerNormConfig::new(s.d_model).init(device),
+            norm3: LayerNormConfig::new(s.d_model).init(device),
+            dropout: DropoutConfig::new(s.dropout).init(),
+            gelu: Gelu::new(),
+        }
+    }
+
+    pub fn forward(
+        &self,
+        y: Tensor<3>,
+        memory: Tensor<3>,
+        mask: Option<Tensor<2, Bool>>,
+    ) -> Tensor<3> {
+        let a = self.self_attn.forward(y.clone(), y.clone(), mask);
+        let y = self.norm1.forward(y + self.dropout.forward(a));
+        let c = self.multihead_attn.forward(y.clone(), memory, None);
+        let y = self.norm2.forward(y + self.dropout.forward(c));
+        let f = self.linear2.forward(
+            self.dropout
+                .forward(self.gelu.forward(self.linear1.forward(y.clone()))),
+        );
+        self.norm3.forward(y + self.dropout.forward(f))
+    }
+}
+
+#[derive(Module, Debug)]
+pub struct Encoder {
+    pub layers: Vec<EncoderLayer>,
+    pub norm: LayerNorm,
+}
+
+#[derive(Module, Debug)]
+pub struct Decoder {
+    pub layers: Vec<DecoderLayer>,
+    pub norm: LayerNorm,
+}
+
+/// `nn.Transformer`: encoder stack (final norm), decoder stack (final norm).
+#[derive(Module, Debug)]
+pub struct Transformer {
+    pub encoder: Encoder,
+    pub decoder: Decoder,
+}
+
+impl Transformer {
+    pub fn new(s: &TransformerSizes, device: &Device) -> Self {
+        Self {
+            encoder: Encoder {
+                layers: (0..s.encoder_layers)
+                    .map(|_| EncoderLayer::new(s, device))
+                    .collect(),
+                norm: LayerNormConfig::new(s.d_model).init(device),
+            },
+            decoder: Decoder {
+                layers: (0..s.decoder_layers)
+                    .map(|_| DecoderLayer::new(s, device))
+                    .collect(),
+                norm: LayerNormConfig::new(s.d_model).init(device),
+            },
+        }
+    }
+
+    /// `src` `[B, Ts, d]` (no mask), `tgt` `[B, Tt, d]` with `tgt_mask` `[Tt, Tt]`.
+    pub fn forward(
+        &self,
+        src: Tensor<3>,
+        tgt: Tensor<3>,
+        tgt_mask: Option<Tensor<2, Bool>>,
+    ) -> Tensor<3> {
+        let mut memory = src;
+        for layer in &self.encoder.layers {
+            memory = layer.forward(memory, None);
+        }
+        let memory = self.encoder.norm.forward(memory);
+        let mut y = tgt;
+        for layer in &self.decoder.layers {
+            y = layer.forward(y, memory.clone(), tgt_mask.clone());
+        }
+        self.decoder.norm.forward(y)
+    }
+}

@@ -1,0 +1,79 @@
+//! The network's shape: parameter count, outputs, masking.
+
+use burn::module::Module;
+use burn::prelude::*;
+use h2oca_model::H2ocaConfig;
+
+fn small() -> H2ocaConfig {
+    H2ocaConfig {
+        d_model: 16,
+        heads: 2,
+        feed_forward: 32,
+        ..H2ocaConfig::default()
+    }
+}
+
+#[test]
+fn the_original_has_3_712_262_parameters() {
+    let device = Device::flex();
+    let model = H2ocaConfig::default().init(&device);
+    assert_eq!(model.num_params(), 3_712_262);
+    // Every size is a field: a narrower model counts accordingly. Embeddings, heads, then per
+    // transformer 2 encoder layers (attention, feed-forward, 2 norms), a norm, 1 decoder layer
+    // (2 attentions, feed-forward, 3 norms), a norm.
+    let attention = 4 * 16 * 16 + 4 * 16;
+    let ff = 16 * 32 + 32 + 32 * 16 + 16;
+    let encoder_layer = attention + ff + 2 * 32;
+    let decoder_layer = 2 * attention + ff + 3 * 32;
+    let transformer = 2 * encoder_layer + 32 + decoder_layer + 32;
+    let expected = 2 * (72 * 16 + 16) + 2 * (3 * 16 + 16) + 2 * (16 * 3 + 3) + 2 * transformer;
+    assert_eq!(small().init(&device).num_params(), expected);
+}
+
+#[test]
+fn masked_object_tokens_do_not_leak_into_the_predictions() {
+    let device = Device::flex();
+    let model = small().init(&device);
+    let b = 3;
+    let rand = |d: usize, seed: u64| {
+        let data: Vec<f32> = (0..b * 12 * d)
+            .map(|i| (((i as u64 * 2654435761 + seed) % 1000) as f32 / 500.0) - 1.0)
+            .collect();
+        Tensor::<1>::from_floats(data.as_slice(), &device).reshape([b, 12, d])
+    };
+    let (pose, joints) = (rand(72, 1), rand(72, 2));
+    let (rot, trans) = (rand(3, 3), rand(3, 4));
+    let out = model.forward(pose.clone(), joints.clone(), rot.clone(), trans.clone());
+    assert_eq!(out.rotation.dims(), [b, 12, 3]);
+    assert_eq!(out.translation.dims(), [b, 12, 3]);
+    let max_diff = |a: Tensor<3>, b: Tensor<3>| (a - b).abs().max().into_scalar::<f32>();
+    // Changing the masked frames 8..11 of the object input changes nothing.
+    let scribble =
+        |x: Tensor<3>| x.slice_assign(s![.., 8..12, ..], Tensor::ones([b, 4, 3], &device) * 9.0);
+    let again = model.forward(
+        pose.clone(),
+        joints.clone(),
+        scribble(rot.clone()),
+        scribble(trans.clone()),
+    );
+    assert!(
+        max_diff(out.rotation.clone(), again.rotation) < 1e-6,
+        "masked tokens leak"
+    );
+    assert!(
+        max_diff(out.translation.clone(), again.translation) < 1e-6,
+        "masked tokens leak"
+    );
+    // But a visible one does matter, and only to its own branch.
+    let early =
+        |x: Tensor<3>| x.slice_assign(s![.., 0..1, ..], Tensor::ones([b, 1, 3], &device) * 9.0);
+    let moved = model.forward(pose, joints, early(rot), trans);
+    assert!(
+        max_diff(out.rotation, moved.rotation) > 1e-4,
+        "visible tokens ignored"
+    );
+    assert!(
+        max_diff(out.translation, moved.translation) < 1e-6,
+        "the branches are independent"
+    );
+}

@@ -10,7 +10,7 @@ use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::encoding::{DecoderMask, PositionalEncoding};
-use crate::transformer::{Transformer, TransformerSizes};
+use crate::transformer::{EncoderLayer, Transformer, TransformerSizes};
 
 /// Every size and choice of the network; the defaults are the original's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -63,6 +63,42 @@ impl H2ocaConfig {
         }
     }
 
+    /// The encoder-only baseline (§3.6): per branch one encoder layer (no final norm, no
+    /// mask) over the masked object embeddings; no human input. The human embeddings exist,
+    /// unused, as in the original (so its 1,206,534 parameters count them).
+    pub fn init_encoder_only(&self, device: &Device) -> EncoderOnly {
+        let embed = |i: usize| LinearConfig::new(i, self.d_model).init(device);
+        let head = || LinearConfig::new(self.d_model, 3).init(device);
+        EncoderOnly {
+            mlp_smpl_pose: embed(self.pose_dim),
+            mlp_smpl_joints: embed(self.joint_dim),
+            mlp_obj_pose: embed(3),
+            mlp_obj_trans: embed(3),
+            mlp_output_pose: head(),
+            mlp_output_trans: head(),
+            transformer_model_pose: EncoderLayer::new(&self.sizes(), device),
+            transformer_model_trans: EncoderLayer::new(&self.sizes(), device),
+            config: self.clone(),
+        }
+    }
+
+    /// The positional encoding `[1, window, d]` and the decoder-token keep mask `[1, window, 1]`.
+    fn encoding_and_keep(&self, device: &Device) -> (Tensor<3>, Tensor<3>) {
+        let pe = Tensor::<1>::from_floats(
+            self.positional_encoding
+                .table(self.window, self.d_model)
+                .as_slice(),
+            device,
+        )
+        .reshape([1, self.window, self.d_model]);
+        let visible = self.window - self.masked.min(self.window);
+        let keep: Vec<f32> = (0..self.window)
+            .map(|t| if t < visible { 1.0 } else { 0.0 })
+            .collect();
+        let keep = Tensor::<1>::from_floats(keep.as_slice(), device).reshape([1, self.window, 1]);
+        (pe, keep)
+    }
+
     pub fn init(&self, device: &Device) -> H2oca {
         let embed = |i: usize| LinearConfig::new(i, self.d_model).init(device);
         let head = || LinearConfig::new(self.d_model, 3).init(device);
@@ -112,21 +148,7 @@ impl H2oca {
     ) -> Prediction {
         let c = &self.config;
         let device = pose.device();
-        let pe = Tensor::<1>::from_floats(
-            c.positional_encoding.table(c.window, c.d_model).as_slice(),
-            &device,
-        )
-        .reshape([1, c.window, c.d_model]);
-        let visible = c.window - c.masked.min(c.window);
-        // Keeps the first `visible` decoder tokens, zeroes the rest (after the encoding is added).
-        let keep = Tensor::<1>::from_floats(
-            (0..c.window)
-                .map(|t| if t < visible { 1.0f32 } else { 0.0 })
-                .collect::<Vec<_>>()
-                .as_slice(),
-            &device,
-        )
-        .reshape([1, c.window, 1]);
+        let (pe, keep) = c.encoding_and_keep(&device);
         let mask = Tensor::<1, Bool>::from_bool(
             TensorData::new(
                 c.decoder_mask.table(c.window, c.masked),
@@ -149,6 +171,38 @@ impl H2oca {
         Prediction {
             rotation: self.mlp_output_pose.forward(rot),
             translation: self.mlp_output_trans.forward(trans),
+        }
+    }
+}
+
+/// The encoder-only baseline: object offsets alone, no human input.
+#[derive(Module, Debug)]
+pub struct EncoderOnly {
+    pub mlp_smpl_pose: Linear,
+    pub mlp_smpl_joints: Linear,
+    pub mlp_obj_pose: Linear,
+    pub mlp_obj_trans: Linear,
+    pub mlp_output_pose: Linear,
+    pub mlp_output_trans: Linear,
+    pub transformer_model_pose: EncoderLayer,
+    pub transformer_model_trans: EncoderLayer,
+    #[module(skip)]
+    pub config: H2ocaConfig,
+}
+
+impl EncoderOnly {
+    /// Object offsets `[B, window, 3]` twice (their last `masked` frames are not seen).
+    pub fn forward(&self, object_rotation: Tensor<3>, object_translation: Tensor<3>) -> Prediction {
+        let (pe, keep) = self.config.encoding_and_keep(&object_rotation.device());
+        let rot = (self.mlp_obj_pose.forward(object_rotation) + pe.clone()) * keep.clone();
+        let trans = (self.mlp_obj_trans.forward(object_translation) + pe) * keep;
+        Prediction {
+            rotation: self
+                .mlp_output_pose
+                .forward(self.transformer_model_pose.forward(rot, None)),
+            translation: self
+                .mlp_output_trans
+                .forward(self.transformer_model_trans.forward(trans, None)),
         }
     }
 }

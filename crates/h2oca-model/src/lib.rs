@@ -4,6 +4,7 @@
 
 pub mod encoding;
 pub mod h2oca;
+pub mod loss;
 pub mod transformer;
 
-pub use h2oca::{H2oca, H2ocaConfig, Prediction};
+pub use h2oca::{EncoderOnly, H2oca, H2ocaConfig, Prediction};

@@ -28,6 +28,33 @@ fn the_original_has_3_712_262_parameters() {
     let transformer = 2 * encoder_layer + 32 + decoder_layer + 32;
     let expected = 2 * (72 * 16 + 16) + 2 * (3 * 16 + 16) + 2 * (16 * 3 + 3) + 2 * transformer;
     assert_eq!(small().init(&device).num_params(), expected);
+    // The encoder-only baseline of the original: 1,206,534 (18,688 of them the unused human
+    // embeddings).
+    assert_eq!(
+        H2ocaConfig::default()
+            .init_encoder_only(&device)
+            .num_params(),
+        1_206_534
+    );
+}
+
+#[test]
+fn encoder_only_baseline_sees_only_the_visible_object_frames() {
+    let device = Device::flex();
+    let model = small().init_encoder_only(&device);
+    let ramp: Vec<f32> = (0..2 * 12 * 3).map(|i| (i as f32 * 0.37).sin()).collect();
+    let rot = Tensor::<1>::from_floats(ramp.as_slice(), &device).reshape([2, 12, 3]);
+    let out = model.forward(rot.clone(), rot.clone());
+    assert_eq!(out.rotation.dims(), [2, 12, 3]);
+    let hidden = rot
+        .clone()
+        .slice_assign(s![.., 8..12, ..], Tensor::zeros([2, 4, 3], &device));
+    let again = model.forward(hidden.clone(), hidden);
+    let diff = (out.rotation - again.rotation)
+        .abs()
+        .max()
+        .into_scalar::<f32>();
+    assert!(diff < 1e-6, "{diff}");
 }
 
 #[test]

@@ -1,0 +1,140 @@
+//! Training losses (reference `original-h2oca.md` §4.3): rotation error through the 6D
+//! representation of Rodrigues' matrix in the original's flattening, or the geodesic angle, or
+//! plain axis-angle MSE (the chain variant's); translation MSE; weights lambda1 and lambda2; over
+//! the next frame only or the next four.
+
+use burn::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::Prediction;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RotationLoss {
+    /// MSE of the 6D representations `(R00, R01, R10, R11, R20, R21)` of `R(offset)`.
+    #[default]
+    SixD,
+    /// Mean geodesic angle between `R(predicted)` and `R(target)` (radians).
+    Geodesic,
+    /// MSE of the axis-angle offsets themselves.
+    AxisAngle,
+}
+
+/// Which predicted frames the loss reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LossFrames {
+    /// Every masked frame (8-11 of 12): the original's default.
+    #[default]
+    Masked,
+    /// The first masked frame only (8): the next-frame variant.
+    NextFrame,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LossConfig {
+    pub rotation: RotationLoss,
+    pub frames: LossFrames,
+    /// lambda1, the rotation term's weight.
+    pub rotation_weight: f64,
+    /// lambda2, the translation term's weight.
+    pub translation_weight: f64,
+}
+
+impl Default for LossConfig {
+    fn default() -> Self {
+        Self {
+            rotation: RotationLoss::SixD,
+            frames: LossFrames::Masked,
+            rotation_weight: 1.0,
+            translation_weight: 1.0,
+        }
+    }
+}
+
+/// The loss and its two terms (scalars, `[1]`).
+pub struct Losses {
+    pub total: Tensor<1>,
+    pub rotation: Tensor<1>,
+    pub translation: Tensor<1>,
+}
+
+/// Rotation matrices `[N, 3, 3]` of rotation vectors `[N, 3]`:
+/// `R = I + sin(t) K + (1 - cos(t)) K^2` with `K` the cross-product matrix of the unit axis
+/// (the axis of a zero vector is taken as zero, which gives `I`).
+pub fn rodrigues(v: Tensor<2>) -> Tensor<3> {
+    let [n, _] = v.dims();
+    let device = v.device();
+    let theta = v.clone().powf_scalar(2.0).sum_dim(1).sqrt(); // [N, 1]
+    let k = v / theta.clone().clamp_min(1e-12);
+    let (x, y, z) = (
+        k.clone().slice(s![.., 0..1]),
+        k.clone().slice(s![.., 1..2]),
+        k.slice(s![.., 2..3]),
+    );
+    let zero = Tensor::<2>::zeros([n, 1], &device);
+    // Rows of K, each [N, 3], stacked into [N, 3, 3].
+    let rows = [
+        Tensor::cat(vec![zero.clone(), -z.clone(), y.clone()], 1),
+        Tensor::cat(vec![z, zero.clone(), -x.clone()], 1),
+        Tensor::cat(vec![-y, x, zero], 1),
+    ];
+    let kmat: Tensor<3> = Tensor::stack(rows.to_vec(), 1);
+    let eye = Tensor::<2>::eye(3, &device)
+        .unsqueeze::<3>()
+        .expand([n, 3, 3]);
+    let s = theta.clone().sin().reshape([n, 1, 1]);
+    let c = (Tensor::ones_like(&theta) - theta.cos()).reshape([n, 1, 1]);
+    eye + kmat.clone() * s + kmat.clone().matmul(kmat) * c
+}
+
+/// The original's 6D flattening of `[N, 3, 3]`: the first two columns, row by row, `[N, 6]`.
+pub fn six_d(r: Tensor<3>) -> Tensor<2> {
+    let [n, _, _] = r.dims();
+    r.slice(s![.., .., 0..2]).reshape([n, 6])
+}
+
+impl LossConfig {
+    /// The loss of `prediction` against target offsets `[B, W, 3]`, over the frames chosen
+    /// (`masked` trailing frames of each window).
+    pub fn loss(
+        &self,
+        prediction: &Prediction,
+        rotation: Tensor<3>,
+        translation: Tensor<3>,
+        masked: usize,
+    ) -> Losses {
+        let [b, w, _] = rotation.dims();
+        let first = w - masked.min(w);
+        let last = match self.frames {
+            LossFrames::Masked => w,
+            LossFrames::NextFrame => first + 1,
+        };
+        let n = b * (last - first);
+        let pick = |t: Tensor<3>| t.slice(s![.., first..last, ..]).reshape([n, 3]);
+        let (pr, tr) = (pick(prediction.rotation.clone()), pick(rotation));
+        let (pt, tt) = (pick(prediction.translation.clone()), pick(translation));
+        let rot = match self.rotation {
+            RotationLoss::SixD => (six_d(rodrigues(pr)) - six_d(rodrigues(tr)))
+                .powf_scalar(2.0)
+                .mean(),
+            RotationLoss::AxisAngle => (pr - tr).powf_scalar(2.0).mean(),
+            RotationLoss::Geodesic => {
+                // trace(Rp^T Rt) = sum of the element-wise product.
+                let trace = (rodrigues(pr) * rodrigues(tr))
+                    .sum_dim(2)
+                    .sum_dim(1)
+                    .reshape([n]);
+                let cos = ((trace - 1.0) * 0.5).clamp(-1.0 + 1e-7, 1.0 - 1e-7);
+                cos.acos().mean()
+            }
+        };
+        let trans = (pt - tt).powf_scalar(2.0).mean();
+        Losses {
+            total: rot.clone() * self.rotation_weight + trans.clone() * self.translation_weight,
+            rotation: rot,
+            translation: trans,
+        }
+    }
+}

@@ -5,6 +5,7 @@
 pub mod encoding;
 pub mod h2oca;
 pub mod loss;
+pub mod train;
 pub mod transformer;
 
 pub use h2oca::{EncoderOnly, H2oca, H2ocaConfig, Prediction};

@@ -92,3 +92,50 @@ fn validation_loss_falls_below_predicting_zero_offsets() {
     );
     assert!(after < before);
 }
+
+#[test]
+fn the_same_seed_gives_the_same_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let synth = SynthConfig {
+        sequences: 9,
+        frames: 60,
+        seed: 1,
+        ..SynthConfig::default()
+    };
+    generate(&synth, dir.path(), false, &|| {}).unwrap();
+    let (train, _) = window_sets(dir.path());
+    let config = TrainConfig {
+        model: H2ocaConfig {
+            d_model: 16,
+            heads: 2,
+            feed_forward: 32,
+            ..H2ocaConfig::default()
+        },
+        batch_size: 32,
+        learning_rate: 1e-3,
+        seed: 3,
+        ..TrainConfig::default()
+    };
+    let device = Device::flex();
+    let weights = |seed: u64| {
+        let mut t = trainer(
+            TrainConfig {
+                seed,
+                ..config.clone()
+            },
+            Normaliser::fit(&train),
+            &device,
+        );
+        t.epoch(&train, |_, _| {});
+        t.model()
+            .mlp_output_pose
+            .weight
+            .val()
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap()
+    };
+    let (a, b, c) = (weights(3), weights(3), weights(4));
+    assert_eq!(a, b, "same seed, same weights (dropout included)");
+    assert_ne!(a, c);
+}

@@ -67,19 +67,39 @@ impl H2ocaConfig {
     /// mask) over the masked object embeddings; no human input. The human embeddings exist,
     /// unused, as in the original (so its 1,206,534 parameters count them).
     pub fn init_encoder_only(&self, device: &Device) -> EncoderOnly {
-        let embed = |i: usize| LinearConfig::new(i, self.d_model).init(device);
-        let head = || LinearConfig::new(self.d_model, 3).init(device);
+        let [
+            mlp_smpl_pose,
+            mlp_smpl_joints,
+            mlp_obj_pose,
+            mlp_obj_trans,
+            mlp_output_pose,
+            mlp_output_trans,
+        ] = self.linears(device);
         EncoderOnly {
-            mlp_smpl_pose: embed(self.pose_dim),
-            mlp_smpl_joints: embed(self.joint_dim),
-            mlp_obj_pose: embed(3),
-            mlp_obj_trans: embed(3),
-            mlp_output_pose: head(),
-            mlp_output_trans: head(),
+            mlp_smpl_pose,
+            mlp_smpl_joints,
+            mlp_obj_pose,
+            mlp_obj_trans,
+            mlp_output_pose,
+            mlp_output_trans,
             transformer_model_pose: EncoderLayer::new(&self.sizes(), device),
             transformer_model_trans: EncoderLayer::new(&self.sizes(), device),
             config: self.clone(),
         }
+    }
+
+    /// The embeddings (human pose, joints, object rotation, translation) and the two heads.
+    fn linears(&self, device: &Device) -> [Linear; 6] {
+        let embed = |i: usize| LinearConfig::new(i, self.d_model).init(device);
+        let head = || LinearConfig::new(self.d_model, 3).init(device);
+        [
+            embed(self.pose_dim),
+            embed(self.joint_dim),
+            embed(3),
+            embed(3),
+            head(),
+            head(),
+        ]
     }
 
     /// The positional encoding `[1, window, d]` and the decoder-token keep mask `[1, window, 1]`.
@@ -100,15 +120,21 @@ impl H2ocaConfig {
     }
 
     pub fn init(&self, device: &Device) -> H2oca {
-        let embed = |i: usize| LinearConfig::new(i, self.d_model).init(device);
-        let head = || LinearConfig::new(self.d_model, 3).init(device);
+        let [
+            mlp_smpl_pose,
+            mlp_smpl_joints,
+            mlp_obj_pose,
+            mlp_obj_trans,
+            mlp_output_pose,
+            mlp_output_trans,
+        ] = self.linears(device);
         H2oca {
-            mlp_smpl_pose: embed(self.pose_dim),
-            mlp_smpl_joints: embed(self.joint_dim),
-            mlp_obj_pose: embed(3),
-            mlp_obj_trans: embed(3),
-            mlp_output_pose: head(),
-            mlp_output_trans: head(),
+            mlp_smpl_pose,
+            mlp_smpl_joints,
+            mlp_obj_pose,
+            mlp_obj_trans,
+            mlp_output_pose,
+            mlp_output_trans,
             transformer_model_pose: Transformer::new(&self.sizes(), device),
             transformer_model_trans: Transformer::new(&self.sizes(), device),
             config: self.clone(),

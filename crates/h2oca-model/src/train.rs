@@ -188,20 +188,21 @@ impl Trainer {
     }
 }
 
-/// The mean loss of `model` over every window of `set`, in batches.
-pub fn evaluate(
-    model: &H2oca,
+/// The mean loss over every window of `set`, in batches of 256, of the predictions `predict`
+/// makes for each batch (inputs normalised by `normaliser` when given).
+fn mean_loss(
     set: &WindowSet,
-    normaliser: &Normaliser,
+    normaliser: Option<&Normaliser>,
     config: &TrainConfig,
+    device: &Device,
+    predict: impl Fn(&Batch) -> Prediction,
 ) -> f64 {
-    let device = model.mlp_obj_pose.weight.val().device();
     let indices: Vec<usize> = (0..set.len()).collect();
     let (mut total, mut count) = (0.0, 0usize);
     for chunk in indices.chunks(256) {
-        let batch = Batch::new(&set.batch(chunk), Some(normaliser), &device);
+        let batch = Batch::new(&set.batch(chunk), normaliser, device);
         let losses = config.loss.loss(
-            &batch.predict(model),
+            &predict(&batch),
             batch.target_rotation,
             batch.target_translation,
             config.model.masked,
@@ -212,25 +213,26 @@ pub fn evaluate(
     total / count.max(1) as f64
 }
 
+/// The mean loss of `model` over every window of `set`, in batches.
+pub fn evaluate(
+    model: &H2oca,
+    set: &WindowSet,
+    normaliser: &Normaliser,
+    config: &TrainConfig,
+) -> f64 {
+    let device = model.mlp_obj_pose.weight.val().device();
+    mean_loss(set, Some(normaliser), config, &device, |batch| {
+        batch.predict(model)
+    })
+}
+
 /// The loss of predicting zero offsets for every window of `set` (the floor a model must beat).
 pub fn zero_offset_loss(set: &WindowSet, config: &TrainConfig, device: &Device) -> f64 {
-    let indices: Vec<usize> = (0..set.len()).collect();
-    let (mut total, mut count) = (0.0, 0usize);
-    for chunk in indices.chunks(256) {
-        let batch = Batch::new(&set.batch(chunk), None, device);
+    mean_loss(set, None, config, device, |batch| {
         let dims = batch.target_rotation.dims();
-        let zeros = Prediction {
+        Prediction {
             rotation: Tensor::zeros(dims, device),
             translation: Tensor::zeros(dims, device),
-        };
-        let losses = config.loss.loss(
-            &zeros,
-            batch.target_rotation,
-            batch.target_translation,
-            config.model.masked,
-        );
-        total += f64::from(losses.total.into_scalar::<f32>()) * chunk.len() as f64;
-        count += chunk.len();
-    }
-    total / count.max(1) as f64
+        }
+    })
 }

@@ -232,3 +232,71 @@ impl EncoderOnly {
         }
     }
 }
+
+/// Which network: the full H2O-CA or the encoder-only baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Architecture {
+    #[default]
+    H2oca,
+    EncoderOnly,
+}
+
+impl Architecture {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::H2oca => "h2oca",
+            Self::EncoderOnly => "encoder-only",
+        }
+    }
+}
+
+/// Either network, behind one forward pass (the encoder-only one ignores the human input).
+#[derive(Module, Debug)]
+pub enum Network {
+    H2oca(H2oca),
+    EncoderOnly(EncoderOnly),
+}
+
+impl Network {
+    pub fn new(architecture: Architecture, config: &H2ocaConfig, device: &Device) -> Self {
+        match architecture {
+            Architecture::H2oca => Self::H2oca(config.init(device)),
+            Architecture::EncoderOnly => Self::EncoderOnly(config.init_encoder_only(device)),
+        }
+    }
+
+    pub fn architecture(&self) -> Architecture {
+        match self {
+            Self::H2oca(_) => Architecture::H2oca,
+            Self::EncoderOnly(_) => Architecture::EncoderOnly,
+        }
+    }
+
+    pub fn config(&self) -> &H2ocaConfig {
+        match self {
+            Self::H2oca(m) => &m.config,
+            Self::EncoderOnly(m) => &m.config,
+        }
+    }
+
+    pub fn device(&self) -> Device {
+        match self {
+            Self::H2oca(m) => m.mlp_obj_pose.weight.val().device(),
+            Self::EncoderOnly(m) => m.mlp_obj_pose.weight.val().device(),
+        }
+    }
+
+    pub fn forward(
+        &self,
+        pose: Tensor<3>,
+        joints: Tensor<3>,
+        object_rotation: Tensor<3>,
+        object_translation: Tensor<3>,
+    ) -> Prediction {
+        match self {
+            Self::H2oca(m) => m.forward(pose, joints, object_rotation, object_translation),
+            Self::EncoderOnly(m) => m.forward(object_rotation, object_translation),
+        }
+    }
+}

@@ -7,5 +7,6 @@ pub mod h2oca;
 pub mod loss;
 pub mod train;
 pub mod transformer;
+pub mod weights;
 
-pub use h2oca::{EncoderOnly, H2oca, H2ocaConfig, Prediction};
+pub use h2oca::{Architecture, EncoderOnly, H2oca, H2ocaConfig, Network, Prediction};

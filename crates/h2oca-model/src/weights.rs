@@ -1,0 +1,245 @@
+//! Network weights as safetensors under the original's PyTorch key names
+//! (`mlp_smpl_pose.layers.0.weight`, `transformer_model_pose.encoder.layers.0.self_attn.in_proj_weight`,
+//! ...; reference `original-h2oca.md` §3.1), so a `state_dict` of the original `CombinedTrans`
+//! loads as it is and ours loads in PyTorch. Linear weights are stored `[out, in]` as PyTorch
+//! does, LayerNorm's `gamma`/`beta` as `weight`/`bias`. Our own files add the network's
+//! configuration as metadata; a PyTorch file has none, so its sizes are read off the shapes.
+
+use std::collections::{BTreeSet, HashMap};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use burn::prelude::*;
+use burn::store::{
+    BurnToPyTorchAdapter, KeyRemapper, ModuleSnapshot, PyTorchToBurnAdapter, SafetensorsStore,
+};
+use safetensors::SafeTensors;
+
+use crate::{Architecture, H2ocaConfig, Network};
+
+/// Metadata key of the network configuration (JSON) in the files we write.
+pub const CONFIG_KEY: &str = "h2oca.config";
+
+#[derive(Debug, thiserror::Error)]
+pub enum WeightsError {
+    #[error(transparent)]
+    Io(#[from] h2oca_io::IoError),
+    #[error("{path}: not a safetensors file: {message}")]
+    Format { path: PathBuf, message: String },
+    #[error("{path}: {message}")]
+    Content { path: PathBuf, message: String },
+}
+
+fn content(path: &Path, message: impl Into<String>) -> WeightsError {
+    WeightsError::Content {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+/// Our field names to PyTorch's: the original wraps each linear layer in `MLP.layers[0]`.
+fn to_pytorch_keys() -> KeyRemapper {
+    KeyRemapper::new()
+        .add_pattern(r"^(mlp_[a-z_]+)\.(weight|bias)$", "$1.layers.0.$2")
+        .expect("a valid pattern")
+}
+
+fn from_pytorch_keys() -> KeyRemapper {
+    KeyRemapper::new()
+        .add_pattern(r"^(mlp_[a-z_]+)\.layers\.0\.(weight|bias)$", "$1.$2")
+        .expect("a valid pattern")
+}
+
+/// The PyTorch key of one of our parameter paths (for messages).
+fn pytorch_name(path: &str) -> String {
+    let renamed = match path.rsplit_once('.') {
+        Some((head, "gamma")) => format!("{head}.weight"),
+        Some((head, "beta")) => format!("{head}.bias"),
+        _ => path.to_string(),
+    };
+    match renamed.split_once('.') {
+        Some((module, rest)) if module.starts_with("mlp_") && !rest.contains('.') => {
+            format!("{module}.layers.0.{rest}")
+        }
+        _ => renamed,
+    }
+}
+
+/// Writes `network` to `path` (atomically), PyTorch-named, with its configuration as metadata.
+pub fn save(network: &Network, path: &Path) -> Result<(), WeightsError> {
+    let config = serde_json::to_string(network.config()).expect("a config serialises");
+    let mut store = SafetensorsStore::from_bytes(None)
+        .skip_enum_variants(true)
+        .with_to_adapter(BurnToPyTorchAdapter)
+        .remap(to_pytorch_keys())
+        .metadata(CONFIG_KEY, config)
+        .metadata("h2oca.architecture", network.architecture().name());
+    network
+        .save_into(&mut store)
+        .map_err(|e| content(path, format!("cannot collect the weights: {e}")))?;
+    let bytes = store
+        .get_bytes()
+        .map_err(|e| content(path, format!("cannot serialise the weights: {e}")))?;
+    Ok(h2oca_io::write_atomic(path, |w| w.write_all(&bytes))?)
+}
+
+/// What a weights file holds: the network it is and its configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Description {
+    pub architecture: Architecture,
+    pub config: H2ocaConfig,
+    /// Whether the configuration came from our metadata (else from the tensor shapes).
+    pub from_metadata: bool,
+}
+
+/// Reads the header of a weights file: the architecture from its keys, the configuration from
+/// its metadata or, for a PyTorch file, from the shapes (heads, window and mask keep their
+/// defaults there: a `state_dict` does not record them).
+pub fn describe(path: &Path) -> Result<Description, WeightsError> {
+    let bytes = std::fs::read(path).map_err(|e| h2oca_io::IoError::io(path, e))?;
+    describe_bytes(path, &bytes)
+}
+
+fn describe_bytes(path: &Path, bytes: &[u8]) -> Result<Description, WeightsError> {
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| WeightsError::Format {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let shapes: HashMap<String, Vec<usize>> = header
+        .tensors()
+        .into_iter()
+        .map(|(k, info)| (k, info.shape.clone()))
+        .collect();
+    let architecture = if shapes
+        .keys()
+        .any(|k| k.starts_with("transformer_model_pose.encoder."))
+    {
+        Architecture::H2oca
+    } else if shapes.contains_key("transformer_model_pose.self_attn.in_proj_weight") {
+        Architecture::EncoderOnly
+    } else {
+        return Err(content(
+            path,
+            "no `transformer_model_pose.encoder.*` (H2O-CA) or `transformer_model_pose.self_attn.*` \
+             (encoder-only) tensors: not a CombinedTrans state_dict",
+        ));
+    };
+    if let Some(json) = header.metadata().as_ref().and_then(|m| m.get(CONFIG_KEY)) {
+        let config = serde_json::from_str(json)
+            .map_err(|e| content(path, format!("metadata `{CONFIG_KEY}`: {e}")))?;
+        return Ok(Description {
+            architecture,
+            config,
+            from_metadata: true,
+        });
+    }
+    let shape = |key: &str, rank: usize| -> Result<&[usize], WeightsError> {
+        match shapes.get(key) {
+            Some(s) if s.len() == rank => Ok(s),
+            Some(s) => Err(content(
+                path,
+                format!(
+                    "tensor `{key}` has shape {}, expected {rank} dimensions",
+                    h2oca_io::format_shape(s)
+                ),
+            )),
+            None => Err(content(path, format!("tensor `{key}` is missing"))),
+        }
+    };
+    let pose = shape("mlp_smpl_pose.layers.0.weight", 2)?;
+    let joints = shape("mlp_smpl_joints.layers.0.weight", 2)?;
+    let count = |prefix: &str| {
+        shapes
+            .keys()
+            .filter_map(|k| {
+                k.strip_prefix(prefix)?
+                    .split('.')
+                    .next()?
+                    .parse::<usize>()
+                    .ok()
+            })
+            .collect::<BTreeSet<_>>()
+            .len()
+    };
+    let mut config = H2ocaConfig {
+        d_model: pose[0],
+        pose_dim: pose[1],
+        joint_dim: joints[1],
+        ..H2ocaConfig::default()
+    };
+    match architecture {
+        Architecture::H2oca => {
+            config.feed_forward =
+                shape("transformer_model_pose.encoder.layers.0.linear1.weight", 2)?[0];
+            config.encoder_layers = count("transformer_model_pose.encoder.layers.");
+            config.decoder_layers = count("transformer_model_pose.decoder.layers.");
+        }
+        Architecture::EncoderOnly => {
+            config.feed_forward = shape("transformer_model_pose.linear1.weight", 2)?[0];
+        }
+    }
+    if config.d_model % config.heads != 0 {
+        config.heads = 1;
+    }
+    Ok(Description {
+        architecture,
+        config,
+        from_metadata: false,
+    })
+}
+
+/// Loads a weights file (ours or a PyTorch `state_dict`) onto `device`. Every tensor of the
+/// network must be in the file with its exact shape, and every tensor of the file must be used.
+pub fn load(path: &Path, device: &Device) -> Result<(Network, Description), WeightsError> {
+    let bytes = std::fs::read(path).map_err(|e| h2oca_io::IoError::io(path, e))?;
+    let description = describe_bytes(path, &bytes)?;
+    let mut network = Network::new(description.architecture, &description.config, device);
+    let mut store = SafetensorsStore::from_bytes(Some(bytes))
+        .skip_enum_variants(true)
+        .with_from_adapter(PyTorchToBurnAdapter)
+        .remap(from_pytorch_keys())
+        .allow_partial(true)
+        .validate(true);
+    let result = network
+        .load_from(&mut store)
+        .map_err(|e| content(path, format!("cannot read the weights: {e}")))?;
+    let mut problems = Vec::new();
+    if !result.errors.is_empty() {
+        problems.push(format!(
+            "wrong tensors: {}",
+            result
+                .errors
+                .iter()
+                .map(|e| e.to_string())
+                .collect::<Vec<_>>()
+                .join("; ")
+        ));
+    }
+    if !result.missing.is_empty() {
+        let names: Vec<String> = result
+            .missing
+            .iter()
+            .map(|(p, _)| pytorch_name(p))
+            .collect();
+        problems.push(format!("missing tensors: {}", names.join(", ")));
+    }
+    if !result.unused.is_empty() {
+        problems.push(format!(
+            "tensors the {} network has no place for: {}",
+            description.architecture.name(),
+            result.unused.join(", ")
+        ));
+    }
+    if !problems.is_empty() {
+        return Err(content(
+            path,
+            format!(
+                "does not fit the {} network {:?}: {}",
+                description.architecture.name(),
+                description.config,
+                problems.join("; ")
+            ),
+        ));
+    }
+    Ok((network, description))
+}

@@ -208,6 +208,31 @@ impl WindowSet {
         self.spec
     }
 
+    /// Whether each window's first row is zero (the offset systems: no previous frame).
+    pub fn zero_first(&self) -> bool {
+        self.zero_first
+    }
+
+    /// The maximal runs of windows that follow one another frame by frame (same track and
+    /// segment, starts one apart): the chains a recursive rollout walks. With a stride above 1
+    /// every window is a run of its own.
+    pub fn runs(&self) -> Vec<std::ops::Range<usize>> {
+        let mut runs = Vec::new();
+        let mut first = 0;
+        for i in 1..=self.windows.len() {
+            let follows = i < self.windows.len() && {
+                let ((a, ra), (b, rb)) = (self.windows[i - 1], self.windows[i]);
+                a.track == b.track && b.start == a.start + 1 && rb == ra + 1
+            };
+            if !follows {
+                runs.push(first..i);
+                first = i;
+            }
+        }
+        runs.retain(|r| !r.is_empty());
+        runs
+    }
+
     pub fn origin(&self, window: usize) -> WindowOrigin {
         self.windows[window].0
     }
@@ -297,6 +322,10 @@ mod tests {
         assert_eq!(parts, whole);
         assert_eq!(whole.len(), (15 - 11) * 2 + (20 - 11) * 2);
         assert_eq!((whole.tracks(), whole.frames()), (2, 70));
+        // One run per segment: 4, 4, 9 and 9 windows.
+        let lens: Vec<usize> = whole.runs().iter().map(|r| r.len()).collect();
+        assert_eq!(lens, vec![4, 4, 9, 9]);
+        assert_eq!(whole.runs().last().unwrap().end, whole.len());
     }
 
     #[test]

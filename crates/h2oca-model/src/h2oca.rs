@@ -252,6 +252,8 @@ impl Architecture {
 }
 
 /// Either network, behind one forward pass (the encoder-only one ignores the human input).
+/// (A process holds one or two, so the variants' size difference does not matter.)
+#[allow(clippy::large_enum_variant)]
 #[derive(Module, Debug)]
 pub enum Network {
     H2oca(H2oca),

@@ -2,9 +2,11 @@
 //! (see `DESIGN.md` §2). The network matches the original exactly (reference
 //! `original-h2oca.md` §3), its quirks selectable, its bugs fixed.
 
+pub mod checkpoint;
 pub mod encoding;
 pub mod h2oca;
 pub mod loss;
+pub mod schedule;
 pub mod train;
 pub mod transformer;
 pub mod weights;

@@ -12,7 +12,8 @@ use h2oca_data::synth::{BODY_MODEL_FILE, SynthConfig, generate};
 use h2oca_data::view::views;
 use h2oca_data::windows::{WindowSet, WindowSpec};
 use h2oca_model::H2ocaConfig;
-use h2oca_model::train::{TrainConfig, trainer, zero_offset_loss};
+use h2oca_model::train::{Strategy, TrainConfig, TrainError, Trainer, zero_offset_loss};
+use h2oca_model::{H2oca, Network};
 
 fn window_sets(root: &std::path::Path) -> (WindowSet, WindowSet) {
     let data = Dataset::open(root).unwrap();
@@ -38,8 +39,59 @@ fn window_sets(root: &std::path::Path) -> (WindowSet, WindowSet) {
     (train, val)
 }
 
+/// The backend's random generator (initialisation, dropout) is one per process: tests that
+/// train take turns, or their draws interleave.
+static TRAINING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn take_turn() -> std::sync::MutexGuard<'static, ()> {
+    TRAINING.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A small built-in dataset's training and validation windows.
+fn small_sets(sequences: usize, frames: usize, seed: u64) -> (WindowSet, WindowSet) {
+    let dir = tempfile::tempdir().unwrap();
+    let synth = SynthConfig {
+        sequences,
+        frames,
+        seed,
+        ..SynthConfig::default()
+    };
+    generate(&synth, dir.path(), false, &|| {}).unwrap();
+    window_sets(dir.path())
+}
+
+fn tiny_config(seed: u64) -> TrainConfig {
+    TrainConfig {
+        model: H2ocaConfig {
+            d_model: 16,
+            heads: 2,
+            feed_forward: 32,
+            ..H2ocaConfig::default()
+        },
+        batch_size: 32,
+        learning_rate: 1e-3,
+        seed,
+        ..TrainConfig::default()
+    }
+}
+
+/// One layer's weights, to compare models.
+fn head_weights(network: &Network) -> Vec<f32> {
+    let h: &H2oca = match network {
+        Network::H2oca(h) => h,
+        Network::EncoderOnly(_) => panic!("an H2O-CA network"),
+    };
+    h.mlp_output_pose
+        .weight
+        .val()
+        .into_data()
+        .try_to_vec::<f32>()
+        .unwrap()
+}
+
 #[test]
 fn validation_loss_falls_below_predicting_zero_offsets() {
+    let _turn = take_turn();
     let dir = tempfile::tempdir().unwrap();
     let synth = SynthConfig {
         sequences: 16,
@@ -77,11 +129,11 @@ fn validation_loss_falls_below_predicting_zero_offsets() {
     };
     let device = Device::flex();
     let floor = zero_offset_loss(&val, &config, &device);
-    let mut t = trainer(config.clone(), Normaliser::fit(&train), &device);
+    let mut t = Trainer::new(config.clone(), Normaliser::fit(&train), &device);
     let before = t.evaluate(&val);
     let mut history = vec![];
     for _ in 0..config.epochs {
-        let train_loss = t.epoch(&train, |_, _| {});
+        let train_loss = t.epoch(&train, |_, _| {}).unwrap();
         history.push((train_loss, t.evaluate(&val)));
     }
     let after = history.last().unwrap().1;
@@ -95,47 +147,129 @@ fn validation_loss_falls_below_predicting_zero_offsets() {
 
 #[test]
 fn the_same_seed_gives_the_same_weights() {
-    let dir = tempfile::tempdir().unwrap();
-    let synth = SynthConfig {
-        sequences: 9,
-        frames: 60,
-        seed: 1,
-        ..SynthConfig::default()
-    };
-    generate(&synth, dir.path(), false, &|| {}).unwrap();
-    let (train, _) = window_sets(dir.path());
-    let config = TrainConfig {
-        model: H2ocaConfig {
-            d_model: 16,
-            heads: 2,
-            feed_forward: 32,
-            ..H2ocaConfig::default()
-        },
-        batch_size: 32,
-        learning_rate: 1e-3,
-        seed: 3,
-        ..TrainConfig::default()
-    };
+    let _turn = take_turn();
+    let (train, _) = small_sets(9, 60, 1);
     let device = Device::flex();
     let weights = |seed: u64| {
-        let mut t = trainer(
-            TrainConfig {
-                seed,
-                ..config.clone()
-            },
-            Normaliser::fit(&train),
-            &device,
-        );
-        t.epoch(&train, |_, _| {});
-        t.model()
-            .mlp_output_pose
-            .weight
-            .val()
-            .into_data()
-            .try_to_vec::<f32>()
-            .unwrap()
+        let mut t = Trainer::new(tiny_config(seed), Normaliser::fit(&train), &device);
+        t.epoch(&train, |_, _| {}).unwrap();
+        head_weights(t.model())
     };
     let (a, b, c) = (weights(3), weights(3), weights(4));
     assert_eq!(a, b, "same seed, same weights (dropout included)");
     assert_ne!(a, c);
+}
+
+#[test]
+fn recursive_and_chain_rollouts_train_and_repeat() {
+    let _turn = take_turn();
+    let (train, val) = small_sets(9, 60, 4);
+    let device = Device::flex();
+    for strategy in [Strategy::Recursive, Strategy::Chain] {
+        let run = || {
+            let config = TrainConfig {
+                strategy,
+                batch_size: 4,
+                ..tiny_config(8)
+            };
+            let mut t = Trainer::new(config, Normaliser::fit(&train), &device);
+            let before = t.evaluate(&val);
+            let mut windows = 0;
+            for _ in 0..2 {
+                let loss = t.epoch(&train, |n, _| windows += n).unwrap();
+                assert!(loss.is_finite());
+            }
+            // Every window is visited once per epoch, whatever the strategy.
+            assert_eq!(windows, 2 * train.len(), "{strategy:?}");
+            (
+                before,
+                t.evaluate(&val),
+                head_weights(t.model()),
+                t.state.steps,
+            )
+        };
+        let (before, after, weights, steps) = run();
+        eprintln!("{strategy:?}: {before:.3e} -> {after:.3e} in {steps} steps");
+        assert!(after < before, "{strategy:?}: {before:.3e} -> {after:.3e}");
+        let chains = train
+            .runs()
+            .iter()
+            .map(|r| r.len().div_ceil(12))
+            .sum::<usize>() as u64;
+        match strategy {
+            // One step per window position of each group of 4 rollouts side by side.
+            Strategy::Recursive => assert!(steps < 2 * train.len() as u64),
+            // One step per group of 4 chains.
+            _ => assert_eq!(steps, 2 * chains.div_ceil(4)),
+        }
+        assert_eq!(run().2, weights, "{strategy:?} repeats for a seed");
+    }
+}
+
+#[test]
+fn a_resumed_run_ends_with_the_weights_of_an_uninterrupted_one() {
+    let _turn = take_turn();
+    let (train, val) = small_sets(9, 60, 6);
+    let device = Device::flex();
+    // Both stages, a per-step schedule and dropout: everything that could drift.
+    let config = TrainConfig {
+        strategy: Strategy::TwoStage,
+        chain_from_epoch: 1,
+        schedule: h2oca_model::schedule::Schedule::Cyclic {
+            base_lr: 1e-5,
+            half_cycle_steps: 7,
+        },
+        epochs: 3,
+        ..tiny_config(11)
+    };
+    let mut whole = Trainer::new(config.clone(), Normaliser::fit(&train), &device);
+    for _ in 0..3 {
+        whole.epoch(&train, |_, _| {}).unwrap();
+        let v = whole.evaluate(&val);
+        whole.end_epoch(v);
+    }
+
+    let dir = tempfile::tempdir().unwrap();
+    let mut first = Trainer::new(config, Normaliser::fit(&train), &device);
+    first.epoch(&train, |_, _| {}).unwrap();
+    let v = first.evaluate(&val);
+    first.end_epoch(v);
+    first.save_checkpoint(dir.path()).unwrap();
+    drop(first);
+    let mut resumed = Trainer::resume(dir.path(), &device).unwrap();
+    assert_eq!(resumed.state.epochs_done, 1);
+    for _ in 1..3 {
+        resumed.epoch(&train, |_, _| {}).unwrap();
+        let v = resumed.evaluate(&val);
+        resumed.end_epoch(v);
+    }
+    assert_eq!(resumed.state, whole.state);
+    assert_eq!(head_weights(resumed.model()), head_weights(whole.model()));
+}
+
+#[test]
+fn a_non_finite_loss_stops_training_and_keeps_the_model() {
+    let _turn = take_turn();
+    let (train, _) = small_sets(9, 60, 1);
+    let device = Device::flex();
+    let mut normaliser = Normaliser::fit(&train);
+    // A zero deviation turns every translation input into infinity.
+    normaliser.object_translation.std = vec![0.0; 3];
+    let mut t = Trainer::new(tiny_config(2), normaliser, &device);
+    let before = head_weights(t.model());
+    let err = t.epoch(&train, |_, _| {}).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            TrainError::NonFinite {
+                epoch: 0,
+                step: 0,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("training stopped"), "{err}");
+    assert_eq!(head_weights(t.model()), before);
+    assert_eq!(t.state.steps, 0);
 }

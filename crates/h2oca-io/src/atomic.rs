@@ -29,6 +29,14 @@ pub fn write_atomic(
             .and_then(|()| out.flush())
             .map_err(|e| IoError::io(path, e))?;
     }
+    // A temporary file is private (0600); the result is an ordinary file.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        tmp.as_file()
+            .set_permissions(std::fs::Permissions::from_mode(0o644))
+            .map_err(|e| IoError::io(path, e))?;
+    }
     tmp.as_file().sync_all().map_err(|e| IoError::io(path, e))?;
     tmp.persist(path).map_err(|e| IoError::io(path, e.error))?;
     Ok(())

@@ -2,6 +2,7 @@
 //! (see `DESIGN.md` §2). The network matches the original exactly (reference
 //! `original-h2oca.md` §3), its quirks selectable, its bugs fixed.
 
+pub mod backend;
 pub mod checkpoint;
 pub mod encoding;
 pub mod h2oca;
@@ -11,4 +12,5 @@ pub mod train;
 pub mod transformer;
 pub mod weights;
 
+pub use burn;
 pub use h2oca::{Architecture, EncoderOnly, H2oca, H2ocaConfig, Network, Prediction};

@@ -43,6 +43,7 @@ pub enum Strategy {
 pub enum OptimizerKind {
     /// Decoupled weight decay (Loshchilov and Hutter), the original's choice.
     #[default]
+    #[serde(rename = "adamw")]
     AdamW,
     /// Adam with L2 weight decay added to the gradient (PyTorch's `Adam(weight_decay=...)`).
     Adam,
@@ -416,6 +417,19 @@ impl Trainer {
         Ok(value)
     }
 
+    /// One teacher-forced optimiser step on `windows`; its loss.
+    pub fn train_step(&mut self, windows: &Windows) -> Result<f64, TrainError> {
+        let batch = Batch::new(windows, Some(&self.normaliser), &self.device);
+        let model = self.model.take().expect("a model between steps");
+        let losses = self.config.loss.loss(
+            &batch.predict_forced(&model),
+            batch.target_rotation.clone(),
+            batch.target_translation.clone(),
+            self.config.model.masked,
+        );
+        self.step(model, losses.total)
+    }
+
     fn teacher_forced(
         &mut self,
         train: &WindowSet,
@@ -426,15 +440,7 @@ impl Trainer {
         order.shuffle(rng);
         let (mut total, mut steps) = (0.0, 0);
         for chunk in order.chunks(self.config.batch_size.max(1)) {
-            let batch = Batch::new(&train.batch(chunk), Some(&self.normaliser), &self.device);
-            let model = self.model.take().expect("a model between steps");
-            let losses = self.config.loss.loss(
-                &batch.predict_forced(&model),
-                batch.target_rotation.clone(),
-                batch.target_translation.clone(),
-                self.config.model.masked,
-            );
-            let value = self.step(model, losses.total)?;
+            let value = self.train_step(&train.batch(chunk))?;
             total += value;
             steps += 1;
             on_step(chunk.len(), value);

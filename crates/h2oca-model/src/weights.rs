@@ -193,6 +193,40 @@ fn describe_bytes(path: &Path, bytes: &[u8]) -> Result<Description, WeightsError
 pub fn load(path: &Path, device: &Device) -> Result<(Network, Description), WeightsError> {
     let bytes = std::fs::read(path).map_err(|e| h2oca_io::IoError::io(path, e))?;
     let description = describe_bytes(path, &bytes)?;
+    let network = apply(path, bytes, &description, device)?;
+    Ok((network, description))
+}
+
+/// As [`load`], with the architecture and configuration given (for a PyTorch file whose
+/// heads are not 4, say).
+pub fn load_with(
+    path: &Path,
+    architecture: Architecture,
+    config: &H2ocaConfig,
+    device: &Device,
+) -> Result<(Network, Description), WeightsError> {
+    let bytes = std::fs::read(path).map_err(|e| h2oca_io::IoError::io(path, e))?;
+    if config.d_model % config.heads.max(1) != 0 {
+        return Err(content(
+            path,
+            format!("{} heads do not divide d_model {}", config.heads, config.d_model),
+        ));
+    }
+    let description = Description {
+        architecture,
+        config: config.clone(),
+        from_metadata: false,
+    };
+    let network = apply(path, bytes, &description, device)?;
+    Ok((network, description))
+}
+
+fn apply(
+    path: &Path,
+    bytes: Vec<u8>,
+    description: &Description,
+    device: &Device,
+) -> Result<Network, WeightsError> {
     let mut network = Network::new(description.architecture, &description.config, device);
     let mut store = SafetensorsStore::from_bytes(Some(bytes))
         .skip_enum_variants(true)
@@ -241,5 +275,32 @@ pub fn load(path: &Path, device: &Device) -> Result<(Network, Description), Weig
             ),
         ));
     }
-    Ok((network, description))
+    Ok(network)
+}
+
+/// The file a model argument names: a run folder (its `model.safetensors`), a checkpoint
+/// folder (its `model.bpk`, read through [`crate::train::Trainer::resume`] by the caller), or a
+/// safetensors file itself.
+pub enum ModelSource {
+    Weights(PathBuf),
+    Checkpoint(PathBuf),
+}
+
+impl ModelSource {
+    pub fn find(path: &Path) -> Result<Self, WeightsError> {
+        if path.is_dir() {
+            let run_model = path.join("model.safetensors");
+            if run_model.is_file() {
+                return Ok(Self::Weights(run_model));
+            }
+            if path.join(crate::checkpoint::STATE_FILE).is_file() {
+                return Ok(Self::Checkpoint(path.to_path_buf()));
+            }
+            return Err(content(
+                path,
+                "a folder with neither model.safetensors (a run) nor state.json (a checkpoint)",
+            ));
+        }
+        Ok(Self::Weights(path.to_path_buf()))
+    }
 }

@@ -1,10 +1,14 @@
 //! `h2oca`: human-guided 6-DoF object tracking, one subcommand per job.
 
+mod bench;
 mod body;
+mod infer;
 mod inspect;
+mod load;
 mod split_choice;
 mod stats;
 mod synth;
+mod train;
 mod windows;
 
 use std::process::ExitCode;
@@ -27,10 +31,13 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    Bench(bench::BenchArgs),
     Body(body::BodyArgs),
+    Infer(infer::InferArgs),
     Inspect(inspect::InspectArgs),
     Stats(stats::StatsArgs),
     Synth(synth::SynthArgs),
+    Train(train::TrainArgs),
     Windows(windows::WindowsArgs),
 }
 
@@ -54,10 +61,13 @@ fn emit(text: &str) -> anyhow::Result<()> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Bench(args) => bench::run(args),
         Command::Body(args) => body::run(args),
+        Command::Infer(args) => infer::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Stats(args) => stats::run(args),
         Command::Synth(args) => synth::run(args),
+        Command::Train(args) => train::run(args),
         Command::Windows(args) => windows::run(args),
     };
     match result {

@@ -7,12 +7,8 @@ use std::time::Instant;
 use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use h2oca_data::Dataset;
-use h2oca_data::Problem;
-use h2oca_data::coords::{self, CoordinateSystem, Encoding, RotationOffsetKind};
-use h2oca_data::sequence::{OBJECT_FILE, SMPL_FILE};
-use h2oca_data::view::views;
-use h2oca_data::windows::{WindowSet, WindowSpec};
-use rayon::prelude::*;
+use h2oca_data::coords::{CoordinateSystem, Encoding, RotationOffsetKind};
+use h2oca_data::windows::WindowSpec;
 use serde::Serialize;
 
 use crate::body::load_model;
@@ -68,9 +64,6 @@ pub struct WindowsArgs {
     json: bool,
 }
 
-/// One sequence's windows, what was wrong with it, and the bytes read.
-type SequenceWork = (WindowSet, Vec<Problem>, u64);
-
 #[derive(Serialize)]
 struct Report {
     sequences: usize,
@@ -115,51 +108,18 @@ pub fn run(args: WindowsArgs) -> Result<()> {
         stride: args.stride,
     };
 
-    // Sequences in parallel; their tracks join the set in name order, so the result does not
-    // depend on the thread count.
     let started = Instant::now();
-    let per_sequence: Vec<Result<SequenceWork>> = names
-        .par_iter()
-        .map(|name| {
-            let mut problems = Vec::new();
-            let seq = data.read_sequence(name, &mut problems)?;
-            let bytes = [SMPL_FILE, OBJECT_FILE]
-                .iter()
-                .map(|f| {
-                    std::fs::metadata(seq.dir.join(f))
-                        .map(|m| m.len())
-                        .unwrap_or(0)
-                })
-                .sum();
-            let rig = data.rig(&seq.date, &mut problems)?;
-            let cameras: Vec<_> = rig
-                .cameras
-                .iter()
-                .filter(|c| {
-                    args.camera
-                        .as_ref()
-                        .is_none_or(|wanted| wanted.contains(&c.index))
-                })
-                .cloned()
-                .collect();
-            let mut set = WindowSet::new(encoding.system, spec);
-            for track in views(&seq, &cameras, &model)? {
-                set.push(&coords::features(&track, encoding));
-            }
-            Ok((set, problems, bytes))
-        })
-        .collect();
-    let mut parts = Vec::with_capacity(per_sequence.len());
-    let mut bytes_read = 0;
-    for result in per_sequence {
-        let (part, found, bytes) = result?;
-        problems.extend(found);
-        bytes_read += bytes;
-        parts.push(part);
-    }
-    let set = WindowSet::concat(encoding.system, spec, parts);
+    let loaded = crate::load::windows(
+        &data,
+        &names,
+        &model,
+        args.camera.as_deref(),
+        encoding,
+        spec,
+    )?;
+    problems.extend(loaded.problems);
+    let (set, bytes_read) = (loaded.set, loaded.bytes_read);
     let (frames, tracks) = (set.frames(), set.tracks());
-    problems.dedup();
     let read_and_view_s = started.elapsed().as_secs_f64();
 
     // Cut every window once, as a training epoch would.

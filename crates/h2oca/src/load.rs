@@ -1,0 +1,75 @@
+//! A dataset's sequences as model windows: read, viewed from the chosen cameras, turned into a
+//! coordinate system and cut, sequences in parallel (shared by `windows` and `train`).
+
+use anyhow::Result;
+use h2oca_body::BodyModel;
+use h2oca_data::coords::{self, Encoding};
+use h2oca_data::sequence::{OBJECT_FILE, SMPL_FILE};
+use h2oca_data::view::views;
+use h2oca_data::windows::{WindowSet, WindowSpec};
+use h2oca_data::{Dataset, Problem};
+use rayon::prelude::*;
+
+/// The windows of some sequences, what was wrong with them and the bytes read.
+pub struct Loaded {
+    pub set: WindowSet,
+    pub problems: Vec<Problem>,
+    pub bytes_read: u64,
+}
+
+/// The windows of `names`, in that order (so the result does not depend on the thread count),
+/// from the cameras in `cameras` (all of each date's when `None`).
+pub fn windows(
+    data: &Dataset,
+    names: &[String],
+    model: &BodyModel,
+    cameras: Option<&[usize]>,
+    encoding: Encoding,
+    spec: WindowSpec,
+) -> Result<Loaded> {
+    let per_sequence: Vec<Result<Loaded>> = names
+        .par_iter()
+        .map(|name| {
+            let mut problems = Vec::new();
+            let seq = data.read_sequence(name, &mut problems)?;
+            let bytes_read = [SMPL_FILE, OBJECT_FILE]
+                .iter()
+                .map(|f| {
+                    std::fs::metadata(seq.dir.join(f))
+                        .map(|m| m.len())
+                        .unwrap_or(0)
+                })
+                .sum();
+            let rig = data.rig(&seq.date, &mut problems)?;
+            let chosen: Vec<_> = rig
+                .cameras
+                .iter()
+                .filter(|c| cameras.is_none_or(|wanted| wanted.contains(&c.index)))
+                .cloned()
+                .collect();
+            let mut set = WindowSet::new(encoding.system, spec);
+            for track in views(&seq, &chosen, model)? {
+                set.push(&coords::features(&track, encoding));
+            }
+            Ok(Loaded {
+                set,
+                problems,
+                bytes_read,
+            })
+        })
+        .collect();
+    let mut parts = Vec::with_capacity(per_sequence.len());
+    let (mut problems, mut bytes_read) = (Vec::new(), 0);
+    for result in per_sequence {
+        let part = result?;
+        problems.extend(part.problems);
+        bytes_read += part.bytes_read;
+        parts.push(part.set);
+    }
+    problems.dedup();
+    Ok(Loaded {
+        set: WindowSet::concat(encoding.system, spec, parts),
+        problems,
+        bytes_read,
+    })
+}

@@ -80,7 +80,35 @@ pub fn save(network: &Network, path: &Path) -> Result<(), WeightsError> {
     let bytes = store
         .get_bytes()
         .map_err(|e| content(path, format!("cannot serialise the weights: {e}")))?;
-    Ok(h2oca_io::write_atomic(path, |w| w.write_all(&bytes))?)
+    let (header, data) = canonical_header(&bytes).map_err(|message| content(path, message))?;
+    Ok(h2oca_io::write_atomic(path, |w| {
+        w.write_all(&(header.len() as u64).to_le_bytes())?;
+        w.write_all(&header)?;
+        w.write_all(data)
+    })?)
+}
+
+/// The safetensors header of `bytes` rewritten with its keys sorted (the writer's metadata is
+/// a hash map, whose order changes from run to run), padded to 8 bytes as the format asks;
+/// and the tensor data, unchanged.
+fn canonical_header(bytes: &[u8]) -> Result<(Vec<u8>, &[u8]), String> {
+    let n = bytes
+        .get(..8)
+        .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize)
+        .ok_or("no header")?;
+    let header = bytes.get(8..8 + n).ok_or("a truncated header")?;
+    let mut entries: std::collections::BTreeMap<String, serde_json::Value> =
+        serde_json::from_slice(header).map_err(|e| e.to_string())?;
+    if let Some(meta) = entries.get_mut("__metadata__") {
+        let sorted: std::collections::BTreeMap<String, String> =
+            serde_json::from_value(meta.take()).map_err(|e| e.to_string())?;
+        *meta = serde_json::to_value(sorted).map_err(|e| e.to_string())?;
+    }
+    let mut out = serde_json::to_vec(&entries).map_err(|e| e.to_string())?;
+    while out.len() % 8 != 0 {
+        out.push(b' ');
+    }
+    Ok((out, &bytes[8 + n..]))
 }
 
 /// What a weights file holds: the network it is and its configuration.
@@ -209,7 +237,10 @@ pub fn load_with(
     if config.d_model % config.heads.max(1) != 0 {
         return Err(content(
             path,
-            format!("{} heads do not divide d_model {}", config.heads, config.d_model),
+            format!(
+                "{} heads do not divide d_model {}",
+                config.heads, config.d_model
+            ),
         ));
     }
     let description = Description {

@@ -32,12 +32,15 @@ pub struct BenchArgs {
     /// Worker threads (default: one per core).
     #[arg(long)]
     threads: Option<usize>,
-    /// Training steps timed per batch size (after 2 warm-up steps).
+    /// Training steps (and batch-256 inferences) timed per figure.
     #[arg(long, default_value_t = 10)]
     steps: usize,
-    /// Batch-1 inferences timed (after 10 warm-up runs).
+    /// Batch-1 inferences timed.
     #[arg(long, default_value_t = 200)]
     inferences: usize,
+    /// Untimed runs before each figure's timed ones (batch-1 inference: five times as many).
+    #[arg(long, default_value_t = 2)]
+    warm_up: usize,
     /// `cpu`, or a GPU backend built in (`cuda`, `wgpu`).
     #[arg(long, default_value = "cpu")]
     device: String,
@@ -62,7 +65,9 @@ struct Report {
 /// `b` windows of random inputs of the network's shapes.
 fn random_windows(b: usize, config: &H2ocaConfig, rng: &mut ChaCha8Rng) -> Windows {
     let mut values = |n: usize, scale: f32| -> Vec<f32> {
-        (0..n).map(|_| (rng.random::<f32>() - 0.5) * scale).collect()
+        (0..n)
+            .map(|_| (rng.random::<f32>() - 0.5) * scale)
+            .collect()
     };
     let w = config.window;
     Windows {
@@ -135,7 +140,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let mut train_ms = |b: usize, rng: &mut ChaCha8Rng| -> Result<f64> {
         let windows = random_windows(b, &config.model, rng);
         let mut failed = None;
-        let samples = time_ms(2, args.steps, || {
+        let samples = time_ms(args.warm_up, args.steps, || {
             if let Err(e) = trainer.train_step(&windows) {
                 failed = Some(e);
             }
@@ -156,9 +161,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
         let _ = out.translation.into_data();
     };
     let one = random_windows(1, &config.model, &mut rng);
-    let b1 = time_ms(10, args.inferences, || infer(&one));
+    let b1 = time_ms(5 * args.warm_up, args.inferences, || infer(&one));
     let many = random_windows(256, &config.model, &mut rng);
-    let b256 = time_ms(2, args.steps, || infer(&many));
+    let b256 = time_ms(args.warm_up, args.steps, || infer(&many));
     let infer_b256_ms = quantile(&b256, 0.5);
 
     let report = Report {

@@ -65,7 +65,13 @@ pub fn load_network(path: &Path, heads: Option<usize>, device: &Device) -> Resul
 }
 
 /// Input `key` of shape `[B, window, width]` (B taken from the first key read).
-fn input(npz: &mut NpzFile, key: &str, window: usize, width: usize, batch: &mut Option<usize>) -> Result<Vec<f32>> {
+fn input(
+    npz: &mut NpzFile,
+    key: &str,
+    window: usize,
+    width: usize,
+    batch: &mut Option<usize>,
+) -> Result<Vec<f32>> {
     let array = npz.f64(key)?;
     let ok = match array.shape.as_slice() {
         &[b, w, c] => w == window && c == width && batch.is_none_or(|n| n == b),
@@ -73,7 +79,7 @@ fn input(npz: &mut NpzFile, key: &str, window: usize, width: usize, batch: &mut 
     };
     if !ok {
         bail!(
-            "{}: `{key}` has shape {}, expected [{}, {window}, {width}]",
+            "{}: `{key}` has shape {}, expected ({}, {window}, {width})",
             npz.path().display(),
             h2oca_io::format_shape(&array.shape),
             batch.map_or("B".to_string(), |b| b.to_string())
@@ -81,7 +87,10 @@ fn input(npz: &mut NpzFile, key: &str, window: usize, width: usize, batch: &mut 
     }
     *batch = Some(array.shape[0]);
     if let Some(i) = array.data.iter().position(|x| !x.is_finite()) {
-        bail!("{}: `{key}` has a non-finite value at flat index {i}", npz.path().display());
+        bail!(
+            "{}: `{key}` has a non-finite value at flat index {i}",
+            npz.path().display()
+        );
     }
     Ok(array.data.iter().map(|&x| x as f32).collect())
 }

@@ -106,9 +106,10 @@ impl Default for RunConfig {
 
 impl RunConfig {
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading {}", path.display()))?;
-        toml::from_str(&text).with_context(|| format!("{}: not a run configuration", path.display()))
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        toml::from_str(&text)
+            .with_context(|| format!("{}: not a run configuration", path.display()))
     }
 }
 
@@ -125,7 +126,10 @@ struct EpochRow {
 fn write_history(path: &Path, rows: &[EpochRow]) -> Result<()> {
     let mut text = String::from("epoch,train_loss,validation_loss,lr,seconds\n");
     for r in rows {
-        let val = r.validation_loss.map(|v| format!("{v:e}")).unwrap_or_default();
+        let val = r
+            .validation_loss
+            .map(|v| format!("{v:e}"))
+            .unwrap_or_default();
         text += &format!(
             "{},{:e},{val},{:e},{:.3}\n",
             r.epoch, r.train_loss, r.lr, r.seconds
@@ -141,7 +145,13 @@ fn read_history(path: &Path) -> Result<Vec<EpochRow>> {
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let mut rows = Vec::new();
     for (i, line) in text.lines().enumerate().skip(1) {
-        let bad = || format!("{}: line {}: expected epoch,train_loss,validation_loss,lr,seconds", path.display(), i + 1);
+        let bad = || {
+            format!(
+                "{}: line {}: expected epoch,train_loss,validation_loss,lr,seconds",
+                path.display(),
+                i + 1
+            )
+        };
         let f: Vec<&str> = line.split(',').collect();
         if f.len() != 5 {
             bail!(bad());
@@ -150,7 +160,11 @@ fn read_history(path: &Path) -> Result<Vec<EpochRow>> {
         rows.push(EpochRow {
             epoch: f[0].parse().with_context(bad)?,
             train_loss: num(f[1])?,
-            validation_loss: if f[2].is_empty() { None } else { Some(num(f[2])?) },
+            validation_loss: if f[2].is_empty() {
+                None
+            } else {
+                Some(num(f[2])?)
+            },
             lr: num(f[3])?,
             seconds: num(f[4])?,
         });
@@ -177,7 +191,10 @@ fn newest_checkpoint(run: &Path) -> Option<PathBuf> {
 fn prune_checkpoints(run: &Path) -> Result<()> {
     let mut dirs: Vec<PathBuf> = std::fs::read_dir(run.join(CHECKPOINTS))?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("epoch-")))
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("epoch-"))
+        })
         .collect();
     dirs.sort();
     for old in dirs.iter().rev().skip(KEEP_CHECKPOINTS) {
@@ -213,11 +230,7 @@ fn settings(args: &TrainArgs) -> Result<RunConfig> {
     Ok(run)
 }
 
-fn split_windows(
-    data: &Dataset,
-    run: &RunConfig,
-    part: SplitPart,
-) -> Result<WindowSet> {
+fn split_windows(data: &Dataset, run: &RunConfig, part: SplitPart) -> Result<WindowSet> {
     let model = load_model(&run.body)?;
     let names: Vec<String> = data
         .sequence_names()
@@ -247,7 +260,11 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let device = backend::device(&args.device).map_err(anyhow::Error::msg)?;
     let config_path = args.out.join(CONFIG_FILE);
     let (run, resume_from) = if args.resume {
-        if args.config.is_some() || args.variant.is_some() || args.seed.is_some() || args.cameras.is_some() {
+        if args.config.is_some()
+            || args.variant.is_some()
+            || args.seed.is_some()
+            || args.cameras.is_some()
+        {
             bail!(
                 "with --resume the settings come from {}: drop --config, --variant, --seed and --cameras",
                 config_path.display()
@@ -270,7 +287,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let toml = toml::to_string(&run).context("writing the run configuration")?;
-    h2oca_io::write_atomic(&config_path, |w| std::io::Write::write_all(w, toml.as_bytes()))?;
+    h2oca_io::write_atomic(&config_path, |w| {
+        std::io::Write::write_all(w, toml.as_bytes())
+    })?;
 
     let data = Dataset::open(&args.data)?;
     let train = split_windows(&data, &run, SplitPart::Train)?;
@@ -283,7 +302,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
         );
     }
     if val.is_empty() {
-        eprintln!("warning: the validation split has no windows: the best model is the one with the lowest training loss");
+        eprintln!(
+            "warning: the validation split has no windows: the best model is the one with the lowest training loss"
+        );
     }
     let mut history = Vec::new();
     let mut trainer = match &resume_from {
@@ -298,7 +319,10 @@ pub fn run(args: TrainArgs) -> Result<()> {
         }
         None => {
             if args.resume {
-                eprintln!("no checkpoint in {}: starting from the beginning", args.out.display());
+                eprintln!(
+                    "no checkpoint in {}: starting from the beginning",
+                    args.out.display()
+                );
             }
             let normaliser = Normaliser::fit(&train);
             Trainer::new(run.train.clone(), normaliser, &device)
@@ -316,11 +340,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
 
     let bar = ProgressBar::new((run.train.epochs * train.len()) as u64);
     bar.set_style(
-        ProgressStyle::with_template(
-            "{msg} [{bar:30}] {percent}% {per_sec} ETA {eta}",
-        )
-        .expect("a valid template")
-        .progress_chars("=> "),
+        ProgressStyle::with_template("{msg} [{bar:30}] {percent}% {per_sec} ETA {eta}")
+            .expect("a valid template")
+            .progress_chars("=> "),
     );
     bar.set_position((trainer.state.epochs_done * train.len()) as u64);
     bar.reset_eta();

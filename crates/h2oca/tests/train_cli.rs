@@ -1,0 +1,269 @@
+//! `h2oca train`, `infer` and `bench` as a user runs them.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use h2oca_io::{NpzFile, NpzWriter};
+use safetensors::SafeTensors;
+
+fn h2oca(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_h2oca"))
+        .args(args)
+        .output()
+        .expect("run h2oca")
+}
+
+fn ok(o: Output) -> Output {
+    assert!(
+        o.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+fn failure(o: Output) -> String {
+    assert!(!o.status.success(), "succeeded unexpectedly");
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A tiny network, for runs that take seconds.
+const TINY: &str = r#"
+[train]
+batch_size = 32
+learning_rate = 1e-3
+[train.model]
+d_model = 16
+heads = 2
+feed_forward = 32
+"#;
+
+/// history.csv without its timing column.
+fn losses(run: &Path) -> Vec<String> {
+    std::fs::read_to_string(run.join("history.csv"))
+        .unwrap()
+        .lines()
+        .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+        .collect()
+}
+
+#[test]
+fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    ok(h2oca(&[
+        "synth",
+        "--out",
+        s(&data),
+        "--sequences",
+        "9",
+        "--frames",
+        "60",
+    ]));
+    let config = dir.path().join("tiny.toml");
+    std::fs::write(&config, TINY).unwrap();
+    let (a, b, c) = (
+        dir.path().join("a"),
+        dir.path().join("b"),
+        dir.path().join("c"),
+    );
+    let train = |out: &Path, extra: &[&str]| {
+        let mut args = vec!["train", "--data", s(&data), "--out", s(out)];
+        args.extend_from_slice(extra);
+        h2oca(&args)
+    };
+    let common = ["--config", s(&config), "--cameras", "0,2", "--seed", "4"];
+    ok(train(&a, &[&common[..], &["--epochs", "2"]].concat()));
+    ok(train(&b, &[&common[..], &["--epochs", "1"]].concat()));
+    let resumed = ok(train(&b, &["--resume", "--epochs", "2"]));
+    assert!(String::from_utf8_lossy(&resumed.stderr).contains("resuming"));
+    ok(train(&c, &["--config", s(&a.join("config.toml"))]));
+
+    for name in [
+        "config.toml",
+        "normaliser.json",
+        "model.safetensors",
+        "history.csv",
+    ] {
+        assert!(a.join(name).is_file(), "{name}");
+    }
+    let history = losses(&a);
+    assert_eq!(history[0], "epoch,train_loss,validation_loss,lr");
+    assert_eq!(history.len(), 3);
+    assert!(history[1].starts_with("1,") && history[2].starts_with("2,"));
+    assert_eq!(losses(&b), history, "resumed history");
+    assert_eq!(losses(&c), history, "repeated history");
+    let model = std::fs::read(a.join("model.safetensors")).unwrap();
+    for run in [&b, &c] {
+        let other = std::fs::read(run.join("model.safetensors")).unwrap();
+        assert!(
+            other == model,
+            "{} differs from the uninterrupted run",
+            run.display()
+        );
+    }
+    assert!(a.join("checkpoints/epoch-0002/state.json").is_file());
+
+    // A run folder is never overwritten, and a resumed run keeps its settings.
+    let err = failure(train(&a, &["--epochs", "3"]));
+    assert!(
+        err.contains("already holds a run") && err.contains("--resume"),
+        "{err}"
+    );
+    let err = failure(train(&a, &["--resume", "--seed", "9"]));
+    assert!(err.contains("settings come from"), "{err}");
+    let err = failure(h2oca(&[
+        "train",
+        "--data",
+        s(&data),
+        "--out",
+        s(&dir.path().join("d")),
+        "--config",
+        s(&data.join("split.json")),
+    ]));
+    assert!(
+        err.contains("split.json") && err.contains("not a run configuration"),
+        "{err}"
+    );
+
+    // infer reads a run folder.
+    let input = dir.path().join("in.npz");
+    let mut w = NpzWriter::new(false);
+    w.add("smpl_pose", &[2, 12, 72], &vec![0.01f32; 2 * 12 * 72]);
+    w.add("smpl_joints", &[2, 12, 72], &vec![0.0f32; 2 * 12 * 72]);
+    w.add("obj_pose", &[2, 12, 3], &vec![0.0f32; 72]);
+    w.add("obj_trans", &[2, 12, 3], &vec![0.001f32; 72]);
+    w.write(&input).unwrap();
+    let out = dir.path().join("out.npz");
+    ok(h2oca(&[
+        "infer",
+        "--model",
+        s(&a),
+        "--windows",
+        s(&input),
+        "--out",
+        s(&out),
+    ]));
+    let mut result = NpzFile::open(&out).unwrap();
+    let rot = result.f64("obj_pose").unwrap();
+    assert_eq!(rot.shape, vec![2, 12, 3]);
+    // Two identical windows, two identical predictions.
+    assert_eq!(rot.data[..36], rot.data[36..]);
+}
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../h2oca-model/tests/fixtures")
+        .join(name)
+}
+
+#[test]
+fn infer_on_a_pytorch_state_dict_gives_pytorchs_outputs() {
+    let bytes = std::fs::read(fixture("combined_trans_small_io.safetensors")).unwrap();
+    let io = SafeTensors::deserialize(&bytes).unwrap();
+    let values = |key: &str| -> (Vec<f32>, Vec<usize>) {
+        let v = io.tensor(key).unwrap();
+        let data = v
+            .data()
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        (data, v.shape().to_vec())
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("in.npz");
+    let mut w = NpzWriter::new(true);
+    for key in ["smpl_pose", "smpl_joints", "obj_pose", "obj_trans"] {
+        let (data, shape) = values(key);
+        w.add(key, &shape, &data);
+    }
+    w.write(&input).unwrap();
+    let out = dir.path().join("out.npz");
+    let model = fixture("combined_trans_small.safetensors");
+    ok(h2oca(&[
+        "infer",
+        "--model",
+        s(&model),
+        "--windows",
+        s(&input),
+        "--out",
+        s(&out),
+    ]));
+    let mut result = NpzFile::open(&out).unwrap();
+    for (ours, theirs) in [("obj_pose", "out_obj_pose"), ("obj_trans", "out_obj_trans")] {
+        let got = result.f64(ours).unwrap();
+        let (want, shape) = values(theirs);
+        assert_eq!(got.shape, shape);
+        let scale = want.iter().fold(0.0f64, |m, &x| m.max((x as f64).abs()));
+        let err = got
+            .data
+            .iter()
+            .zip(&want)
+            .fold(0.0f64, |m, (&a, &b)| m.max((a - b as f64).abs()));
+        assert!(err / scale < 1e-5, "{ours}: {:e}", err / scale);
+    }
+
+    // A tensor of the wrong shape is named with its shape and the one expected.
+    let mut w = NpzWriter::new(false);
+    w.add("smpl_pose", &[3, 12, 72], &vec![0.0f32; 3 * 12 * 72]);
+    w.add("smpl_joints", &[3, 12, 70], &vec![0.0f32; 3 * 12 * 70]);
+    w.write(&input).unwrap();
+    let err = failure(h2oca(&[
+        "infer",
+        "--model",
+        s(&model),
+        "--windows",
+        s(&input),
+        "--out",
+        s(&out),
+    ]));
+    assert!(
+        err.contains("`smpl_joints` has shape (3, 12, 70), expected (3, 12, 72)"),
+        "{err}"
+    );
+    let err = failure(h2oca(&[
+        "infer",
+        "--model",
+        s(&input),
+        "--windows",
+        s(&input),
+        "--out",
+        s(&out),
+    ]));
+    assert!(err.contains("not a safetensors file"), "{err}");
+}
+
+#[test]
+fn bench_reports_every_figure_as_json() {
+    let o = ok(h2oca(&[
+        "bench",
+        "--json",
+        "--steps",
+        "1",
+        "--inferences",
+        "3",
+        "--warm-up",
+        "0",
+        "--threads",
+        "1",
+    ]));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["params"], 3_712_262);
+    assert_eq!(v["threads"], 1);
+    assert!(v["backend"].as_str().unwrap().starts_with("flex"));
+    for key in [
+        "train_b64_ms",
+        "train_b256_ms",
+        "infer_b1_ms",
+        "infer_b1_p99_ms",
+        "infer_b256_ms",
+    ] {
+        let ms = v[key].as_f64().unwrap_or(-1.0);
+        assert!(ms > 0.0, "{key}: {}", v[key]);
+    }
+    assert!(v["infer_b1_p99_ms"].as_f64() >= v["infer_b1_ms"].as_f64());
+}

@@ -13,12 +13,15 @@ use burn::prelude::*;
 use burn::store::{
     BurnToPyTorchAdapter, KeyRemapper, ModuleSnapshot, PyTorchToBurnAdapter, SafetensorsStore,
 };
+use h2oca_data::normalise::Normaliser;
 use safetensors::SafeTensors;
 
 use crate::{Architecture, H2ocaConfig, Network};
 
 /// Metadata key of the network configuration (JSON) in the files we write.
 pub const CONFIG_KEY: &str = "h2oca.config";
+/// Metadata key of the input normalisation (JSON), in the files training writes.
+pub const NORMALISER_KEY: &str = "h2oca.normaliser";
 
 #[derive(Debug, thiserror::Error)]
 pub enum WeightsError {
@@ -65,8 +68,13 @@ fn pytorch_name(path: &str) -> String {
     }
 }
 
-/// Writes `network` to `path` (atomically), PyTorch-named, with its configuration as metadata.
-pub fn save(network: &Network, path: &Path) -> Result<(), WeightsError> {
+/// Writes `network` to `path` (atomically), PyTorch-named, with its configuration as metadata
+/// and, when given, the normalisation its inputs expect (so the file is all a tracker needs).
+pub fn save(
+    network: &Network,
+    normaliser: Option<&Normaliser>,
+    path: &Path,
+) -> Result<(), WeightsError> {
     let config = serde_json::to_string(network.config()).expect("a config serialises");
     let mut store = SafetensorsStore::from_bytes(None)
         .skip_enum_variants(true)
@@ -74,6 +82,10 @@ pub fn save(network: &Network, path: &Path) -> Result<(), WeightsError> {
         .remap(to_pytorch_keys())
         .metadata(CONFIG_KEY, config)
         .metadata("h2oca.architecture", network.architecture().name());
+    if let Some(n) = normaliser {
+        let json = serde_json::to_string(n).expect("statistics serialise");
+        store = store.metadata(NORMALISER_KEY, json);
+    }
     network
         .save_into(&mut store)
         .map_err(|e| content(path, format!("cannot collect the weights: {e}")))?;
@@ -118,6 +130,8 @@ pub struct Description {
     pub config: H2ocaConfig,
     /// Whether the configuration came from our metadata (else from the tensor shapes).
     pub from_metadata: bool,
+    /// The normalisation the network was trained with, when the file records it.
+    pub normaliser: Option<Normaliser>,
 }
 
 /// Reads the header of a weights file: the architecture from its keys, the configuration from
@@ -152,13 +166,22 @@ fn describe_bytes(path: &Path, bytes: &[u8]) -> Result<Description, WeightsError
              (encoder-only) tensors: not a CombinedTrans state_dict",
         ));
     };
-    if let Some(json) = header.metadata().as_ref().and_then(|m| m.get(CONFIG_KEY)) {
+    let metadata = header.metadata().as_ref();
+    let normaliser = match metadata.and_then(|m| m.get(NORMALISER_KEY)) {
+        Some(json) => Some(
+            serde_json::from_str(json)
+                .map_err(|e| content(path, format!("metadata `{NORMALISER_KEY}`: {e}")))?,
+        ),
+        None => None,
+    };
+    if let Some(json) = metadata.and_then(|m| m.get(CONFIG_KEY)) {
         let config = serde_json::from_str(json)
             .map_err(|e| content(path, format!("metadata `{CONFIG_KEY}`: {e}")))?;
         return Ok(Description {
             architecture,
             config,
             from_metadata: true,
+            normaliser,
         });
     }
     let shape = |key: &str, rank: usize| -> Result<&[usize], WeightsError> {
@@ -213,6 +236,7 @@ fn describe_bytes(path: &Path, bytes: &[u8]) -> Result<Description, WeightsError
         architecture,
         config,
         from_metadata: false,
+        normaliser,
     })
 }
 
@@ -247,6 +271,7 @@ pub fn load_with(
         architecture,
         config: config.clone(),
         from_metadata: false,
+        normaliser: None,
     };
     let network = apply(path, bytes, &description, device)?;
     Ok((network, description))

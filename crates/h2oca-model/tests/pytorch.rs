@@ -88,7 +88,7 @@ fn export_uses_pytorch_names_and_round_trips() {
     let (network, _) = weights::load(&source, &device).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("exported.safetensors");
-    weights::save(&network, &out).unwrap();
+    weights::save(&network, None, &out).unwrap();
 
     // Same keys, shapes and values as the PyTorch file (which PyTorch wrote).
     let (theirs, ours) = (
@@ -127,7 +127,8 @@ fn encoder_only_round_trips_with_its_own_names() {
     let network = Network::new(Architecture::EncoderOnly, &config, &device);
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("encoder.safetensors");
-    weights::save(&network, &out).unwrap();
+    let normaliser = h2oca_data::normalise::Normaliser::original();
+    weights::save(&network, Some(&normaliser), &out).unwrap();
     let bytes = std::fs::read(&out).unwrap();
     let file = SafeTensors::deserialize(&bytes).unwrap();
     assert!(
@@ -138,6 +139,7 @@ fn encoder_only_round_trips_with_its_own_names() {
     let (reloaded, description) = weights::load(&out, &device).unwrap();
     assert_eq!(description.architecture, Architecture::EncoderOnly);
     assert_eq!(description.config, config);
+    assert_eq!(description.normaliser, Some(normaliser));
     let x = || Tensor::<3>::ones([2, 12, 3], &device) * 0.1;
     let h = || Tensor::<3>::zeros([2, 12, 72], &device);
     let a = network.forward(h(), h(), x(), x()).rotation.into_data();

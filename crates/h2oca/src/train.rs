@@ -375,7 +375,11 @@ pub fn run(args: TrainArgs) -> Result<()> {
         let validation = (!val.is_empty()).then(|| trainer.evaluate(&val));
         let improved = trainer.end_epoch(validation.unwrap_or(train_loss));
         if improved {
-            weights::save(&trainer.network(), &args.out.join(MODEL_FILE))?;
+            weights::save(
+                &trainer.network(),
+                Some(&trainer.normaliser),
+                &args.out.join(MODEL_FILE),
+            )?;
         }
         history.push(EpochRow {
             epoch: epoch + 1,

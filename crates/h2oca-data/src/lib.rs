@@ -11,6 +11,7 @@ mod error;
 #[cfg(feature = "fixtures")]
 pub mod fixtures;
 pub mod layout;
+pub mod load;
 pub mod mesh;
 pub mod normalise;
 pub mod sequence;

@@ -62,6 +62,15 @@ pub struct Windows {
 }
 
 impl Windows {
+    fn columns_mut(&mut self) -> [&mut Vec<f32>; 4] {
+        [
+            &mut self.pose,
+            &mut self.joints,
+            &mut self.object_rotation,
+            &mut self.object_translation,
+        ]
+    }
+
     pub fn len(&self) -> usize {
         self.origin.len()
     }
@@ -71,20 +80,62 @@ impl Windows {
     }
 }
 
-/// The rows of every frame of some tracks, and the windows they hold.
-#[derive(Debug, Clone, PartialEq)]
-pub struct WindowSet {
-    spec: WindowSpec,
-    zero_first: bool,
-    tracks: usize,
+/// The f32 rows of the frames of some tracks, stored together.
+#[derive(Debug, Clone, Default)]
+struct Rows {
     pose: Vec<f32>,
     joints: Vec<f32>,
     object_rotation: Vec<f32>,
     object_translation: Vec<f32>,
-    /// Whether each stored row starts a segment (zero in the offset systems).
+    /// Whether each row starts a segment (zero in the offset systems).
     segment_start: Vec<bool>,
-    /// Each window's origin and its first row in the store.
-    windows: Vec<(WindowOrigin, usize)>,
+}
+
+impl Rows {
+    fn len(&self) -> usize {
+        self.segment_start.len()
+    }
+
+    /// The four row arrays with their widths, in [`Windows::columns_mut`]'s order.
+    fn columns(&self) -> [(&[f32], usize); 4] {
+        [
+            (&self.pose, 72),
+            (&self.joints, 72),
+            (&self.object_rotation, 3),
+            (&self.object_translation, 3),
+        ]
+    }
+}
+
+/// A window: where it comes from, and its first row (chunk, row in the chunk).
+#[derive(Debug, Clone, Copy)]
+struct Slot {
+    origin: WindowOrigin,
+    chunk: usize,
+    row: usize,
+}
+
+/// The rows of every frame of some tracks, and the windows they hold. Sets join without
+/// copying their rows: each keeps its own chunk.
+#[derive(Debug, Clone)]
+pub struct WindowSet {
+    spec: WindowSpec,
+    zero_first: bool,
+    tracks: usize,
+    chunks: Vec<Rows>,
+    windows: Vec<Slot>,
+}
+
+impl PartialEq for WindowSet {
+    /// The same windows with the same contents, however the rows are chunked.
+    fn eq(&self, other: &Self) -> bool {
+        self.spec == other.spec
+            && self.zero_first == other.zero_first
+            && self.tracks == other.tracks
+            && self.len() == other.len()
+            && self.all() == other.all()
+            && self.informative_rows() == other.informative_rows()
+    }
 }
 
 impl WindowSet {
@@ -93,11 +144,7 @@ impl WindowSet {
             spec,
             zero_first: system != CoordinateSystem::Absolute,
             tracks: 0,
-            pose: Vec::new(),
-            joints: Vec::new(),
-            object_rotation: Vec::new(),
-            object_translation: Vec::new(),
-            segment_start: Vec::new(),
+            chunks: Vec::new(),
             windows: Vec::new(),
         }
     }
@@ -113,47 +160,47 @@ impl WindowSet {
 
     /// Adds one track's rows and windows.
     pub fn push(&mut self, f: &Features) {
-        let base = self.segment_start.len();
+        if self.chunks.is_empty() {
+            self.chunks.push(Rows::default());
+        }
+        let chunk = self.chunks.len() - 1;
+        let rows = &mut self.chunks[chunk];
+        let base = rows.len();
         let n = f.len();
-        self.pose.reserve(n * 72);
-        self.joints.reserve(n * 72);
-        self.object_rotation.reserve(n * 3);
-        self.object_translation.reserve(n * 3);
+        rows.pose.reserve(n * 72);
+        rows.joints.reserve(n * 72);
+        rows.object_rotation.reserve(n * 3);
+        rows.object_translation.reserve(n * 3);
         for (pose, joints) in f.pose.iter().zip(&f.joints) {
-            extend_f32(&mut self.pose, pose);
-            extend_f32(&mut self.joints, joints);
+            extend_f32(&mut rows.pose, pose);
+            extend_f32(&mut rows.joints, joints);
         }
         for (r, t) in f.object_rotation.iter().zip(&f.object_translation) {
-            extend_f32(&mut self.object_rotation, r.as_slice());
-            extend_f32(&mut self.object_translation, t.as_slice());
+            extend_f32(&mut rows.object_rotation, r.as_slice());
+            extend_f32(&mut rows.object_translation, t.as_slice());
         }
-        let mut starts = vec![false; f.len()];
+        let mut starts = vec![false; n];
         for seg in &f.segments {
             starts[seg.start] = true;
             for s in self.spec.starts(seg.len()) {
                 let start = seg.start + s;
-                self.windows.push((
-                    WindowOrigin {
+                self.windows.push(Slot {
+                    origin: WindowOrigin {
                         track: self.tracks,
                         start,
                     },
-                    base + start,
-                ));
+                    chunk,
+                    row: base + start,
+                });
             }
         }
-        self.segment_start.extend(starts);
+        rows.segment_start.extend(starts);
         self.tracks += 1;
     }
 
-    /// Joins sets in order (as [`Self::append`] one after the other), allocating once.
+    /// Joins sets in order (as [`Self::append`] one after the other).
     pub fn concat(system: CoordinateSystem, spec: WindowSpec, parts: Vec<WindowSet>) -> Self {
         let mut out = Self::new(system, spec);
-        let rows: usize = parts.iter().map(|p| p.frames()).sum();
-        out.pose.reserve_exact(rows * 72);
-        out.joints.reserve_exact(rows * 72);
-        out.object_rotation.reserve_exact(rows * 3);
-        out.object_translation.reserve_exact(rows * 3);
-        out.segment_start.reserve_exact(rows);
         out.windows
             .reserve_exact(parts.iter().map(|p| p.len()).sum());
         for part in parts {
@@ -162,27 +209,23 @@ impl WindowSet {
         out
     }
 
-    /// Moves `other`'s tracks and windows to the end of this set (same spec and system).
-    pub fn append(&mut self, mut other: WindowSet) {
+    /// Moves `other`'s tracks and windows to the end of this set (same spec and system); its
+    /// rows are moved, not copied.
+    pub fn append(&mut self, other: WindowSet) {
         assert!(
             self.spec == other.spec && self.zero_first == other.zero_first,
             "window sets of different kinds"
         );
-        let (rows, tracks) = (self.segment_start.len(), self.tracks);
-        self.pose.append(&mut other.pose);
-        self.joints.append(&mut other.joints);
-        self.object_rotation.append(&mut other.object_rotation);
-        self.object_translation
-            .append(&mut other.object_translation);
-        self.segment_start.append(&mut other.segment_start);
-        self.windows
-            .extend(other.windows.into_iter().map(|(o, row)| {
-                let origin = WindowOrigin {
-                    track: o.track + tracks,
-                    start: o.start,
-                };
-                (origin, row + rows)
-            }));
+        let (chunks, tracks) = (self.chunks.len(), self.tracks);
+        self.chunks.extend(other.chunks);
+        self.windows.extend(other.windows.into_iter().map(|w| Slot {
+            origin: WindowOrigin {
+                track: w.origin.track + tracks,
+                start: w.origin.start,
+            },
+            chunk: w.chunk + chunks,
+            row: w.row,
+        }));
         self.tracks += other.tracks;
     }
 
@@ -201,7 +244,7 @@ impl WindowSet {
 
     /// How many frame rows it holds.
     pub fn frames(&self) -> usize {
-        self.segment_start.len()
+        self.chunks.iter().map(Rows::len).sum()
     }
 
     pub fn spec(&self) -> WindowSpec {
@@ -221,8 +264,11 @@ impl WindowSet {
         let mut first = 0;
         for i in 1..=self.windows.len() {
             let follows = i < self.windows.len() && {
-                let ((a, ra), (b, rb)) = (self.windows[i - 1], self.windows[i]);
-                a.track == b.track && b.start == a.start + 1 && rb == ra + 1
+                let (a, b) = (self.windows[i - 1], self.windows[i]);
+                a.origin.track == b.origin.track
+                    && b.origin.start == a.origin.start + 1
+                    && b.chunk == a.chunk
+                    && b.row == a.row + 1
             };
             if !follows {
                 runs.push(first..i);
@@ -234,7 +280,7 @@ impl WindowSet {
     }
 
     pub fn origin(&self, window: usize) -> WindowOrigin {
-        self.windows[window].0
+        self.windows[window].origin
     }
 
     /// The windows `indices` as model inputs.
@@ -249,13 +295,9 @@ impl WindowSet {
             origin: Vec::with_capacity(indices.len()),
         };
         for &i in indices {
-            let (origin, row) = self.windows[i];
-            for (dst, src, c) in [
-                (&mut out.pose, &self.pose, 72),
-                (&mut out.joints, &self.joints, 72),
-                (&mut out.object_rotation, &self.object_rotation, 3),
-                (&mut out.object_translation, &self.object_translation, 3),
-            ] {
+            let Slot { origin, chunk, row } = self.windows[i];
+            let rows = &self.chunks[chunk];
+            for (dst, (src, c)) in out.columns_mut().into_iter().zip(rows.columns()) {
                 if self.zero_first {
                     dst.extend(std::iter::repeat_n(0.0, c));
                     dst.extend_from_slice(&src[(row + 1) * c..(row + w) * c]);
@@ -276,22 +318,21 @@ impl WindowSet {
     /// The stored rows that carry information: all of them in absolute coordinates; in the
     /// offset systems all but each segment's first (always zero). For normalisation statistics.
     pub fn informative_rows(&self) -> Windows {
-        let keep: Vec<usize> = (0..self.segment_start.len())
-            .filter(|&r| !(self.zero_first && self.segment_start[r]))
-            .collect();
-        let pick = |src: &[f32], c: usize| {
-            keep.iter()
-                .flat_map(|&r| src[r * c..(r + 1) * c].iter().copied())
-                .collect()
-        };
-        Windows {
+        let mut out = Windows {
             width: 1,
-            pose: pick(&self.pose, 72),
-            joints: pick(&self.joints, 72),
-            object_rotation: pick(&self.object_rotation, 3),
-            object_translation: pick(&self.object_translation, 3),
-            origin: Vec::new(),
+            ..Windows::default()
+        };
+        for rows in &self.chunks {
+            for r in 0..rows.len() {
+                if self.zero_first && rows.segment_start[r] {
+                    continue;
+                }
+                for (dst, (src, c)) in out.columns_mut().into_iter().zip(rows.columns()) {
+                    dst.extend_from_slice(&src[r * c..(r + 1) * c]);
+                }
+            }
         }
+        out
     }
 }
 

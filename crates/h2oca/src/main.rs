@@ -4,7 +4,6 @@ mod bench;
 mod body;
 mod infer;
 mod inspect;
-mod load;
 mod split_choice;
 mod stats;
 mod synth;

@@ -242,7 +242,7 @@ fn split_windows(data: &Dataset, run: &RunConfig, part: SplitPart) -> Result<Win
         masked: run.train.model.masked,
         stride: 1,
     };
-    let loaded = crate::load::windows(
+    let loaded = h2oca_data::load::windows(
         data,
         &names,
         &model,

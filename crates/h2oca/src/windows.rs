@@ -109,7 +109,7 @@ pub fn run(args: WindowsArgs) -> Result<()> {
     };
 
     let started = Instant::now();
-    let loaded = crate::load::windows(
+    let loaded = h2oca_data::load::windows(
         &data,
         &names,
         &model,

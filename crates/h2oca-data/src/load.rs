@@ -1,14 +1,14 @@
 //! A dataset's sequences as model windows: read, viewed from the chosen cameras, turned into a
-//! coordinate system and cut, sequences in parallel (shared by `windows` and `train`).
+//! coordinate system and cut, sequences in parallel.
 
-use anyhow::Result;
 use h2oca_body::BodyModel;
-use h2oca_data::coords::{self, Encoding};
-use h2oca_data::sequence::{OBJECT_FILE, SMPL_FILE};
-use h2oca_data::view::views;
-use h2oca_data::windows::{WindowSet, WindowSpec};
-use h2oca_data::{Dataset, Problem};
 use rayon::prelude::*;
+
+use crate::coords::{self, Encoding};
+use crate::sequence::{OBJECT_FILE, SMPL_FILE};
+use crate::view::views;
+use crate::windows::{WindowSet, WindowSpec};
+use crate::{Dataset, Problem, Result};
 
 /// The windows of some sequences, what was wrong with them and the bytes read.
 pub struct Loaded {

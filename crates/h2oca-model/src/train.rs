@@ -561,7 +561,12 @@ impl DetachIf for Tensor<3> {
 /// The next window's object context: one frame on, the prediction of the first masked frame
 /// appended, the masked frames zero (the network does not read them) and, in the offset
 /// systems, the first frame zero as in every window.
-fn roll(context: Tensor<3>, prediction: Tensor<3>, visible: usize, zero_first: bool) -> Tensor<3> {
+pub fn roll(
+    context: Tensor<3>,
+    prediction: Tensor<3>,
+    visible: usize,
+    zero_first: bool,
+) -> Tensor<3> {
     let [b, w, c] = context.dims();
     let device = context.device();
     let mut parts = Vec::with_capacity(4);

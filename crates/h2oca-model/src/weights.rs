@@ -13,15 +13,25 @@ use burn::prelude::*;
 use burn::store::{
     BurnToPyTorchAdapter, KeyRemapper, ModuleSnapshot, PyTorchToBurnAdapter, SafetensorsStore,
 };
+use h2oca_data::coords::Encoding;
 use h2oca_data::normalise::Normaliser;
 use safetensors::SafeTensors;
+use serde::{Deserialize, Serialize};
 
 use crate::{Architecture, H2ocaConfig, Network};
 
 /// Metadata key of the network configuration (JSON) in the files we write.
 pub const CONFIG_KEY: &str = "h2oca.config";
-/// Metadata key of the input normalisation (JSON), in the files training writes.
-pub const NORMALISER_KEY: &str = "h2oca.normaliser";
+/// Metadata key of the inputs' preparation (JSON), in the files training writes.
+pub const INPUTS_KEY: &str = "h2oca.inputs";
+
+/// How the network's inputs were made in training: the coordinate system of the windows and
+/// the normalisation applied to them. A tracker needs both to use the network.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Inputs {
+    pub encoding: Encoding,
+    pub normaliser: Normaliser,
+}
 
 #[derive(Debug, thiserror::Error)]
 pub enum WeightsError {
@@ -69,12 +79,8 @@ fn pytorch_name(path: &str) -> String {
 }
 
 /// Writes `network` to `path` (atomically), PyTorch-named, with its configuration as metadata
-/// and, when given, the normalisation its inputs expect (so the file is all a tracker needs).
-pub fn save(
-    network: &Network,
-    normaliser: Option<&Normaliser>,
-    path: &Path,
-) -> Result<(), WeightsError> {
+/// and, when given, how its inputs are made (so the file is all a tracker needs).
+pub fn save(network: &Network, inputs: Option<&Inputs>, path: &Path) -> Result<(), WeightsError> {
     let config = serde_json::to_string(network.config()).expect("a config serialises");
     let mut store = SafetensorsStore::from_bytes(None)
         .skip_enum_variants(true)
@@ -82,9 +88,9 @@ pub fn save(
         .remap(to_pytorch_keys())
         .metadata(CONFIG_KEY, config)
         .metadata("h2oca.architecture", network.architecture().name());
-    if let Some(n) = normaliser {
-        let json = serde_json::to_string(n).expect("statistics serialise");
-        store = store.metadata(NORMALISER_KEY, json);
+    if let Some(inputs) = inputs {
+        let json = serde_json::to_string(inputs).expect("statistics serialise");
+        store = store.metadata(INPUTS_KEY, json);
     }
     network
         .save_into(&mut store)
@@ -130,8 +136,8 @@ pub struct Description {
     pub config: H2ocaConfig,
     /// Whether the configuration came from our metadata (else from the tensor shapes).
     pub from_metadata: bool,
-    /// The normalisation the network was trained with, when the file records it.
-    pub normaliser: Option<Normaliser>,
+    /// How the network's inputs were made in training, when the file records it.
+    pub inputs: Option<Inputs>,
 }
 
 /// Reads the header of a weights file: the architecture from its keys, the configuration from
@@ -167,10 +173,10 @@ fn describe_bytes(path: &Path, bytes: &[u8]) -> Result<Description, WeightsError
         ));
     };
     let metadata = header.metadata().as_ref();
-    let normaliser = match metadata.and_then(|m| m.get(NORMALISER_KEY)) {
+    let inputs = match metadata.and_then(|m| m.get(INPUTS_KEY)) {
         Some(json) => Some(
             serde_json::from_str(json)
-                .map_err(|e| content(path, format!("metadata `{NORMALISER_KEY}`: {e}")))?,
+                .map_err(|e| content(path, format!("metadata `{INPUTS_KEY}`: {e}")))?,
         ),
         None => None,
     };
@@ -181,7 +187,7 @@ fn describe_bytes(path: &Path, bytes: &[u8]) -> Result<Description, WeightsError
             architecture,
             config,
             from_metadata: true,
-            normaliser,
+            inputs,
         });
     }
     let shape = |key: &str, rank: usize| -> Result<&[usize], WeightsError> {
@@ -236,7 +242,7 @@ fn describe_bytes(path: &Path, bytes: &[u8]) -> Result<Description, WeightsError
         architecture,
         config,
         from_metadata: false,
-        normaliser,
+        inputs,
     })
 }
 
@@ -271,7 +277,7 @@ pub fn load_with(
         architecture,
         config: config.clone(),
         from_metadata: false,
-        normaliser: None,
+        inputs: None,
     };
     let network = apply(path, bytes, &description, device)?;
     Ok((network, description))

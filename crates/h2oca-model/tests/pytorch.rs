@@ -127,8 +127,11 @@ fn encoder_only_round_trips_with_its_own_names() {
     let network = Network::new(Architecture::EncoderOnly, &config, &device);
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("encoder.safetensors");
-    let normaliser = h2oca_data::normalise::Normaliser::original();
-    weights::save(&network, Some(&normaliser), &out).unwrap();
+    let inputs = weights::Inputs {
+        encoding: h2oca_data::coords::Encoding::default(),
+        normaliser: h2oca_data::normalise::Normaliser::original(),
+    };
+    weights::save(&network, Some(&inputs), &out).unwrap();
     let bytes = std::fs::read(&out).unwrap();
     let file = SafeTensors::deserialize(&bytes).unwrap();
     assert!(
@@ -139,7 +142,7 @@ fn encoder_only_round_trips_with_its_own_names() {
     let (reloaded, description) = weights::load(&out, &device).unwrap();
     assert_eq!(description.architecture, Architecture::EncoderOnly);
     assert_eq!(description.config, config);
-    assert_eq!(description.normaliser, Some(normaliser));
+    assert_eq!(description.inputs, Some(inputs));
     let x = || Tensor::<3>::ones([2, 12, 3], &device) * 0.1;
     let h = || Tensor::<3>::zeros([2, 12, 72], &device);
     let a = network.forward(h(), h(), x(), x()).rotation.into_data();

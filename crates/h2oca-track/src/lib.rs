@@ -1,1 +1,276 @@
-//! The tracker and its modes (next-N with reset, fully recursive, streaming) (see `DESIGN.md` §2).
+//! The tracker (see `DESIGN.md` §2): object poses for every frame of a camera's view of a
+//! sequence, from the person's motion and the object's ground truth in the first frames.
+//!
+//! The network predicts the object's row (in the coordinate system it was trained in) for the
+//! first masked frame of each window: the window starting at `s` predicts frame `s + 8`, from
+//! the human rows of frames `s..s+12` and the object rows of frames `s..s+8`. The first 8
+//! frames of every gap-free segment are the given ground truth (hot initialisation, marked as
+//! not predicted). The modes decide where the object context comes from:
+//! - `next-N`: every N predicted frames the context and the absolute pose are reset to the
+//!   ground truth of the frames before the one being predicted (N = 1 is the non-recursive
+//!   next-frame evaluation, N = 4 next-4); in between, the model's own predictions feed back.
+//!   The original reset to the target frame's own ground truth, one frame late (its bug B4).
+//! - `recursive`: never reset.
+//!
+//! The last window of a segment also gives its last 3 frames (its masked positions 9-11), so
+//! every frame has a pose. Predicted rows are integrated back into absolute poses the way the
+//! coordinate system defines them (offsets summed or composed, cross-offsets uncrossed first).
+
+use std::fmt;
+use std::str::FromStr;
+
+use h2oca_data::coords::{self, CoordinateSystem, Features, HumanRows};
+use h2oca_data::view::Track;
+use h2oca_data::windows::{WindowSet, WindowSpec};
+use h2oca_geometry::Vec3;
+use h2oca_model::Network;
+use h2oca_model::burn::prelude::*;
+use h2oca_model::train::{Batch, roll};
+use h2oca_model::weights::Inputs;
+
+/// Where the object context comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Reset to the ground truth every N predicted frames.
+    Next(usize),
+    /// Never reset.
+    Recursive,
+}
+
+impl FromStr for Mode {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s == "recursive" {
+            return Ok(Self::Recursive);
+        }
+        match s.strip_prefix("next-").map(str::parse::<usize>) {
+            Some(Ok(n)) if n >= 1 => Ok(Self::Next(n)),
+            _ => Err(format!(
+                "unknown mode `{s}`: expected next-N (N >= 1, such as next-1 or next-4) or recursive"
+            )),
+        }
+    }
+}
+
+impl fmt::Display for Mode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Next(n) => write!(f, "next-{n}"),
+            Self::Recursive => write!(f, "recursive"),
+        }
+    }
+}
+
+/// An object trajectory in one camera's frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    pub sequence: String,
+    pub camera: usize,
+    pub frame_times: Vec<String>,
+    /// Rotation vectors (principal branch).
+    pub rotation: Vec<Vec3>,
+    pub translation: Vec<Vec3>,
+    /// Whether each frame is the tracker's (else the given ground truth).
+    pub predicted: Vec<bool>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum TrackError {
+    #[error(
+        "the network's windows ({window} frames, {masked} masked) cannot track: it must see at \
+         least one frame and predict at least one"
+    )]
+    Window { window: usize, masked: usize },
+}
+
+/// A trained network and how its inputs are made.
+pub struct Tracker {
+    network: Network,
+    inputs: Inputs,
+    /// Windows per forward pass.
+    pub batch_size: usize,
+}
+
+/// What the network said for one frame: its object row, and whether the frame starts a chain
+/// (its absolute pose integrates from the ground truth of the frame before).
+#[derive(Debug, Clone, Copy)]
+struct PredictedRow {
+    rotation: Vec3,
+    translation: Vec3,
+    from_truth: bool,
+}
+
+impl Tracker {
+    pub fn new(network: Network, inputs: Inputs) -> Result<Self, TrackError> {
+        let c = network.config();
+        if c.masked == 0 || c.masked >= c.window {
+            return Err(TrackError::Window {
+                window: c.window,
+                masked: c.masked,
+            });
+        }
+        Ok(Self {
+            network,
+            inputs,
+            batch_size: 256,
+        })
+    }
+
+    /// Frames of ground truth before the first prediction of a segment.
+    pub fn visible(&self) -> usize {
+        let c = self.network.config();
+        c.window - c.masked
+    }
+
+    /// The trajectories of `tracks` in `mode`, all tracks batched together.
+    pub fn track(&self, tracks: &[Track], mode: Mode) -> Vec<Trajectory> {
+        let c = self.network.config();
+        let spec = WindowSpec {
+            width: c.window,
+            masked: c.masked,
+            stride: 1,
+        };
+        let encoding = self.inputs.encoding;
+        let features: Vec<Features> = tracks
+            .iter()
+            .map(|t| coords::features(t, encoding))
+            .collect();
+        let set = WindowSet::build(&features, encoding.system, spec);
+        let mut rows: Vec<Vec<Option<PredictedRow>>> =
+            tracks.iter().map(|t| vec![None; t.len()]).collect();
+        self.predict_rows(&set, mode, &mut rows);
+        tracks
+            .iter()
+            .zip(&features)
+            .zip(&rows)
+            .map(|((track, f), rows)| self.integrate(track, f, rows))
+            .collect()
+    }
+
+    /// Runs every chain of windows (runs of consecutive windows cut by the mode's resets),
+    /// `batch_size` side by side, and records each predicted frame's row.
+    fn predict_rows(&self, set: &WindowSet, mode: Mode, rows: &mut [Vec<Option<PredictedRow>>]) {
+        let visible = self.visible();
+        let width = self.network.config().window;
+        let device = self.network.device();
+        let mut chains: Vec<Vec<usize>> = set
+            .runs()
+            .into_iter()
+            .flat_map(|run| {
+                let run: Vec<usize> = run.collect();
+                let n = match mode {
+                    Mode::Next(n) => n,
+                    Mode::Recursive => run.len().max(1),
+                };
+                run.chunks(n).map(<[usize]>::to_vec).collect::<Vec<_>>()
+            })
+            .collect();
+        // Which windows end their run (their tail positions give the segment's last frames).
+        let run_ends: std::collections::HashSet<usize> =
+            set.runs().iter().map(|r| r.end - 1).collect();
+        for group in chains.chunks_mut(self.batch_size.max(1)) {
+            group.sort_by_key(|c| std::cmp::Reverse(c.len()));
+            let mut context: Option<(Tensor<3>, Tensor<3>)> = None;
+            for k in 0..group[0].len() {
+                let active = group.iter().take_while(|c| c.len() > k).count();
+                let indices: Vec<usize> = group[..active].iter().map(|c| c[k]).collect();
+                let batch =
+                    Batch::new(&set.batch(&indices), Some(&self.inputs.normaliser), &device);
+                let (rot, trans) = match context.take() {
+                    None => (
+                        batch.target_rotation.clone(),
+                        batch.target_translation.clone(),
+                    ),
+                    Some((r, t)) => (
+                        r.slice(s![0..active, .., ..]),
+                        t.slice(s![0..active, .., ..]),
+                    ),
+                };
+                let p = batch.predict(&self.network, rot.clone(), trans.clone());
+                let pr = values(p.rotation.clone());
+                let pt = values(p.translation.clone());
+                for (lane, &w) in indices.iter().enumerate() {
+                    let origin = set.origin(w);
+                    let track_rows = &mut rows[origin.track];
+                    let last = if run_ends.contains(&w) {
+                        width
+                    } else {
+                        visible + 1
+                    };
+                    for pos in visible..last {
+                        let at = (lane * width + pos) * 3;
+                        track_rows[origin.start + pos] = Some(PredictedRow {
+                            rotation: Vec3::new(
+                                pr[at] as f64,
+                                pr[at + 1] as f64,
+                                pr[at + 2] as f64,
+                            ),
+                            translation: Vec3::new(
+                                pt[at] as f64,
+                                pt[at + 1] as f64,
+                                pt[at + 2] as f64,
+                            ),
+                            from_truth: k == 0 && pos == visible,
+                        });
+                    }
+                }
+                let zero_first = set.zero_first();
+                context = Some((
+                    roll(rot, p.rotation, visible, zero_first),
+                    roll(trans, p.translation, visible, zero_first),
+                ));
+            }
+        }
+    }
+
+    /// Absolute poses of one track from its predicted rows; ground truth where there are none.
+    fn integrate(&self, track: &Track, f: &Features, rows: &[Option<PredictedRow>]) -> Trajectory {
+        let encoding = self.inputs.encoding;
+        let truth_r = track.object_axis_angles();
+        let truth_t = track.object_translations();
+        let (mut rotation, mut translation) = (truth_r.clone(), truth_t.clone());
+        let mut predicted = vec![false; track.len()];
+        for t in 0..track.len() {
+            let Some(row) = rows[t] else { continue };
+            predicted[t] = true;
+            if encoding.system == CoordinateSystem::Absolute {
+                rotation[t] = row.rotation;
+                translation[t] = row.translation;
+                continue;
+            }
+            let base = if row.from_truth {
+                (truth_r[t - 1], truth_t[t - 1])
+            } else {
+                (rotation[t - 1], translation[t - 1])
+            };
+            let human = HumanRows {
+                pose: &f.pose[t - 1..=t],
+                joints: &f.joints[t - 1..=t],
+            };
+            let (r, tr) = coords::integrate_object(
+                encoding,
+                base,
+                &[Vec3::zeros(), row.rotation],
+                &[Vec3::zeros(), row.translation],
+                Some(human),
+            );
+            rotation[t] = r[1];
+            translation[t] = tr[1];
+        }
+        Trajectory {
+            sequence: track.sequence.clone(),
+            camera: track.camera,
+            frame_times: track.frame_times.clone(),
+            rotation,
+            translation,
+            predicted,
+        }
+    }
+}
+
+fn values(t: Tensor<3>) -> Vec<f32> {
+    t.into_data()
+        .try_to_vec::<f32>()
+        .expect("the network's outputs are f32")
+}

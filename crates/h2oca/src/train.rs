@@ -375,9 +375,13 @@ pub fn run(args: TrainArgs) -> Result<()> {
         let validation = (!val.is_empty()).then(|| trainer.evaluate(&val));
         let improved = trainer.end_epoch(validation.unwrap_or(train_loss));
         if improved {
+            let inputs = weights::Inputs {
+                encoding: run.encoding,
+                normaliser: trainer.normaliser.clone(),
+            };
             weights::save(
                 &trainer.network(),
-                Some(&trainer.normaliser),
+                Some(&inputs),
                 &args.out.join(MODEL_FILE),
             )?;
         }

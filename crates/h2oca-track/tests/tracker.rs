@@ -1,0 +1,178 @@
+//! The tracker's indexing and modes, with a network whose predictions are known: zeroed heads
+//! and an identity normalisation predict zero offsets, so every predicted frame must hold the
+//! pose it integrates from.
+
+use h2oca_body::BodyModel;
+use h2oca_data::Dataset;
+use h2oca_data::coords::{CoordinateSystem, Encoding};
+use h2oca_data::normalise::{Moments, Normaliser};
+use h2oca_data::synth::{BODY_MODEL_FILE, SynthConfig, generate};
+use h2oca_data::view::{Track, views};
+use h2oca_geometry::Vec3;
+use h2oca_model::burn::module::Param;
+use h2oca_model::burn::prelude::*;
+use h2oca_model::weights::Inputs;
+use h2oca_model::{Architecture, H2ocaConfig, Network};
+use h2oca_track::{Mode, Tracker};
+
+fn tracks() -> Vec<Track> {
+    let dir = tempfile::tempdir().unwrap();
+    let synth = SynthConfig {
+        sequences: 2,
+        frames: 40,
+        seed: 3,
+        ..SynthConfig::default()
+    };
+    generate(&synth, dir.path(), false, &|| {}).unwrap();
+    let data = Dataset::open(dir.path()).unwrap();
+    let body = BodyModel::from_npz(dir.path().join(BODY_MODEL_FILE)).unwrap();
+    let mut out = Vec::new();
+    for name in data.sequence_names() {
+        let seq = data.read_sequence(&name, &mut Vec::new()).unwrap();
+        let rig = data.rig(&seq.date, &mut Vec::new()).unwrap();
+        out.extend(views(&seq, &rig.cameras[..2], &body).unwrap());
+    }
+    out
+}
+
+fn identity() -> Normaliser {
+    Normaliser {
+        pose: Moments::shift(72, 0.0),
+        joints: Moments::shift(72, 0.0),
+        object_rotation: Moments::shift(3, 0.0),
+        object_translation: Moments::shift(3, 0.0),
+    }
+}
+
+fn small() -> H2ocaConfig {
+    H2ocaConfig {
+        d_model: 16,
+        heads: 2,
+        feed_forward: 32,
+        ..H2ocaConfig::default()
+    }
+}
+
+/// A network that predicts zero for every row.
+fn zero_network() -> Network {
+    let device = Device::flex();
+    let mut network = Network::new(Architecture::H2oca, &small(), &device);
+    if let Network::H2oca(h) = &mut network {
+        for head in [&mut h.mlp_output_pose, &mut h.mlp_output_trans] {
+            head.weight = Param::from_tensor(Tensor::zeros([16, 3], &device));
+            head.bias = Some(Param::from_tensor(Tensor::zeros([3], &device)));
+        }
+    }
+    network
+}
+
+fn tracker(network: Network, system: CoordinateSystem) -> Tracker {
+    let inputs = Inputs {
+        encoding: Encoding {
+            system,
+            ..Encoding::default()
+        },
+        normaliser: identity(),
+    };
+    Tracker::new(network, inputs).unwrap()
+}
+
+fn same(a: &Vec3, b: &Vec3) -> bool {
+    (a - b).norm() < 1e-9
+}
+
+#[test]
+fn modes_parse_and_print() {
+    assert_eq!("next-1".parse::<Mode>(), Ok(Mode::Next(1)));
+    assert_eq!("next-4".parse::<Mode>(), Ok(Mode::Next(4)));
+    assert_eq!("recursive".parse::<Mode>(), Ok(Mode::Recursive));
+    assert_eq!(Mode::Next(7).to_string(), "next-7");
+    let err = "next-0".parse::<Mode>().unwrap_err();
+    assert!(err.contains("next-N") && err.contains("recursive"), "{err}");
+    assert!("sideways".parse::<Mode>().is_err());
+}
+
+#[test]
+fn zero_offsets_hold_the_pose_each_mode_integrates_from() {
+    let tracks = tracks();
+    let tracker = tracker(zero_network(), CoordinateSystem::Offsets);
+    let visible = tracker.visible();
+    assert_eq!(visible, 8);
+    for mode in [Mode::Next(1), Mode::Next(4), Mode::Recursive] {
+        let out = tracker.track(&tracks, mode);
+        assert_eq!(out.len(), tracks.len());
+        for (traj, track) in out.iter().zip(&tracks) {
+            let truth_r = track.object_axis_angles();
+            let truth_t = track.object_translations();
+            assert_eq!(traj.frame_times, track.frame_times);
+            for seg in &track.segments {
+                for t in seg.clone() {
+                    let k = t - seg.start;
+                    assert_eq!(traj.predicted[t], k >= visible, "{mode} frame {t}");
+                    // The pose a prediction of zero offsets leaves in place: the ground truth of
+                    // the frame before the last reset (the last given frame when recursive).
+                    let held = match mode {
+                        _ if k < visible => t,
+                        Mode::Next(n) => {
+                            let first = visible + (k - visible) / n * n;
+                            // The last 3 frames come from the segment's last window.
+                            let last_window_target = seg.len() - 4;
+                            let first = if k > last_window_target {
+                                visible + (last_window_target - visible) / n * n
+                            } else {
+                                first
+                            };
+                            seg.start + first - 1
+                        }
+                        Mode::Recursive => seg.start + visible - 1,
+                    };
+                    assert!(
+                        same(&traj.translation[t], &truth_t[held])
+                            && same(&traj.rotation[t], &truth_r[held]),
+                        "{mode} frame {t}: holds frame {held}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn results_do_not_depend_on_the_batch_size_and_long_resets_are_recursive() {
+    let tracks = tracks();
+    let device = Device::flex();
+    device.seed(9);
+    let network = Network::new(Architecture::H2oca, &small(), &device);
+    let mut t = tracker(network, CoordinateSystem::CrossOffsets);
+    let recursive = t.track(&tracks, Mode::Recursive);
+    t.batch_size = 1;
+    let one_by_one = t.track(&tracks, Mode::Recursive);
+    let never = t.track(&tracks, Mode::Next(1000));
+    let next_1 = t.track(&tracks, Mode::Next(1));
+    for ((a, b), c) in recursive.iter().zip(&one_by_one).zip(&never) {
+        for f in 0..a.rotation.len() {
+            for (x, y) in [(a, b), (a, c)] {
+                assert!((x.rotation[f] - y.rotation[f]).norm() < 1e-5, "frame {f}");
+                assert!(
+                    (x.translation[f] - y.translation[f]).norm() < 1e-5,
+                    "frame {f}"
+                );
+            }
+        }
+    }
+    // A random network drifts when nothing resets it.
+    let gap = |x: &[h2oca_track::Trajectory]| -> f64 {
+        x.iter()
+            .zip(&tracks)
+            .map(|(traj, track)| {
+                let truth = track.object_translations();
+                traj.translation
+                    .iter()
+                    .zip(&truth)
+                    .map(|(p, g)| (p - g).norm())
+                    .sum::<f64>()
+            })
+            .sum()
+    };
+    assert!(gap(&recursive) > gap(&next_1));
+}

@@ -7,6 +7,7 @@ mod inspect;
 mod split_choice;
 mod stats;
 mod synth;
+mod track;
 mod train;
 mod windows;
 
@@ -36,6 +37,7 @@ enum Command {
     Inspect(inspect::InspectArgs),
     Stats(stats::StatsArgs),
     Synth(synth::SynthArgs),
+    Track(track::TrackArgs),
     Train(train::TrainArgs),
     Windows(windows::WindowsArgs),
 }
@@ -66,6 +68,7 @@ fn main() -> ExitCode {
         Command::Inspect(args) => inspect::run(args),
         Command::Stats(args) => stats::run(args),
         Command::Synth(args) => synth::run(args),
+        Command::Track(args) => track::run(args),
         Command::Train(args) => train::run(args),
         Command::Windows(args) => windows::run(args),
     };

@@ -130,6 +130,52 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
         "{err}"
     );
 
+    // track: every frame, the first 8 given, in BEHAVE's object layout.
+    let seq = std::fs::read_dir(data.join("behave-30fps-params-v1"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .find(|n| n.starts_with("Date03"))
+        .unwrap();
+    let traj = dir.path().join("traj.npz");
+    let track = |mode: &str, camera: &str| {
+        h2oca(&[
+            "track",
+            "--data",
+            s(&data),
+            "--model",
+            s(&a),
+            "--sequence",
+            &seq,
+            "--camera",
+            camera,
+            "--mode",
+            mode,
+            "--out",
+            s(&traj),
+        ])
+    };
+    for mode in ["next-1", "next-4", "recursive"] {
+        ok(track(mode, "2"));
+        let mut npz = NpzFile::open(&traj).unwrap();
+        let angles = npz.f64("angles").unwrap();
+        let predicted = npz.f64("predicted").unwrap();
+        assert_eq!(angles.shape, vec![60, 3]);
+        assert_eq!(npz.strings("frame_times").unwrap().data.len(), 60);
+        assert_eq!(
+            predicted.data.iter().filter(|&&p| p == 0.0).count(),
+            8,
+            "{mode}"
+        );
+        assert!(predicted.data[..8].iter().all(|&p| p == 0.0));
+    }
+    let err = failure(track("next-1", "7"));
+    assert!(
+        err.contains("camera 7") && err.contains("cameras: 0, 1, 2, 3"),
+        "{err}"
+    );
+    let err = failure(track("sideways", "1"));
+    assert!(err.contains("next-N"), "{err}");
+
     // infer reads a run folder.
     let input = dir.path().join("in.npz");
     let mut w = NpzWriter::new(false);

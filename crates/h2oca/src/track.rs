@@ -1,0 +1,128 @@
+//! `h2oca track`: one camera's view of a sequence tracked by a trained network.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use h2oca_data::Dataset;
+use h2oca_data::view::views;
+use h2oca_io::NpzWriter;
+use h2oca_model::{backend, weights};
+use h2oca_track::{Mode, Tracker, Trajectory};
+
+use crate::body::load_model;
+
+#[derive(Args)]
+#[command(
+    about = "Track the object of one sequence in one camera with a trained network",
+    long_about = "Predict the object's pose in every frame of a sequence seen from camera K. The \
+                  first 8 frames of each gap-free segment are the ground truth (hot start); \
+                  after them, --mode next-N resets the object context and pose to the ground \
+                  truth of the frames before the one predicted every N frames (next-1: each frame \
+                  from ground truth alone; next-4), and --mode recursive never resets. The \
+                  output is in BEHAVE's object_fit_all.npz layout, in camera K's frame: angles \
+                  [T,3] and trans [T,3] (f32), frame_times, and predicted (bool per frame: false \
+                  for the given frames).",
+    after_help = "Examples:\n  \
+        h2oca track --data target/synthetic --model runs/first --sequence Date03_Sub03_boxlarge_lift --camera 1 --mode next-4 --out traj.npz\n  \
+        h2oca track --data ../shared/behave-sample --model runs/first --sequence Date01_Sub01_backpack_back --camera 0 --mode recursive --out traj.npz"
+)]
+pub struct TrackArgs {
+    #[arg(long)]
+    data: PathBuf,
+    /// A run folder, or a model.safetensors written by `h2oca train`.
+    #[arg(long)]
+    model: PathBuf,
+    #[arg(long)]
+    sequence: String,
+    #[arg(long)]
+    camera: usize,
+    /// next-N (next-1, next-4, ...) or recursive.
+    #[arg(long, default_value = "next-1")]
+    mode: Mode,
+    #[arg(long)]
+    out: PathBuf,
+    /// `builtin`, or an SMPL / SMPL-H .npz, for J0 and the joints.
+    #[arg(long, default_value = "builtin")]
+    body: String,
+    /// `cpu`, or a GPU backend built in (`cuda`, `wgpu`).
+    #[arg(long, default_value = "cpu")]
+    device: String,
+}
+
+/// A trained network and its inputs' preparation, from a run folder or its model file.
+pub fn load_tracker(path: &Path, device_name: &str) -> Result<Tracker> {
+    let device = backend::device(device_name).map_err(anyhow::Error::msg)?;
+    let file = if path.is_dir() {
+        path.join(crate::train::MODEL_FILE)
+    } else {
+        path.to_path_buf()
+    };
+    let (network, description) = weights::load(&file, &device)?;
+    let inputs = description.inputs.with_context(|| {
+        format!(
+            "{}: the file does not record how its inputs were made (coordinate system and \
+             normalisation); track with a model written by `h2oca train`",
+            file.display()
+        )
+    })?;
+    Ok(Tracker::new(network, inputs)?)
+}
+
+pub fn write_trajectory(path: &Path, t: &Trajectory) -> Result<()> {
+    let n = t.frame_times.len();
+    let f32s = |v: &[h2oca_geometry::Vec3]| -> Vec<f32> {
+        v.iter().flat_map(|p| p.iter().map(|&x| x as f32)).collect()
+    };
+    let mut w = NpzWriter::new(false);
+    w.add("angles", &[n, 3], &f32s(&t.rotation));
+    w.add("trans", &[n, 3], &f32s(&t.translation));
+    w.add_strings("frame_times", &[n], &t.frame_times);
+    w.add("predicted", &[n], &t.predicted);
+    Ok(w.write(path)?)
+}
+
+pub fn run(args: TrackArgs) -> Result<()> {
+    let tracker = load_tracker(&args.model, &args.device)?;
+    let data = Dataset::open(&args.data)?;
+    if !data.sequence_names().contains(&args.sequence) {
+        bail!(
+            "{}: no sequence `{}` (`h2oca inspect --data {}` lists them)",
+            args.data.display(),
+            args.sequence,
+            args.data.display()
+        );
+    }
+    let mut problems = Vec::new();
+    let seq = data.read_sequence(&args.sequence, &mut problems)?;
+    let rig = data.rig(&seq.date, &mut problems)?;
+    for p in &problems {
+        eprintln!("warning: {p}");
+    }
+    let Some(camera) = rig.cameras.iter().find(|c| c.index == args.camera) else {
+        let have: Vec<String> = rig.cameras.iter().map(|c| c.index.to_string()).collect();
+        bail!(
+            "{}: camera {} is not in {}'s calibration (cameras: {})",
+            args.data.display(),
+            args.camera,
+            seq.date,
+            have.join(", ")
+        );
+    };
+    let body = load_model(&args.body)?;
+    let track = views(&seq, std::slice::from_ref(camera), &body)?.remove(0);
+    let trajectory = tracker
+        .track(std::slice::from_ref(&track), args.mode)
+        .remove(0);
+    write_trajectory(&args.out, &trajectory)?;
+    let predicted = trajectory.predicted.iter().filter(|&&p| p).count();
+    crate::emit(&format!(
+        "{}: {} frames in camera {} ({predicted} predicted, {} given), mode {} -> {}",
+        args.sequence,
+        trajectory.frame_times.len(),
+        args.camera,
+        trajectory.frame_times.len() - predicted,
+        args.mode,
+        args.out.display()
+    ))
+}

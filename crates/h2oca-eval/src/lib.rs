@@ -2,6 +2,8 @@
 
 mod error;
 pub mod figures;
+pub mod metrics;
 pub mod plot;
+pub mod simplify;
 
 pub use error::EvalError;

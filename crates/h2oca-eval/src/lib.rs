@@ -4,6 +4,7 @@ mod error;
 pub mod figures;
 pub mod metrics;
 pub mod plot;
+pub mod score;
 pub mod simplify;
 
 pub use error::EvalError;

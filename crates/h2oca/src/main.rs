@@ -4,6 +4,7 @@ mod bench;
 mod body;
 mod infer;
 mod inspect;
+mod metrics;
 mod split_choice;
 mod stats;
 mod synth;
@@ -35,6 +36,7 @@ enum Command {
     Body(body::BodyArgs),
     Infer(infer::InferArgs),
     Inspect(inspect::InspectArgs),
+    Metrics(metrics::MetricsArgs),
     Stats(stats::StatsArgs),
     Synth(synth::SynthArgs),
     Track(track::TrackArgs),
@@ -66,6 +68,7 @@ fn main() -> ExitCode {
         Command::Body(args) => body::run(args),
         Command::Infer(args) => infer::run(args),
         Command::Inspect(args) => inspect::run(args),
+        Command::Metrics(args) => metrics::run(args),
         Command::Stats(args) => stats::run(args),
         Command::Synth(args) => synth::run(args),
         Command::Track(args) => track::run(args),

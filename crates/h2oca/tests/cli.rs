@@ -391,3 +391,76 @@ fn synth_then_inspect_windows_and_stats() {
         "precious"
     );
 }
+
+#[test]
+fn metrics_score_the_ground_truth_perfectly_and_a_shift_exactly() {
+    let Some(sample) = h2oca_data::fixtures::behave_sample_dir() else {
+        return;
+    };
+    let seq = "Date01_Sub01_backpack_back";
+    // Without calibration the world frame is camera 0, so the release's own object file is the
+    // ground truth in camera 0.
+    let truth = sample.join(format!("behave-30fps-params-v1/{seq}/object_fit_all.npz"));
+    let metrics = |pred: &Path| {
+        h2oca(&[
+            "metrics",
+            "--data",
+            sample.to_str().unwrap(),
+            "--sequence",
+            seq,
+            "--camera",
+            "0",
+            "--pred",
+            pred.to_str().unwrap(),
+            "--json",
+        ])
+    };
+    let perfect = json(&metrics(&truth));
+    assert_eq!(perfect["frames"], 1408);
+    assert_eq!(perfect["add_auc"], 100.0);
+    assert!(perfect["adds_mean_m"].as_f64().unwrap() < 1e-9);
+    assert!(perfect["rot_err_deg"].as_f64().unwrap() < 1e-6);
+
+    // The same trajectory moved 5 cm, with the first 8 frames marked as given.
+    let mut npz = h2oca_io::NpzFile::open(&truth).unwrap();
+    let angles = npz.f64("angles").unwrap();
+    let mut trans = npz.f64("trans").unwrap();
+    for row in trans.data.chunks_exact_mut(3) {
+        row[0] += 0.03;
+        row[1] += 0.04;
+    }
+    let times = npz.strings("frame_times").unwrap();
+    let predicted: Vec<bool> = (0..1408).map(|t| t >= 8).collect();
+    let dir = tempfile::tempdir().unwrap();
+    let shifted = dir.path().join("shifted.npz");
+    let mut w = h2oca_io::NpzWriter::new(false);
+    w.add("angles", &angles.shape, &angles.data);
+    w.add("trans", &trans.shape, &trans.data);
+    w.add_strings("frame_times", &times.shape, &times.data);
+    w.add("predicted", &[1408], &predicted);
+    w.write(&shifted).unwrap();
+    let s = json(&metrics(&shifted));
+    assert_eq!(s["frames"], 1400);
+    let near = |key: &str, want: f64| {
+        let got = s[key].as_f64().unwrap();
+        assert!((got - want).abs() < 1e-4, "{key}: {got} not {want}");
+    };
+    near("add_mean_m", 0.05);
+    near("add_auc", 50.0);
+    near("trans_err_cm", 5.0);
+    near("ec_m", 0.05);
+    near("rot_err_deg", 0.0);
+
+    // A file of the wrong shape is named with its key and shape.
+    let mut w = h2oca_io::NpzWriter::new(false);
+    w.add("angles", &[1408, 4], &vec![0.0f64; 1408 * 4]);
+    w.add("trans", &[1408, 3], &vec![0.0f64; 1408 * 3]);
+    w.write(&shifted).unwrap();
+    let o = metrics(&shifted);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("`angles` has shape (1408, 4), expected (T, 3)"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -1,0 +1,173 @@
+//! A trajectory scored against the ground truth, frame by frame and as a whole, on the object's
+//! template simplified to the thesis's 1500 vertices.
+
+use h2oca_geometry::Vec3;
+use serde::Serialize;
+
+use crate::metrics;
+
+/// Vertices the template is simplified to (thesis §4.2).
+pub const VERTEX_BUDGET: usize = 1500;
+/// The largest threshold of the AUCs, in metres.
+pub const AUC_MAX_M: f64 = 0.1;
+/// The long Procrustes window of thesis Table 4.3, in seconds.
+pub const PROCRUSTES_WINDOW_S: f64 = 10.0;
+
+/// The errors of one frame (metres, degrees).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FrameErrors {
+    pub add: f64,
+    pub add_s: f64,
+    pub chamfer: f64,
+    pub centre: f64,
+    pub v2v: f64,
+    pub translation: f64,
+    pub rotation_deg: f64,
+}
+
+/// A trajectory's scores over the frames that count (the predicted ones). The keys are those of
+/// `h2oca metrics --json`; AUCs in percent, `cd_cm` as thesis eq. 4.2, the original's variants
+/// beside them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Scores {
+    pub frames: usize,
+    pub add_auc: f64,
+    pub adds_auc: f64,
+    pub add_mean_m: f64,
+    pub adds_mean_m: f64,
+    pub cd_cm: f64,
+    pub ec_m: f64,
+    pub v2v_m: f64,
+    pub trans_err_cm: f64,
+    pub rot_err_deg: f64,
+    /// The original's VOC-style AUCs.
+    pub add_auc_voc: f64,
+    pub adds_auc_voc: f64,
+    /// The original's Chamfer distance (half of eq. 4.2), in cm.
+    pub cd_original_cm: f64,
+    /// Mean point error after one similarity per frame (w = 1), in cm.
+    pub procrustes_w1_cm: f64,
+    /// Mean point error after one similarity per 10 s window, in cm.
+    pub procrustes_w10s_cm: f64,
+}
+
+/// An object's poses per frame: rotation vectors and translations.
+#[derive(Debug, Clone, Copy)]
+pub struct Poses<'a> {
+    pub rotation: &'a [Vec3],
+    pub translation: &'a [Vec3],
+}
+
+/// Scores `predicted` against `truth` on the template `points` (centred, simplified), over the
+/// frames where `counted` is true; `fps` sets the long Procrustes window. Also returns each
+/// frame's errors (`None` for frames that do not count).
+pub fn score(
+    points: &[Vec3],
+    truth: Poses<'_>,
+    predicted: Poses<'_>,
+    counted: &[bool],
+    fps: f64,
+) -> (Scores, Vec<Option<FrameErrors>>) {
+    let n = counted.len();
+    let mut per_frame = vec![None; n];
+    let (mut posed_truth, mut posed_pred) = (Vec::new(), Vec::new());
+    for t in (0..n).filter(|&t| counted[t]) {
+        let g = metrics::posed(points, &truth.rotation[t], &truth.translation[t]);
+        let p = metrics::posed(points, &predicted.rotation[t], &predicted.translation[t]);
+        per_frame[t] = Some(FrameErrors {
+            add: metrics::add(&p, &g),
+            add_s: metrics::add_s(&p, &g),
+            chamfer: metrics::chamfer(&p, &g),
+            centre: metrics::centre_error(&p, &g),
+            v2v: metrics::v2v(&p, &g),
+            translation: metrics::translation_error(
+                &predicted.translation[t],
+                &truth.translation[t],
+            ),
+            rotation_deg: metrics::rotation_error_deg(&predicted.rotation[t], &truth.rotation[t]),
+        });
+        posed_truth.push(g);
+        posed_pred.push(p);
+    }
+    let errors: Vec<FrameErrors> = per_frame.iter().flatten().copied().collect();
+    let column = |f: fn(&FrameErrors) -> f64| -> Vec<f64> { errors.iter().map(f).collect() };
+    let mean = |v: &[f64]| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
+    let (add, add_s) = (column(|e| e.add), column(|e| e.add_s));
+    let procrustes = |window: usize| {
+        metrics::procrustes_errors(&posed_pred, &posed_truth, window)
+            .map(|e| 100.0 * mean(&e))
+            .unwrap_or(f64::NAN)
+    };
+    let long_window = (PROCRUSTES_WINDOW_S * fps).round().max(1.0) as usize;
+    let scores = Scores {
+        frames: errors.len(),
+        add_auc: metrics::auc(&add, AUC_MAX_M),
+        adds_auc: metrics::auc(&add_s, AUC_MAX_M),
+        add_mean_m: mean(&add),
+        adds_mean_m: mean(&add_s),
+        cd_cm: 100.0 * mean(&column(|e| e.chamfer)),
+        ec_m: mean(&column(|e| e.centre)),
+        v2v_m: mean(&column(|e| e.v2v)),
+        trans_err_cm: 100.0 * mean(&column(|e| e.translation)),
+        rot_err_deg: mean(&column(|e| e.rotation_deg)),
+        add_auc_voc: metrics::auc_voc(&add, AUC_MAX_M),
+        adds_auc_voc: metrics::auc_voc(&add_s, AUC_MAX_M),
+        cd_original_cm: 50.0 * mean(&column(|e| e.chamfer)),
+        procrustes_w1_cm: procrustes(1),
+        procrustes_w10s_cm: procrustes(long_window),
+    };
+    (scores, per_frame)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_constant_shift_scores_exactly() {
+        let points = vec![
+            Vec3::new(0.1, 0.0, 0.0),
+            Vec3::new(-0.1, 0.0, 0.0),
+            Vec3::new(0.0, 0.1, 0.0),
+            Vec3::new(0.0, -0.1, 0.05),
+        ];
+        let n = 5;
+        let r = vec![Vec3::new(0.0, 0.2, 0.0); n];
+        let t: Vec<Vec3> = (0..n)
+            .map(|i| Vec3::new(0.0, 0.0, 1.0 + i as f64 * 0.01))
+            .collect();
+        let shifted: Vec<Vec3> = t.iter().map(|x| x + Vec3::new(0.03, 0.04, 0.0)).collect();
+        // The first frame is given, not predicted: it does not count.
+        let counted = [false, true, true, true, true];
+        let (s, per_frame) = score(
+            &points,
+            Poses {
+                rotation: &r,
+                translation: &t,
+            },
+            Poses {
+                rotation: &r,
+                translation: &shifted,
+            },
+            &counted,
+            30.0,
+        );
+        assert_eq!(s.frames, 4);
+        assert!(per_frame[0].is_none());
+        assert!((s.add_mean_m - 0.05).abs() < 1e-12);
+        assert!((s.trans_err_cm - 5.0).abs() < 1e-9);
+        assert!((s.ec_m - 0.05).abs() < 1e-12);
+        assert!((s.v2v_m - 0.05).abs() < 1e-12);
+        assert!((s.add_auc - 50.0).abs() < 1e-9);
+        assert!(s.rot_err_deg.abs() < 1e-9);
+        // A pure shift is what Procrustes removes.
+        assert!(s.procrustes_w1_cm < 1e-6 && s.procrustes_w10s_cm < 1e-6);
+        assert!((s.cd_original_cm * 2.0 - s.cd_cm).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,205 @@
+//! `h2oca metrics`: any trajectory scored against a sequence's ground truth in one camera.
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::Args;
+use h2oca_data::Dataset;
+use h2oca_data::view::views;
+use h2oca_eval::score::{Poses, VERTEX_BUDGET, score};
+use h2oca_eval::simplify::simplify_to;
+use h2oca_geometry::Vec3;
+use h2oca_io::NpzFile;
+
+use crate::body::load_model;
+
+/// BEHAVE's frame rate (the 30 fps release).
+const FPS: f64 = 30.0;
+
+#[derive(Args)]
+#[command(
+    about = "Score an object trajectory against a sequence's ground truth",
+    long_about = "Score a trajectory (from `h2oca track`, or any tracker writing BEHAVE's \
+                  object_fit_all.npz layout: angles [T,3], trans [T,3], in camera K's frame) \
+                  against the ground truth of the sequence in camera K, on the object's template \
+                  simplified to 1500 vertices. Frames are matched by frame_times when the file has \
+                  them, else by position; only frames marked `predicted` count when the file has \
+                  that key. Metrics: ADD and ADD-S (mean and AUC over 0-10 cm, the true area \
+                  under the recall curve, the original's VOC-style value beside it), Chamfer \
+                  distance (thesis eq. 4.2, and the original's half of it), centre error, RMS \
+                  vertex error, translation and rotation errors, and Procrustes-aligned errors \
+                  per frame and per 10 s window.",
+    after_help = "Examples:\n  \
+        h2oca metrics --data target/synthetic --sequence Date03_Sub03_boxlarge_lift --camera 1 --pred traj.npz\n  \
+        h2oca metrics --data ../shared/behave-sample --sequence Date01_Sub01_backpack_back --camera 0 --pred traj.npz --json"
+)]
+pub struct MetricsArgs {
+    #[arg(long)]
+    data: PathBuf,
+    #[arg(long)]
+    sequence: String,
+    #[arg(long)]
+    camera: usize,
+    #[arg(long)]
+    pred: PathBuf,
+    #[arg(long)]
+    json: bool,
+    /// `builtin`, or an SMPL / SMPL-H .npz (the ground truth's camera views use its J0).
+    #[arg(long, default_value = "builtin")]
+    body: String,
+}
+
+/// `[T, 3]` rows of `key` as vectors.
+fn triples(npz: &mut NpzFile, key: &str) -> Result<Vec<Vec3>> {
+    let a = npz.f64(key)?;
+    if a.shape.len() != 2 || a.shape[1] != 3 {
+        bail!(
+            "{}: `{key}` has shape {}, expected (T, 3)",
+            npz.path().display(),
+            h2oca_io::format_shape(&a.shape)
+        );
+    }
+    if let Some(i) = a.data.iter().position(|x| !x.is_finite()) {
+        bail!(
+            "{}: `{key}` has a non-finite value in row {}",
+            npz.path().display(),
+            i / 3
+        );
+    }
+    Ok(a.data
+        .chunks_exact(3)
+        .map(|c| Vec3::new(c[0], c[1], c[2]))
+        .collect())
+}
+
+pub fn run(args: MetricsArgs) -> Result<()> {
+    let data = Dataset::open(&args.data)?;
+    if !data.sequence_names().contains(&args.sequence) {
+        bail!("{}: no sequence `{}`", args.data.display(), args.sequence);
+    }
+    let mut problems = Vec::new();
+    let seq = data.read_sequence(&args.sequence, &mut problems)?;
+    let rig = data.rig(&seq.date, &mut problems)?;
+    for p in &problems {
+        eprintln!("warning: {p}");
+    }
+    let Some(camera) = rig.cameras.iter().find(|c| c.index == args.camera) else {
+        bail!(
+            "{}: camera {} is not in {}'s calibration",
+            args.data.display(),
+            args.camera,
+            seq.date
+        );
+    };
+    let body = load_model(&args.body)?;
+    let track = views(&seq, std::slice::from_ref(camera), &body)?.remove(0);
+
+    let mut npz = NpzFile::open(&args.pred)?;
+    let rotation = triples(&mut npz, "angles")?;
+    let translation = triples(&mut npz, "trans")?;
+    if rotation.len() != translation.len() {
+        bail!(
+            "{}: `angles` has {} rows and `trans` {}",
+            args.pred.display(),
+            rotation.len(),
+            translation.len()
+        );
+    }
+    let flags: Option<Vec<bool>> = if npz.contains("predicted") {
+        Some(
+            npz.f64("predicted")?
+                .data
+                .iter()
+                .map(|&x| x != 0.0)
+                .collect(),
+        )
+    } else {
+        None
+    };
+    // Each ground-truth frame's row in the file.
+    let rows: Vec<Option<usize>> = if npz.contains("frame_times") {
+        let times = npz.strings("frame_times")?.data;
+        let at: HashMap<&str, usize> = times
+            .iter()
+            .enumerate()
+            .map(|(i, t)| (t.as_str(), i))
+            .collect();
+        track
+            .frame_times
+            .iter()
+            .map(|t| at.get(t.as_str()).copied())
+            .collect()
+    } else if rotation.len() == track.len() {
+        (0..track.len()).map(Some).collect()
+    } else {
+        bail!(
+            "{}: {} rows for {} frames, and no frame_times to match them by",
+            args.pred.display(),
+            rotation.len(),
+            track.len()
+        );
+    };
+    let counted: Vec<bool> = rows
+        .iter()
+        .map(|r| r.is_some_and(|i| flags.as_ref().is_none_or(|f| f[i])))
+        .collect();
+    let pick = |v: &[Vec3]| -> Vec<Vec3> {
+        rows.iter()
+            .map(|r| r.map_or(Vec3::zeros(), |i| v[i]))
+            .collect()
+    };
+    let (pred_r, pred_t) = (pick(&rotation), pick(&translation));
+    let (true_r, true_t) = (track.object_axis_angles(), track.object_translations());
+
+    let template = data.template(&seq.object)?;
+    let (points, _) = simplify_to(&template.centred(), &template.mesh.faces, VERTEX_BUDGET);
+    let (scores, _) = score(
+        &points,
+        Poses {
+            rotation: &true_r,
+            translation: &true_t,
+        },
+        Poses {
+            rotation: &pred_r,
+            translation: &pred_t,
+        },
+        &counted,
+        FPS,
+    );
+    if scores.frames == 0 {
+        bail!(
+            "{}: no frame to score (no predicted frame matches the sequence's frame times)",
+            args.pred.display()
+        );
+    }
+    if args.json {
+        return crate::emit(&serde_json::to_string_pretty(&scores)?);
+    }
+    crate::emit(&format!(
+        "{} camera {}: {} frames scored on {} template vertices\n\
+         ADD   AUC {:.2} % (VOC {:.2} %), mean {:.2} cm\n\
+         ADD-S AUC {:.2} % (VOC {:.2} %), mean {:.2} cm\n\
+         Chamfer {:.2} cm (original's {:.2} cm), centre {:.2} cm, v2v {:.2} cm\n\
+         translation {:.2} cm, rotation {:.2} deg\n\
+         Procrustes-aligned: per frame {:.2} cm, per 10 s {:.2} cm",
+        args.sequence,
+        args.camera,
+        scores.frames,
+        points.len(),
+        scores.add_auc,
+        scores.add_auc_voc,
+        100.0 * scores.add_mean_m,
+        scores.adds_auc,
+        scores.adds_auc_voc,
+        100.0 * scores.adds_mean_m,
+        scores.cd_cm,
+        scores.cd_original_cm,
+        100.0 * scores.ec_m,
+        100.0 * scores.v2v_m,
+        scores.trans_err_cm,
+        scores.rot_err_deg,
+        scores.procrustes_w1_cm,
+        scores.procrustes_w10s_cm,
+    ))
+}

@@ -16,6 +16,8 @@
 //! every frame has a pose. Predicted rows are integrated back into absolute poses the way the
 //! coordinate system defines them (offsets summed or composed, cross-offsets uncrossed first).
 
+pub mod baselines;
+
 use std::fmt;
 use std::str::FromStr;
 

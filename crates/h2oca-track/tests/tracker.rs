@@ -8,11 +8,12 @@ use h2oca_data::coords::{CoordinateSystem, Encoding};
 use h2oca_data::normalise::{Moments, Normaliser};
 use h2oca_data::synth::{BODY_MODEL_FILE, SynthConfig, generate};
 use h2oca_data::view::{Track, views};
-use h2oca_geometry::Vec3;
+use h2oca_geometry::{RigidTransform, Vec3, rotation};
 use h2oca_model::burn::module::Param;
 use h2oca_model::burn::prelude::*;
 use h2oca_model::weights::Inputs;
 use h2oca_model::{Architecture, H2ocaConfig, Network};
+use h2oca_track::baselines::{self, Baseline};
 use h2oca_track::{Mode, Tracker};
 
 fn tracks() -> Vec<Track> {
@@ -175,4 +176,120 @@ fn results_do_not_depend_on_the_batch_size_and_long_resets_are_recursive() {
             .sum()
     };
     assert!(gap(&recursive) > gap(&next_1));
+}
+
+#[test]
+fn holding_the_pose_is_the_zero_offset_network_in_every_mode() {
+    let tracks = tracks();
+    let tracker = tracker(zero_network(), CoordinateSystem::Offsets);
+    let body = h2oca_body::builtin::model();
+    for mode in [Mode::Next(1), Mode::Next(3), Mode::Recursive] {
+        let network = tracker.track(&tracks, mode);
+        for (net, track) in network.iter().zip(&tracks) {
+            let hold = baselines::track(Baseline::Hold, track, mode, 8, 4, &body).unwrap();
+            assert_eq!(hold.predicted, net.predicted, "{mode}");
+            for t in 0..track.len() {
+                assert!(
+                    same(&hold.translation[t], &net.translation[t]),
+                    "{mode} frame {t}"
+                );
+                assert!(
+                    same(&hold.rotation[t], &net.rotation[t]),
+                    "{mode} frame {t}"
+                );
+            }
+        }
+    }
+}
+
+/// `track` with its object moved by `pose(t)` instead.
+fn with_object(track: &Track, pose: impl Fn(usize) -> RigidTransform) -> Track {
+    let mut t = track.clone();
+    t.object_pose = (0..t.len()).map(pose).collect();
+    t
+}
+
+fn assert_exact(traj: &h2oca_track::Trajectory, track: &Track, what: &str) {
+    for (t, p) in track.object_pose.iter().enumerate() {
+        assert!(
+            (traj.translation[t] - p.translation).norm() < 1e-9,
+            "{what}: frame {t} off by {}",
+            (traj.translation[t] - p.translation).norm()
+        );
+        assert!(
+            h2oca_data::coords::rotation_gap(&traj.rotation[t], &p.axis_angle()) < 1e-9,
+            "{what}: frame {t}"
+        );
+    }
+}
+
+#[test]
+fn constant_velocity_continues_a_steady_motion_exactly() {
+    let base = &tracks()[0];
+    let steady = with_object(base, |t| {
+        // A constant angular velocity: R(t) = exp(t w) R(0).
+        let k = t as f64;
+        let spin = rotation::exp(&(Vec3::new(0.01, 0.02, -0.015) * k));
+        RigidTransform::new(
+            spin * rotation::exp(&Vec3::new(0.1, -0.2, 0.3)),
+            Vec3::new(0.2, 0.1, 2.5) + Vec3::new(0.01, -0.005, 0.002) * k,
+        )
+    });
+    let body = h2oca_body::builtin::model();
+    let out = baselines::track(
+        Baseline::ConstantVelocity,
+        &steady,
+        Mode::Recursive,
+        8,
+        4,
+        &body,
+    )
+    .unwrap();
+    assert_exact(&out, &steady, "constant velocity");
+    assert_eq!(
+        out.predicted.iter().filter(|p| !**p).count(),
+        8 * steady.segments.len()
+    );
+}
+
+#[test]
+fn rigid_attachment_follows_the_nearest_joint_exactly() {
+    let base = &tracks()[1];
+    let body = h2oca_body::builtin::model();
+    let wrist = h2oca_body::skeleton::SMPL_JOINT_NAMES
+        .iter()
+        .position(|&n| n == "right_wrist")
+        .unwrap();
+    // An object held 1 cm from the right wrist, turning with it.
+    let offset =
+        RigidTransform::from_axis_angle(&Vec3::new(0.3, 0.0, 0.1), &Vec3::new(0.01, 0.0, 0.0));
+    let held = with_object(base, |t| {
+        let shaped = body.shape(&base.betas[t]).unwrap();
+        let frames = body
+            .joint_frames(&shaped, &base.pose[t], &base.trans[t])
+            .unwrap();
+        let joint = frames[wrist];
+        // Place the offset at the joint's own position.
+        joint.compose(&RigidTransform {
+            rotation: offset.rotation,
+            translation: offset.translation,
+        })
+    });
+    let out = baselines::track(
+        Baseline::RigidAttachment,
+        &held,
+        Mode::Recursive,
+        8,
+        4,
+        &body,
+    )
+    .unwrap();
+    assert_exact(&out, &held, "rigid attachment");
+    assert!("rigid-attachment".parse::<Baseline>() == Ok(Baseline::RigidAttachment));
+    assert!(
+        "teleport"
+            .parse::<Baseline>()
+            .unwrap_err()
+            .contains("hold, constant-velocity")
+    );
 }

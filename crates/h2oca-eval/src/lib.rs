@@ -1,6 +1,7 @@
 //! Metrics, tables, plots, renders and reports (see `DESIGN.md` §2).
 
 mod error;
+pub mod evaluation;
 pub mod figures;
 pub mod metrics;
 pub mod plot;

@@ -119,6 +119,15 @@ impl Tracker {
         })
     }
 
+    pub fn architecture(&self) -> h2oca_model::Architecture {
+        self.network.architecture()
+    }
+
+    /// Masked (predicted) frames per window.
+    pub fn masked(&self) -> usize {
+        self.network.config().masked
+    }
+
     /// Frames of ground truth before the first prediction of a segment.
     pub fn visible(&self) -> usize {
         let c = self.network.config();

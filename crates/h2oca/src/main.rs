@@ -2,6 +2,7 @@
 
 mod bench;
 mod body;
+mod eval;
 mod infer;
 mod inspect;
 mod metrics;
@@ -34,6 +35,7 @@ struct Cli {
 enum Command {
     Bench(bench::BenchArgs),
     Body(body::BodyArgs),
+    Eval(eval::EvalArgs),
     Infer(infer::InferArgs),
     Inspect(inspect::InspectArgs),
     Metrics(metrics::MetricsArgs),
@@ -66,6 +68,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Bench(args) => bench::run(args),
         Command::Body(args) => body::run(args),
+        Command::Eval(args) => eval::run(args),
         Command::Infer(args) => infer::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Metrics(args) => metrics::run(args),

@@ -176,6 +176,56 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
     let err = failure(track("sideways", "1"));
     assert!(err.contains("next-N"), "{err}");
 
+    // eval: every video of the test split, each method and mode, tabulated.
+    let eval_dir = dir.path().join("eval");
+    ok(h2oca(&[
+        "eval",
+        "--data",
+        s(&data),
+        "--model",
+        s(&a),
+        "--modes",
+        "next-1,recursive",
+        "--baselines",
+        "hold,constant-velocity",
+        "--cameras",
+        "0,1",
+        "--out",
+        s(&eval_dir),
+    ]));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(eval_dir.join("summary.json")).unwrap())
+            .unwrap();
+    for method in ["h2oca", "hold", "constant-velocity"] {
+        for mode in ["next-1", "recursive"] {
+            let m = &summary["methods"][method][mode];
+            let auc = m["add_auc"].as_f64().unwrap();
+            assert!((0.0..=100.0).contains(&auc), "{method} {mode}: {m}");
+        }
+    }
+    let videos = 2; // one test sequence, two cameras
+    let csv = std::fs::read_to_string(eval_dir.join("per_video.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + videos * 3 * 2);
+    for png in [
+        "add_recall_next-1.png",
+        "add_over_time_recursive.png",
+        "per_video.md",
+    ] {
+        assert!(eval_dir.join(png).is_file(), "{png}");
+    }
+    let err = failure(h2oca(&[
+        "eval",
+        "--data",
+        s(&data),
+        "--model",
+        s(&a),
+        "--baselines",
+        "teleport",
+        "--out",
+        s(&eval_dir),
+    ]));
+    assert!(err.contains("unknown baseline `teleport`"), "{err}");
+
     // infer reads a run folder.
     let input = dir.path().join("in.npz");
     let mut w = NpzWriter::new(false);

@@ -1,0 +1,269 @@
+//! An evaluation's results: one score per (video, method, mode), written as the per-video table
+//! (thesis Table A.2's layout), means per method and mode, and plots.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use crate::EvalError;
+use crate::plot::{FONT, png};
+use crate::score::{AUC_MAX_M, Scores};
+
+/// One trajectory's scores: `video` is `<sequence>.<camera>` as in the thesis's tables.
+#[derive(Debug, Clone)]
+pub struct VideoScore {
+    pub video: String,
+    pub method: String,
+    pub mode: String,
+    pub scores: Scores,
+    /// ADD of every scored frame, with the frame's index in its video.
+    pub add_by_frame: Vec<(usize, f64)>,
+}
+
+/// The metrics of a score by name, in the order `h2oca metrics --json` gives them.
+fn metrics(s: &Scores) -> Vec<(String, f64)> {
+    let value = serde_json::to_value(s).expect("scores serialise");
+    let order = [
+        "frames",
+        "adds_auc",
+        "add_auc",
+        "cd_cm",
+        "add_mean_m",
+        "adds_mean_m",
+        "ec_m",
+        "v2v_m",
+        "trans_err_cm",
+        "rot_err_deg",
+        "add_auc_voc",
+        "adds_auc_voc",
+        "cd_original_cm",
+        "procrustes_w1_cm",
+        "procrustes_w10s_cm",
+    ];
+    order
+        .iter()
+        .map(|k| (k.to_string(), value[k].as_f64().unwrap_or(f64::NAN)))
+        .collect()
+}
+
+fn write_text(path: &Path, text: &str) -> Result<(), EvalError> {
+    Ok(h2oca_io::write_atomic(path, |w| {
+        std::io::Write::write_all(w, text.as_bytes())
+    })?)
+}
+
+/// A table cell: integers as they are, small values to four decimals, others to two.
+fn cell(v: f64) -> String {
+    if v.fract() == 0.0 && v.abs() < 1e9 {
+        format!("{v:.0}")
+    } else if v.abs() < 1.0 {
+        format!("{v:.4}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+/// `per_video.csv` and `per_video.md`: one row per video, method and mode.
+pub fn write_per_video(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError> {
+    let Some(first) = rows.first() else {
+        return Ok(());
+    };
+    let names: Vec<String> = metrics(&first.scores).into_iter().map(|(k, _)| k).collect();
+    let mut csv = format!("video,method,mode,{}\n", names.join(","));
+    let mut md = format!(
+        "| video | method | mode | {} |\n|---|---|---|{}\n",
+        names.join(" | "),
+        "---:|".repeat(names.len())
+    );
+    for r in rows {
+        let values: Vec<f64> = metrics(&r.scores).into_iter().map(|(_, v)| v).collect();
+        csv += &format!(
+            "{},{},{},{}\n",
+            r.video,
+            r.method,
+            r.mode,
+            values
+                .iter()
+                .map(|v| format!("{v}"))
+                .collect::<Vec<_>>()
+                .join(",")
+        );
+        md += &format!(
+            "| {} | {} | {} | {} |\n",
+            r.video,
+            r.method,
+            r.mode,
+            values
+                .iter()
+                .map(|&v| cell(v))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
+    }
+    write_text(&dir.join("per_video.csv"), &csv)?;
+    write_text(&dir.join("per_video.md"), &md)
+}
+
+/// Means over videos of every metric: `{method: {mode: {metric: mean}}}` (`frames` is summed).
+pub fn summary(rows: &[VideoScore]) -> BTreeMap<String, BTreeMap<String, BTreeMap<String, f64>>> {
+    let mut sums: BTreeMap<(String, String), (BTreeMap<String, f64>, usize)> = BTreeMap::new();
+    for r in rows {
+        let entry = sums
+            .entry((r.method.clone(), r.mode.clone()))
+            .or_insert_with(|| (BTreeMap::new(), 0));
+        for (k, v) in metrics(&r.scores) {
+            *entry.0.entry(k).or_insert(0.0) += v;
+        }
+        entry.1 += 1;
+    }
+    let mut out: BTreeMap<String, BTreeMap<String, BTreeMap<String, f64>>> = BTreeMap::new();
+    for ((method, mode), (totals, n)) in sums {
+        let means = totals
+            .into_iter()
+            .map(|(k, v)| {
+                let value = if k == "frames" { v } else { v / n as f64 };
+                (k, value)
+            })
+            .collect();
+        out.entry(method).or_default().insert(mode, means);
+    }
+    out
+}
+
+/// `summary.json`: `{"methods": {NAME: {MODE: {metric: value}}}}`.
+pub fn write_summary(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError> {
+    let json = serde_json::json!({ "methods": summary(rows) });
+    write_text(
+        &dir.join("summary.json"),
+        &serde_json::to_string_pretty(&json).expect("a summary serialises"),
+    )
+}
+
+/// A distinct colour per line.
+fn colour(i: usize) -> RGBColor {
+    const PALETTE: [RGBColor; 6] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+    ];
+    PALETTE[i % PALETTE.len()]
+}
+
+/// Lines on one chart: `(label, points)`.
+fn line_chart(
+    path: &Path,
+    title: &str,
+    (x_label, y_label): (&str, &str),
+    (x_max, y_max): (f64, f64),
+    lines: &[(String, Vec<(f64, f64)>)],
+) -> Result<(), EvalError> {
+    png(path, (900, 600), |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, (FONT, 24))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..x_max.max(1e-9), 0.0..y_max.max(1e-9))
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .label_style((FONT, 15))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for (i, (label, points)) in lines.iter().enumerate() {
+            let c = colour(i);
+            chart
+                .draw_series(LineSeries::new(points.iter().copied(), c.stroke_width(2)))
+                .map_err(|e| e.to_string())?
+                .label(label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font((FONT, 15))
+            .draw()
+            .map_err(|e| e.to_string())
+    })
+}
+
+/// For each mode, `add_recall_<mode>.png` (the fraction of frames with ADD under each threshold,
+/// 0-10 cm, one line per method, every video's frames pooled) and `add_over_time_<mode>.png`
+/// (the mean ADD over videos at each frame).
+pub fn write_plots(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError> {
+    let mut modes: Vec<&str> = rows.iter().map(|r| r.mode.as_str()).collect();
+    modes.sort();
+    modes.dedup();
+    for mode in modes {
+        let mut methods: Vec<&str> = rows
+            .iter()
+            .filter(|r| r.mode == mode)
+            .map(|r| r.method.as_str())
+            .collect();
+        methods.sort();
+        methods.dedup();
+        let mut recall = Vec::new();
+        let mut over_time = Vec::new();
+        let mut longest: f64 = 1.0;
+        let mut worst: f64 = 0.0;
+        for method in methods {
+            let of: Vec<&VideoScore> = rows
+                .iter()
+                .filter(|r| r.mode == mode && r.method == method)
+                .collect();
+            let mut errors: Vec<f64> = of
+                .iter()
+                .flat_map(|r| r.add_by_frame.iter().map(|e| e.1))
+                .collect();
+            errors.sort_by(f64::total_cmp);
+            let n = errors.len().max(1) as f64;
+            let curve = (0..=100)
+                .map(|i| {
+                    let tau = AUC_MAX_M * i as f64 / 100.0;
+                    let below = errors.partition_point(|&e| e <= tau);
+                    (100.0 * tau, 100.0 * below as f64 / n)
+                })
+                .collect();
+            recall.push((method.to_string(), curve));
+            let mut by_frame: BTreeMap<usize, (f64, usize)> = BTreeMap::new();
+            for r in &of {
+                for &(t, e) in &r.add_by_frame {
+                    let slot = by_frame.entry(t).or_insert((0.0, 0));
+                    slot.0 += e;
+                    slot.1 += 1;
+                }
+            }
+            let line: Vec<(f64, f64)> = by_frame
+                .into_iter()
+                .map(|(t, (sum, k))| (t as f64, 100.0 * sum / k as f64))
+                .collect();
+            longest = line.iter().fold(longest, |m, p| m.max(p.0));
+            worst = line.iter().fold(worst, |m, p| m.max(p.1));
+            over_time.push((method.to_string(), line));
+        }
+        line_chart(
+            &dir.join(format!("add_recall_{mode}.png")),
+            &format!("ADD recall, {mode}"),
+            ("ADD threshold (cm)", "frames under it (%)"),
+            (100.0 * AUC_MAX_M, 100.0),
+            &recall,
+        )?;
+        line_chart(
+            &dir.join(format!("add_over_time_{mode}.png")),
+            &format!("mean ADD over time, {mode}"),
+            ("frame", "ADD (cm)"),
+            (longest, worst * 1.05),
+            &over_time,
+        )?;
+    }
+    Ok(())
+}

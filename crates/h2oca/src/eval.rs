@@ -1,0 +1,227 @@
+//! `h2oca eval`: every (sequence, camera) of a split tracked by trained networks and the
+//! baselines, in each mode, scored and tabulated.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use h2oca_data::Dataset;
+use h2oca_data::view::{Track, views};
+use h2oca_eval::evaluation::{VideoScore, write_per_video, write_plots, write_summary};
+use h2oca_eval::score::{Poses, VERTEX_BUDGET, score};
+use h2oca_eval::simplify::simplify_to;
+use h2oca_geometry::Vec3;
+use h2oca_track::baselines::{self, Baseline};
+use h2oca_track::{Mode, Trajectory};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::body::load_model;
+use crate::split_choice::SplitChoice;
+use crate::track::load_tracker;
+
+/// BEHAVE's frame rate (the 30 fps release).
+const FPS: f64 = 30.0;
+
+#[derive(Args)]
+#[command(
+    about = "Evaluate trained networks and the baselines on a split",
+    long_about = "Track every (sequence, camera) of a split with each --model and each baseline, \
+                  in each mode, and score every trajectory against the ground truth (the \
+                  metrics of `h2oca metrics`). DIR gets per_video.csv and per_video.md (one row \
+                  per video, method and mode, as the thesis's Table A.2), summary.json (the \
+                  means per method and mode: {\"methods\": {NAME: {MODE: {metric: value}}}}), \
+                  and per mode add_recall_<mode>.png (ADD recall against the threshold) and \
+                  add_over_time_<mode>.png (mean ADD at each frame).",
+    after_help = "Examples:\n  \
+        h2oca eval --data target/synthetic --model runs/first --out runs/first/eval\n  \
+        h2oca eval --data target/synthetic --model runs/first --model runs/encoder --modes next-1,recursive --baselines hold,constant-velocity --out eval"
+)]
+pub struct EvalArgs {
+    #[arg(long)]
+    data: PathBuf,
+    /// Trained networks (run folders); repeat for several.
+    #[arg(long, required = true)]
+    model: Vec<PathBuf>,
+    #[arg(long, value_enum, default_value = "test")]
+    split: SplitChoice,
+    #[arg(long, value_delimiter = ',', default_value = "next-1,next-4,recursive")]
+    modes: Vec<Mode>,
+    /// `all`, `none`, or a comma-separated list (hold, constant-velocity, rigid-attachment).
+    #[arg(long, default_value = "all")]
+    baselines: String,
+    /// Cameras to use (comma-separated); all by default.
+    #[arg(long, value_delimiter = ',')]
+    cameras: Option<Vec<usize>>,
+    #[arg(long)]
+    out: PathBuf,
+    /// `builtin`, or an SMPL / SMPL-H .npz, for J0, the joints and the rigid attachment.
+    #[arg(long, default_value = "builtin")]
+    body: String,
+    /// `cpu`, or a GPU backend built in (`cuda`, `wgpu`).
+    #[arg(long, default_value = "cpu")]
+    device: String,
+}
+
+fn parse_baselines(spec: &str) -> Result<Vec<Baseline>> {
+    match spec {
+        "all" => Ok(Baseline::ALL.to_vec()),
+        "none" => Ok(Vec::new()),
+        list => list
+            .split(',')
+            .map(|s| s.trim().parse::<Baseline>().map_err(anyhow::Error::msg))
+            .collect(),
+    }
+}
+
+/// The split's tracks from the chosen cameras.
+fn load_tracks(args: &EvalArgs, data: &Dataset) -> Result<Vec<Track>> {
+    let body = load_model(&args.body)?;
+    let mut tracks = Vec::new();
+    for name in data.sequence_names() {
+        if !args.split.accepts(data.split_part(&name)) {
+            continue;
+        }
+        let mut problems = Vec::new();
+        let seq = data.read_sequence(&name, &mut problems)?;
+        let rig = data.rig(&seq.date, &mut problems)?;
+        for p in problems {
+            eprintln!("warning: {p}");
+        }
+        let cameras: Vec<_> = rig
+            .cameras
+            .iter()
+            .filter(|c| args.cameras.as_ref().is_none_or(|w| w.contains(&c.index)))
+            .cloned()
+            .collect();
+        tracks.extend(views(&seq, &cameras, &body)?);
+    }
+    Ok(tracks)
+}
+
+/// A method's name: the network's architecture, or the run folder's name when two share one.
+fn method_names(models: &[PathBuf], architectures: &[&str]) -> Vec<String> {
+    architectures
+        .iter()
+        .zip(models)
+        .map(|(a, m)| {
+            if architectures.iter().filter(|b| *b == a).count() > 1 {
+                let folder = m.file_name().map(|n| n.to_string_lossy().into_owned());
+                format!("{a} ({})", folder.unwrap_or_default())
+            } else {
+                a.to_string()
+            }
+        })
+        .collect()
+}
+
+pub fn run(args: EvalArgs) -> Result<()> {
+    let baselines = parse_baselines(&args.baselines)?;
+    if args.modes.is_empty() {
+        bail!("--modes needs at least one mode");
+    }
+    let trackers = args
+        .model
+        .iter()
+        .map(|m| load_tracker(m, &args.device).with_context(|| format!("loading {}", m.display())))
+        .collect::<Result<Vec<_>>>()?;
+    let architectures: Vec<&str> = trackers.iter().map(|t| t.architecture().name()).collect();
+    let names = method_names(&args.model, &architectures);
+    let data = Dataset::open(&args.data)?;
+    let tracks = load_tracks(&args, &data)?;
+    if tracks.is_empty() {
+        bail!(
+            "{}: the {} split has no sequences (with the chosen cameras)",
+            args.data.display(),
+            args.split.name()
+        );
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let body = load_model(&args.body)?;
+    let (visible, masked) = trackers
+        .first()
+        .map_or((8, 4), |t| (t.visible(), t.masked()));
+
+    let methods = trackers.len() + baselines.len();
+    let bar = ProgressBar::new((tracks.len() * methods * args.modes.len()) as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} videos {per_sec} ETA {eta}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    let mut templates: HashMap<String, Vec<Vec3>> = HashMap::new();
+    let mut rows = Vec::new();
+    for &mode in &args.modes {
+        let mut runs: Vec<(String, Vec<Trajectory>)> = Vec::new();
+        for (tracker, name) in trackers.iter().zip(&names) {
+            bar.set_message(format!("{name} {mode}"));
+            runs.push((name.clone(), tracker.track(&tracks, mode)));
+        }
+        for &b in &baselines {
+            let trajectories = tracks
+                .iter()
+                .map(|t| baselines::track(b, t, mode, visible, masked, &body))
+                .collect::<Result<Vec<_>, _>>()?;
+            runs.push((b.name().to_string(), trajectories));
+        }
+        for (method, trajectories) in runs {
+            bar.set_message(format!("scoring {method} {mode}"));
+            for (track, traj) in tracks.iter().zip(&trajectories) {
+                if !templates.contains_key(&track.object) {
+                    let t = data.template(&track.object)?;
+                    let (points, _) = simplify_to(&t.centred(), &t.mesh.faces, VERTEX_BUDGET);
+                    templates.insert(track.object.clone(), points);
+                }
+                let points = &templates[&track.object];
+                let (truth_r, truth_t) = (track.object_axis_angles(), track.object_translations());
+                let (scores, per_frame) = score(
+                    points,
+                    Poses {
+                        rotation: &truth_r,
+                        translation: &truth_t,
+                    },
+                    Poses {
+                        rotation: &traj.rotation,
+                        translation: &traj.translation,
+                    },
+                    &traj.predicted,
+                    FPS,
+                );
+                rows.push(VideoScore {
+                    video: format!("{}.{}", track.sequence, track.camera),
+                    method: method.clone(),
+                    mode: mode.to_string(),
+                    scores,
+                    add_by_frame: per_frame
+                        .iter()
+                        .enumerate()
+                        .filter_map(|(t, e)| e.map(|e| (t, e.add)))
+                        .collect(),
+                });
+                bar.inc(1);
+            }
+        }
+    }
+    bar.finish_and_clear();
+    write_per_video(&args.out, &rows)?;
+    write_summary(&args.out, &rows)?;
+    write_plots(&args.out, &rows)?;
+    summary_text(&args.out, &rows, tracks.len())
+}
+
+/// The means per method and mode, printed.
+fn summary_text(out: &Path, rows: &[VideoScore], videos: usize) -> Result<()> {
+    let summary = h2oca_eval::evaluation::summary(rows);
+    let mut text = format!("{videos} videos -> {}\n", out.display());
+    text += "method              mode        ADD AUC %  ADD-S AUC %  CD cm   trans cm  rot deg\n";
+    for (method, modes) in &summary {
+        for (mode, m) in modes {
+            text += &format!(
+                "{method:<19} {mode:<11} {:>9.2}  {:>11.2}  {:>6.2}  {:>8.2}  {:>7.2}\n",
+                m["add_auc"], m["adds_auc"], m["cd_cm"], m["trans_err_cm"], m["rot_err_deg"]
+            );
+        }
+    }
+    crate::emit(&text)
+}

@@ -267,3 +267,41 @@ pub fn write_plots(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError> {
     }
     Ok(())
 }
+
+/// Training curves: `(run, [(epoch, train loss, validation loss)])`, on a log scale.
+pub fn write_training_curves(
+    path: &Path,
+    runs: &[(String, Vec<(usize, f64, Option<f64>)>)],
+) -> Result<(), EvalError> {
+    let mut lines = Vec::new();
+    let (mut epochs, mut top): (f64, f64) = (1.0, f64::MIN);
+    let mut bottom = f64::MAX;
+    for (name, rows) in runs {
+        let train: Vec<(f64, f64)> = rows.iter().map(|r| (r.0 as f64, r.1.log10())).collect();
+        let val: Vec<(f64, f64)> = rows
+            .iter()
+            .filter_map(|r| r.2.map(|v| (r.0 as f64, v.log10())))
+            .collect();
+        for &(x, y) in train.iter().chain(&val) {
+            epochs = epochs.max(x);
+            top = top.max(y);
+            bottom = bottom.min(y);
+        }
+        lines.push((format!("{name} train"), train));
+        lines.push((format!("{name} validation"), val));
+    }
+    // Shift so the axis starts at zero: the chart shows log10(loss) - floor.
+    let floor = bottom.floor();
+    for (_, points) in &mut lines {
+        for p in points.iter_mut() {
+            p.1 -= floor;
+        }
+    }
+    line_chart(
+        path,
+        &format!("training (log10 loss, 0 = 1e{floor})"),
+        ("epoch", "log10 loss above the floor"),
+        (epochs, (top - floor) * 1.05),
+        &lines,
+    )
+}

@@ -2,6 +2,7 @@
 
 mod bench;
 mod body;
+mod demo;
 mod eval;
 mod infer;
 mod inspect;
@@ -26,15 +27,16 @@ use clap::{Parser, Subcommand};
                   frame from the motion of the person handling it.\n\nResults go to stdout \
                   (JSON with --json), progress and messages to stderr."
 )]
-struct Cli {
+pub(crate) struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
 #[derive(Subcommand)]
-enum Command {
+pub(crate) enum Command {
     Bench(bench::BenchArgs),
     Body(body::BodyArgs),
+    Demo(demo::DemoArgs),
     Eval(eval::EvalArgs),
     Infer(infer::InferArgs),
     Inspect(inspect::InspectArgs),
@@ -63,11 +65,12 @@ fn emit(text: &str) -> anyhow::Result<()> {
     }
 }
 
-fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match cli.command {
+/// Runs one subcommand.
+pub(crate) fn dispatch(command: Command) -> anyhow::Result<()> {
+    match command {
         Command::Bench(args) => bench::run(args),
         Command::Body(args) => body::run(args),
+        Command::Demo(args) => demo::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Infer(args) => infer::run(args),
         Command::Inspect(args) => inspect::run(args),
@@ -77,7 +80,11 @@ fn main() -> ExitCode {
         Command::Track(args) => track::run(args),
         Command::Train(args) => train::run(args),
         Command::Windows(args) => windows::run(args),
-    };
+    }
+}
+
+fn main() -> ExitCode {
+    let result = dispatch(Cli::parse().command);
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

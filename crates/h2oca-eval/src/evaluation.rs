@@ -268,11 +268,11 @@ pub fn write_plots(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError> {
     Ok(())
 }
 
-/// Training curves: `(run, [(epoch, train loss, validation loss)])`, on a log scale.
-pub fn write_training_curves(
-    path: &Path,
-    runs: &[(String, Vec<(usize, f64, Option<f64>)>)],
-) -> Result<(), EvalError> {
+/// One run's training history: `(epoch, train loss, validation loss)` per epoch.
+pub type History = Vec<(usize, f64, Option<f64>)>;
+
+/// Training curves of named runs, on a log scale.
+pub fn write_training_curves(path: &Path, runs: &[(String, History)]) -> Result<(), EvalError> {
     let mut lines = Vec::new();
     let (mut epochs, mut top): (f64, f64) = (1.0, f64::MIN);
     let mut bottom = f64::MAX;

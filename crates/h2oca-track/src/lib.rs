@@ -17,11 +17,12 @@
 //! coordinate system defines them (offsets summed or composed, cross-offsets uncrossed first).
 
 pub mod baselines;
+pub mod neighbour;
 
 use std::fmt;
 use std::str::FromStr;
 
-use h2oca_data::coords::{self, CoordinateSystem, Features, HumanRows};
+use h2oca_data::coords::{self, CoordinateSystem, Encoding, Features, HumanRows};
 use h2oca_data::view::Track;
 use h2oca_data::windows::{WindowSet, WindowSpec};
 use h2oca_geometry::Vec3;
@@ -119,6 +120,11 @@ impl Tracker {
         })
     }
 
+    /// How the network's inputs are made.
+    pub fn inputs(&self) -> &Inputs {
+        &self.inputs
+    }
+
     pub fn architecture(&self) -> h2oca_model::Architecture {
         self.network.architecture()
     }
@@ -155,7 +161,7 @@ impl Tracker {
             .iter()
             .zip(&features)
             .zip(&rows)
-            .map(|((track, f), rows)| self.integrate(track, f, rows))
+            .map(|((track, f), rows)| integrate(encoding, track, f, rows))
             .collect()
     }
 
@@ -234,49 +240,54 @@ impl Tracker {
             }
         }
     }
+}
 
-    /// Absolute poses of one track from its predicted rows; ground truth where there are none.
-    fn integrate(&self, track: &Track, f: &Features, rows: &[Option<PredictedRow>]) -> Trajectory {
-        let encoding = self.inputs.encoding;
-        let truth_r = track.object_axis_angles();
-        let truth_t = track.object_translations();
-        let (mut rotation, mut translation) = (truth_r.clone(), truth_t.clone());
-        let mut predicted = vec![false; track.len()];
-        for t in 0..track.len() {
-            let Some(row) = rows[t] else { continue };
-            predicted[t] = true;
-            if encoding.system == CoordinateSystem::Absolute {
-                rotation[t] = row.rotation;
-                translation[t] = row.translation;
-                continue;
-            }
-            let base = if row.from_truth {
-                (truth_r[t - 1], truth_t[t - 1])
-            } else {
-                (rotation[t - 1], translation[t - 1])
-            };
-            let human = HumanRows {
-                pose: &f.pose[t - 1..=t],
-                joints: &f.joints[t - 1..=t],
-            };
-            let (r, tr) = coords::integrate_object(
-                encoding,
-                base,
-                &[Vec3::zeros(), row.rotation],
-                &[Vec3::zeros(), row.translation],
-                Some(human),
-            );
-            rotation[t] = r[1];
-            translation[t] = tr[1];
+/// Absolute poses of one track from its predicted rows (in `encoding`); ground truth where
+/// there are none.
+fn integrate(
+    encoding: Encoding,
+    track: &Track,
+    f: &Features,
+    rows: &[Option<PredictedRow>],
+) -> Trajectory {
+    let truth_r = track.object_axis_angles();
+    let truth_t = track.object_translations();
+    let (mut rotation, mut translation) = (truth_r.clone(), truth_t.clone());
+    let mut predicted = vec![false; track.len()];
+    for t in 0..track.len() {
+        let Some(row) = rows[t] else { continue };
+        predicted[t] = true;
+        if encoding.system == CoordinateSystem::Absolute {
+            rotation[t] = row.rotation;
+            translation[t] = row.translation;
+            continue;
         }
-        Trajectory {
-            sequence: track.sequence.clone(),
-            camera: track.camera,
-            frame_times: track.frame_times.clone(),
-            rotation,
-            translation,
-            predicted,
-        }
+        let base = if row.from_truth {
+            (truth_r[t - 1], truth_t[t - 1])
+        } else {
+            (rotation[t - 1], translation[t - 1])
+        };
+        let human = HumanRows {
+            pose: &f.pose[t - 1..=t],
+            joints: &f.joints[t - 1..=t],
+        };
+        let (r, tr) = coords::integrate_object(
+            encoding,
+            base,
+            &[Vec3::zeros(), row.rotation],
+            &[Vec3::zeros(), row.translation],
+            Some(human),
+        );
+        rotation[t] = r[1];
+        translation[t] = tr[1];
+    }
+    Trajectory {
+        sequence: track.sequence.clone(),
+        camera: track.camera,
+        frame_times: track.frame_times.clone(),
+        rotation,
+        translation,
+        predicted,
     }
 }
 

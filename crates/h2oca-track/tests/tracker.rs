@@ -293,3 +293,30 @@ fn rigid_attachment_follows_the_nearest_joint_exactly() {
             .contains("hold, constant-velocity")
     );
 }
+
+#[test]
+fn the_nearest_neighbour_of_a_training_window_is_itself() {
+    use h2oca_data::windows::{WindowSet, WindowSpec};
+    let tracks = tracks();
+    let inputs = Inputs {
+        encoding: Encoding::default(),
+        normaliser: identity(),
+    };
+    let features: Vec<_> = tracks
+        .iter()
+        .map(|t| h2oca_data::coords::features(t, inputs.encoding))
+        .collect();
+    let train = WindowSet::build(&features, inputs.encoding.system, WindowSpec::default());
+    let nn = h2oca_track::neighbour::NearestNeighbour::new(train, inputs, &Device::flex());
+    // Tracking the training videos themselves lends every window its own object rows: the
+    // ground truth comes back (to float32 rounding of the rows).
+    for mode in [Mode::Next(1), Mode::Recursive] {
+        for (traj, track) in nn.track(&tracks, mode, 8, 4).iter().zip(&tracks) {
+            assert_eq!(traj.predicted.iter().filter(|p| !**p).count(), 8);
+            for (t, p) in track.object_pose.iter().enumerate() {
+                let err = (traj.translation[t] - p.translation).norm();
+                assert!(err < 1e-4, "{mode} frame {t}: {err}");
+            }
+        }
+    }
+}

@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use h2oca_data::Dataset;
 use h2oca_data::split::SplitPart;
-use h2oca_eval::evaluation::write_training_curves;
+use h2oca_eval::evaluation::{History, write_training_curves};
 use h2oca_eval::report::{self, Block};
 
 #[derive(Args)]
@@ -62,7 +62,7 @@ fn s(p: &Path) -> &str {
 }
 
 /// A run's history: `(epoch, train loss, validation loss)`.
-fn history(run: &Path) -> Result<Vec<(usize, f64, Option<f64>)>> {
+fn history(run: &Path) -> Result<History> {
     let path = run.join("history.csv");
     let text =
         std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
@@ -222,7 +222,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         .collect();
     objects.sort();
     objects.dedup();
-    let curves: Vec<(String, Vec<(usize, f64, Option<f64>)>)> = trained
+    let curves: Vec<(String, History)> = trained
         .iter()
         .map(|(name, run)| Ok((name.clone(), history(run)?)))
         .collect::<Result<_>>()?;

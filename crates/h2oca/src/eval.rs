@@ -7,12 +7,15 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use h2oca_data::Dataset;
+use h2oca_data::split::SplitPart;
 use h2oca_data::view::{Track, views};
+use h2oca_data::windows::WindowSpec;
 use h2oca_eval::evaluation::{VideoScore, write_per_video, write_plots, write_summary};
 use h2oca_eval::score::{Poses, VERTEX_BUDGET, score};
 use h2oca_eval::simplify::simplify_to;
 use h2oca_geometry::Vec3;
 use h2oca_track::baselines::{self, Baseline};
+use h2oca_track::neighbour::NearestNeighbour;
 use h2oca_track::{Mode, Trajectory};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -47,7 +50,8 @@ pub struct EvalArgs {
     split: SplitChoice,
     #[arg(long, value_delimiter = ',', default_value = "next-1,next-4,recursive")]
     modes: Vec<Mode>,
-    /// `all`, `none`, or a comma-separated list (hold, constant-velocity, rigid-attachment).
+    /// `all`, `none`, or a comma-separated list (hold, constant-velocity, rigid-attachment,
+    /// nearest-neighbour).
     #[arg(long, default_value = "all")]
     baselines: String,
     /// Cameras to use (comma-separated); all by default.
@@ -63,15 +67,69 @@ pub struct EvalArgs {
     device: String,
 }
 
-fn parse_baselines(spec: &str) -> Result<Vec<Baseline>> {
+/// The nearest-neighbour baseline's name (it needs the training split, unlike the others).
+const NEAREST: &str = "nearest-neighbour";
+
+/// The closed-form baselines asked for, and whether the nearest-neighbour one is.
+fn parse_baselines(spec: &str) -> Result<(Vec<Baseline>, bool)> {
     match spec {
-        "all" => Ok(Baseline::ALL.to_vec()),
-        "none" => Ok(Vec::new()),
-        list => list
-            .split(',')
-            .map(|s| s.trim().parse::<Baseline>().map_err(anyhow::Error::msg))
-            .collect(),
+        "all" => Ok((Baseline::ALL.to_vec(), true)),
+        "none" => Ok((Vec::new(), false)),
+        list => {
+            let mut nearest = false;
+            let mut out = Vec::new();
+            for name in list.split(',').map(str::trim) {
+                if name == NEAREST {
+                    nearest = true;
+                } else {
+                    out.push(
+                        name.parse::<Baseline>()
+                            .map_err(|e| anyhow::anyhow!("{e}, {NEAREST}, all or none"))?,
+                    );
+                }
+            }
+            Ok((out, nearest))
+        }
     }
+}
+
+/// The nearest-neighbour baseline over the training split's windows, in `tracker`'s encoding.
+fn nearest_neighbour(
+    args: &EvalArgs,
+    data: &Dataset,
+    tracker: &h2oca_track::Tracker,
+) -> Result<NearestNeighbour> {
+    let body = load_model(&args.body)?;
+    let names: Vec<String> = data
+        .sequence_names()
+        .into_iter()
+        .filter(|n| data.split_part(n) == SplitPart::Train)
+        .collect();
+    let spec = WindowSpec {
+        width: tracker.visible() + tracker.masked(),
+        masked: tracker.masked(),
+        stride: 1,
+    };
+    let loaded = h2oca_data::load::windows(
+        data,
+        &names,
+        &body,
+        args.cameras.as_deref(),
+        tracker.inputs().encoding,
+        spec,
+    )?;
+    if loaded.set.is_empty() {
+        bail!(
+            "{}: the training split has no windows for the nearest-neighbour baseline",
+            args.data.display()
+        );
+    }
+    let device = h2oca_model::backend::device(&args.device).map_err(anyhow::Error::msg)?;
+    Ok(NearestNeighbour::new(
+        loaded.set,
+        tracker.inputs().clone(),
+        &device,
+    ))
 }
 
 /// The split's tracks from the chosen cameras.
@@ -116,7 +174,7 @@ fn method_names(models: &[PathBuf], architectures: &[&str]) -> Vec<String> {
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
-    let baselines = parse_baselines(&args.baselines)?;
+    let (baselines, with_nearest) = parse_baselines(&args.baselines)?;
     if args.modes.is_empty() {
         bail!("--modes needs at least one mode");
     }
@@ -143,7 +201,12 @@ pub fn run(args: EvalArgs) -> Result<()> {
         .first()
         .map_or((8, 4), |t| (t.visible(), t.masked()));
 
-    let methods = trackers.len() + baselines.len();
+    let nearest = if with_nearest {
+        Some(nearest_neighbour(&args, &data, &trackers[0])?)
+    } else {
+        None
+    };
+    let methods = trackers.len() + baselines.len() + usize::from(nearest.is_some());
     let bar = ProgressBar::new((tracks.len() * methods * args.modes.len()) as u64);
     bar.set_style(
         ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} videos {per_sec} ETA {eta}")
@@ -164,6 +227,13 @@ pub fn run(args: EvalArgs) -> Result<()> {
                 .map(|t| baselines::track(b, t, mode, visible, masked, &body))
                 .collect::<Result<Vec<_>, _>>()?;
             runs.push((b.name().to_string(), trajectories));
+        }
+        if let Some(nn) = &nearest {
+            bar.set_message(format!("{NEAREST} {mode}"));
+            runs.push((
+                NEAREST.to_string(),
+                nn.track(&tracks, mode, visible, masked),
+            ));
         }
         for (method, trajectories) in runs {
             bar.set_message(format!("scoring {method} {mode}"));

@@ -187,7 +187,7 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
         "--modes",
         "next-1,recursive",
         "--baselines",
-        "hold,constant-velocity",
+        "hold,constant-velocity,nearest-neighbour",
         "--cameras",
         "0,1",
         "--out",
@@ -196,16 +196,18 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(eval_dir.join("summary.json")).unwrap())
             .unwrap();
-    for method in ["h2oca", "hold", "constant-velocity"] {
+    for method in ["h2oca", "hold", "constant-velocity", "nearest-neighbour"] {
         for mode in ["next-1", "recursive"] {
             let m = &summary["methods"][method][mode];
-            let auc = m["add_auc"].as_f64().unwrap();
+            let auc = m["add_auc"]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{method} {mode}: {summary}"));
             assert!((0.0..=100.0).contains(&auc), "{method} {mode}: {m}");
         }
     }
     let videos = 2; // one test sequence, two cameras
     let csv = std::fs::read_to_string(eval_dir.join("per_video.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + videos * 3 * 2);
+    assert_eq!(csv.lines().count(), 1 + videos * 4 * 2);
     for png in [
         "add_recall_next-1.png",
         "add_over_time_recursive.png",
@@ -224,7 +226,10 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
         "--out",
         s(&eval_dir),
     ]));
-    assert!(err.contains("unknown baseline `teleport`"), "{err}");
+    assert!(
+        err.contains("unknown baseline `teleport`") && err.contains("nearest-neighbour"),
+        "{err}"
+    );
 
     // infer reads a run folder.
     let input = dir.path().join("in.npz");

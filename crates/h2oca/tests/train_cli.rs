@@ -254,6 +254,21 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
     assert_eq!(rot.shape, vec![2, 12, 3]);
     // Two identical windows, two identical predictions.
     assert_eq!(rot.data[..36], rot.data[36..]);
+    // A checkpoint folder is a model too.
+    let checkpoint = a.join("checkpoints/epoch-0002");
+    ok(h2oca(&[
+        "infer",
+        "--model",
+        s(&checkpoint),
+        "--windows",
+        s(&input),
+        "--out",
+        s(&out),
+    ]));
+    assert_eq!(
+        NpzFile::open(&out).unwrap().f64("obj_trans").unwrap().shape,
+        vec![2, 12, 3]
+    );
 }
 
 fn fixture(name: &str) -> PathBuf {

@@ -206,6 +206,8 @@ pub fn run(args: DemoArgs) -> Result<()> {
             s(&trained[0].1),
             "--split",
             "all",
+            "--train-data",
+            s(&data),
             "--out",
             s(&behave_eval),
         ])?;
@@ -307,7 +309,8 @@ pub fn run(args: DemoArgs) -> Result<()> {
         let (table, _) = results_table(&behave_eval)?;
         blocks.push(Block::Heading(2, "Real data (BEHAVE)".into()));
         blocks.push(Block::Paragraph(
-            "The network trained on synthetic data above, tracking real BEHAVE sequences as they are."
+            "The network trained on synthetic data above, tracking real BEHAVE sequences as they \
+             are; the nearest neighbour searches the synthetic training split."
                 .into(),
         ));
         blocks.push(table);

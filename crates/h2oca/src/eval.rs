@@ -59,6 +59,10 @@ pub struct EvalArgs {
     cameras: Option<Vec<usize>>,
     #[arg(long)]
     out: PathBuf,
+    /// The dataset whose training split the nearest-neighbour baseline searches (by default
+    /// --data, less the sequences evaluated).
+    #[arg(long)]
+    train_data: Option<PathBuf>,
     /// `builtin`, or an SMPL / SMPL-H .npz, for J0, the joints and the rigid attachment.
     #[arg(long, default_value = "builtin")]
     body: String,
@@ -94,16 +98,21 @@ fn parse_baselines(spec: &str) -> Result<(Vec<Baseline>, bool)> {
 }
 
 /// The nearest-neighbour baseline over the training split's windows, in `tracker`'s encoding.
+/// Its index is the training split of `--train-data` (by default `--data`), less every sequence
+/// of the name of one being evaluated, so that no video is its own neighbour.
 fn nearest_neighbour(
     args: &EvalArgs,
-    data: &Dataset,
+    tracks: &[Track],
     tracker: &h2oca_track::Tracker,
 ) -> Result<NearestNeighbour> {
+    let root = args.train_data.as_ref().unwrap_or(&args.data);
+    let data = &Dataset::open(root)?;
     let body = load_model(&args.body)?;
     let names: Vec<String> = data
         .sequence_names()
         .into_iter()
         .filter(|n| data.split_part(n) == SplitPart::Train)
+        .filter(|n| !tracks.iter().any(|t| &t.sequence == n))
         .collect();
     let spec = WindowSpec {
         width: tracker.visible() + tracker.masked(),
@@ -120,8 +129,9 @@ fn nearest_neighbour(
     )?;
     if loaded.set.is_empty() {
         bail!(
-            "{}: the training split has no windows for the nearest-neighbour baseline",
-            args.data.display()
+            "{}: the training split has no windows for the nearest-neighbour baseline once the \
+             evaluated sequences are left out; give another dataset with --train-data",
+            root.display()
         );
     }
     let device = h2oca_model::backend::device(&args.device).map_err(anyhow::Error::msg)?;
@@ -202,7 +212,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         .map_or((8, 4), |t| (t.visible(), t.masked()));
 
     let nearest = if with_nearest {
-        Some(nearest_neighbour(&args, &data, &trackers[0])?)
+        Some(nearest_neighbour(&args, &tracks, &trackers[0])?)
     } else {
         None
     };

@@ -231,6 +231,22 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
         "{err}"
     );
 
+    // The nearest neighbour never searches the videos it tracks.
+    let err = failure(h2oca(&[
+        "eval",
+        "--data",
+        s(&data),
+        "--model",
+        s(&a),
+        "--split",
+        "all",
+        "--baselines",
+        "nearest-neighbour",
+        "--out",
+        s(&eval_dir),
+    ]));
+    assert!(err.contains("--train-data"), "{err}");
+
     // infer reads a run folder.
     let input = dir.path().join("in.npz");
     let mut w = NpzWriter::new(false);

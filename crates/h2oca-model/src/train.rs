@@ -257,6 +257,21 @@ impl Batch {
         }
     }
 
+    /// The object context of a rollout step: the windows' own ground truth at the first step,
+    /// else the previous step's rolled context cut to this batch's (shrinking) size.
+    pub fn context(&self, previous: Option<(Tensor<3>, Tensor<3>)>) -> (Tensor<3>, Tensor<3>) {
+        match previous {
+            None => (
+                self.target_rotation.clone(),
+                self.target_translation.clone(),
+            ),
+            Some((r, t)) => {
+                let b = self.target_rotation.dims()[0];
+                (r.slice(s![0..b, .., ..]), t.slice(s![0..b, .., ..]))
+            }
+        }
+    }
+
     /// The prediction with each window's own ground truth as context (teacher forcing).
     pub fn predict_forced(&self, model: &Network) -> Prediction {
         self.predict(
@@ -485,16 +500,7 @@ impl Trainer {
                 let indices: Vec<usize> = group[..active].iter().map(|lane| lane[k]).collect();
                 let batch =
                     Batch::new(&train.batch(&indices), Some(&self.normaliser), &self.device);
-                let (rot, trans) = match context.take() {
-                    None => (
-                        batch.target_rotation.clone(),
-                        batch.target_translation.clone(),
-                    ),
-                    Some((r, t)) => (
-                        r.slice(s![0..active, .., ..]),
-                        t.slice(s![0..active, .., ..]),
-                    ),
-                };
+                let (rot, trans) = batch.context(context.take());
                 let prediction = batch.predict(&model, rot.clone(), trans.clone());
                 let losses = self.config.loss.loss(
                     &prediction,

@@ -157,12 +157,7 @@ impl Tracker {
         let mut rows: Vec<Vec<Option<PredictedRow>>> =
             tracks.iter().map(|t| vec![None; t.len()]).collect();
         self.predict_rows(&set, mode, &mut rows);
-        tracks
-            .iter()
-            .zip(&features)
-            .zip(&rows)
-            .map(|((track, f), rows)| integrate(encoding, track, f, rows))
-            .collect()
+        integrate_all(encoding, tracks, &features, &rows)
     }
 
     /// Runs every chain of windows (runs of consecutive windows cut by the mode's resets),
@@ -171,8 +166,10 @@ impl Tracker {
         let visible = self.visible();
         let width = self.network.config().window;
         let device = self.network.device();
-        let mut chains: Vec<Vec<usize>> = set
-            .runs()
+        let runs = set.runs();
+        // Which windows end their run (their tail positions give the segment's last frames).
+        let run_ends: std::collections::HashSet<usize> = runs.iter().map(|r| r.end - 1).collect();
+        let mut chains: Vec<Vec<usize>> = runs
             .into_iter()
             .flat_map(|run| {
                 let run: Vec<usize> = run.collect();
@@ -183,9 +180,6 @@ impl Tracker {
                 run.chunks(n).map(<[usize]>::to_vec).collect::<Vec<_>>()
             })
             .collect();
-        // Which windows end their run (their tail positions give the segment's last frames).
-        let run_ends: std::collections::HashSet<usize> =
-            set.runs().iter().map(|r| r.end - 1).collect();
         for group in chains.chunks_mut(self.batch_size.max(1)) {
             group.sort_by_key(|c| std::cmp::Reverse(c.len()));
             let mut context: Option<(Tensor<3>, Tensor<3>)> = None;
@@ -194,16 +188,7 @@ impl Tracker {
                 let indices: Vec<usize> = group[..active].iter().map(|c| c[k]).collect();
                 let batch =
                     Batch::new(&set.batch(&indices), Some(&self.inputs.normaliser), &device);
-                let (rot, trans) = match context.take() {
-                    None => (
-                        batch.target_rotation.clone(),
-                        batch.target_translation.clone(),
-                    ),
-                    Some((r, t)) => (
-                        r.slice(s![0..active, .., ..]),
-                        t.slice(s![0..active, .., ..]),
-                    ),
-                };
+                let (rot, trans) = batch.context(context.take());
                 let p = batch.predict(&self.network, rot.clone(), trans.clone());
                 let pr = values(p.rotation.clone());
                 let pt = values(p.translation.clone());
@@ -240,6 +225,21 @@ impl Tracker {
             }
         }
     }
+}
+
+/// [`integrate`] for every track.
+fn integrate_all(
+    encoding: Encoding,
+    tracks: &[Track],
+    features: &[Features],
+    rows: &[Vec<Option<PredictedRow>>],
+) -> Vec<Trajectory> {
+    tracks
+        .iter()
+        .zip(features)
+        .zip(rows)
+        .map(|((track, f), rows)| integrate(encoding, track, f, rows))
+        .collect()
 }
 
 /// Absolute poses of one track from its predicted rows (in `encoding`); ground truth where

@@ -11,7 +11,7 @@ use h2oca_model::burn::prelude::*;
 use h2oca_model::weights::Inputs;
 
 use crate::baselines::chain_starts;
-use crate::{Mode, PredictedRow, Trajectory, integrate};
+use crate::{Mode, PredictedRow, Trajectory, integrate_all};
 
 /// Queries per distance matrix (bounds its memory).
 const CHUNK: usize = 256;
@@ -121,11 +121,6 @@ impl NearestNeighbour {
                 });
             }
         }
-        tracks
-            .iter()
-            .zip(&features)
-            .zip(&rows)
-            .map(|((track, f), rows)| integrate(encoding, track, f, rows))
-            .collect()
+        integrate_all(encoding, tracks, &features, &rows)
     }
 }

@@ -6,13 +6,10 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use clap::Args;
 use h2oca_data::Dataset;
-use h2oca_data::view::views;
 use h2oca_eval::score::{Poses, VERTEX_BUDGET, score};
 use h2oca_eval::simplify::simplify_to;
 use h2oca_geometry::Vec3;
 use h2oca_io::NpzFile;
-
-use crate::body::load_model;
 
 /// BEHAVE's frame rate (the 30 fps release).
 const FPS: f64 = 30.0;
@@ -75,25 +72,7 @@ fn triples(npz: &mut NpzFile, key: &str) -> Result<Vec<Vec3>> {
 
 pub fn run(args: MetricsArgs) -> Result<()> {
     let data = Dataset::open(&args.data)?;
-    if !data.sequence_names().contains(&args.sequence) {
-        bail!("{}: no sequence `{}`", args.data.display(), args.sequence);
-    }
-    let mut problems = Vec::new();
-    let seq = data.read_sequence(&args.sequence, &mut problems)?;
-    let rig = data.rig(&seq.date, &mut problems)?;
-    for p in &problems {
-        eprintln!("warning: {p}");
-    }
-    let Some(camera) = rig.cameras.iter().find(|c| c.index == args.camera) else {
-        bail!(
-            "{}: camera {} is not in {}'s calibration",
-            args.data.display(),
-            args.camera,
-            seq.date
-        );
-    };
-    let body = load_model(&args.body)?;
-    let track = views(&seq, std::slice::from_ref(camera), &body)?.remove(0);
+    let track = crate::track::camera_track(&data, &args.sequence, args.camera, &args.body)?;
 
     let mut npz = NpzFile::open(&args.pred)?;
     let rotation = triples(&mut npz, "angles")?;
@@ -152,7 +131,7 @@ pub fn run(args: MetricsArgs) -> Result<()> {
     let (pred_r, pred_t) = (pick(&rotation), pick(&translation));
     let (true_r, true_t) = (track.object_axis_angles(), track.object_translations());
 
-    let template = data.template(&seq.object)?;
+    let template = data.template(&track.object)?;
     let (points, _) = simplify_to(&template.centred(), &template.mesh.faces, VERTEX_BUDGET);
     let (scores, _) = score(
         &points,

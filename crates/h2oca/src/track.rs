@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use h2oca_data::Dataset;
-use h2oca_data::view::views;
+use h2oca_data::view::{Track, views};
 use h2oca_io::NpzWriter;
 use h2oca_model::{backend, weights};
 use h2oca_track::{Mode, Tracker, Trajectory};
@@ -82,35 +82,40 @@ pub fn write_trajectory(path: &Path, t: &Trajectory) -> Result<()> {
     Ok(w.write(path)?)
 }
 
-pub fn run(args: TrackArgs) -> Result<()> {
-    let tracker = load_tracker(&args.model, &args.device)?;
-    let data = Dataset::open(&args.data)?;
-    if !data.sequence_names().contains(&args.sequence) {
+/// One sequence of `data` seen from `camera` (with `body`, `builtin` or a file,
+/// for J0 and the joints); the problems found are printed as warnings.
+pub fn camera_track(data: &Dataset, sequence: &str, camera: usize, body: &str) -> Result<Track> {
+    let root = &data.root;
+    if !data.sequence_names().iter().any(|n| n == sequence) {
         bail!(
-            "{}: no sequence `{}` (`h2oca inspect --data {}` lists them)",
-            args.data.display(),
-            args.sequence,
-            args.data.display()
+            "{}: no sequence `{sequence}` (`h2oca inspect --data {}` lists them)",
+            root.display(),
+            root.display()
         );
     }
     let mut problems = Vec::new();
-    let seq = data.read_sequence(&args.sequence, &mut problems)?;
+    let seq = data.read_sequence(sequence, &mut problems)?;
     let rig = data.rig(&seq.date, &mut problems)?;
     for p in &problems {
         eprintln!("warning: {p}");
     }
-    let Some(camera) = rig.cameras.iter().find(|c| c.index == args.camera) else {
+    let Some(camera) = rig.cameras.iter().find(|c| c.index == camera) else {
         let have: Vec<String> = rig.cameras.iter().map(|c| c.index.to_string()).collect();
         bail!(
-            "{}: camera {} is not in {}'s calibration (cameras: {})",
-            args.data.display(),
-            args.camera,
+            "{}: camera {camera} is not in {}'s calibration (cameras: {})",
+            root.display(),
             seq.date,
             have.join(", ")
         );
     };
-    let body = load_model(&args.body)?;
-    let track = views(&seq, std::slice::from_ref(camera), &body)?.remove(0);
+    let body = load_model(body)?;
+    Ok(views(&seq, std::slice::from_ref(camera), &body)?.remove(0))
+}
+
+pub fn run(args: TrackArgs) -> Result<()> {
+    let tracker = load_tracker(&args.model, &args.device)?;
+    let data = Dataset::open(&args.data)?;
+    let track = camera_track(&data, &args.sequence, args.camera, &args.body)?;
     let trajectory = tracker
         .track(std::slice::from_ref(&track), args.mode)
         .remove(0);

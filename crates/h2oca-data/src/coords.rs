@@ -74,23 +74,6 @@ impl Features {
     }
 }
 
-/// Offsets along a sequence, restarting at zero at every segment start: row `t` is
-/// `step(row t-1, row t)`.
-fn offsets_by_segment<T: Copy>(
-    values: &[T],
-    segments: &[std::ops::Range<usize>],
-    zero: T,
-    step: impl Fn(&T, &T) -> T,
-) -> Vec<T> {
-    let mut out = vec![zero; values.len()];
-    for seg in segments {
-        for t in seg.start + 1..seg.end {
-            out[t] = step(&values[t - 1], &values[t]);
-        }
-    }
-    out
-}
-
 fn triple(row: &[f64; 72], j: usize) -> Vec3 {
     Vec3::new(row[3 * j], row[3 * j + 1], row[3 * j + 2])
 }
@@ -99,75 +82,99 @@ fn joint_triples(rows: &[[f64; 72]], j: usize) -> Vec<Vec3> {
     rows.iter().map(|r| triple(r, j)).collect()
 }
 
-/// Row offsets of 24 triples: rotations by `rot`, or plain differences when `rot` is `None`.
-fn row_offsets(
-    rows: &[[f64; 72]],
-    segments: &[std::ops::Range<usize>],
-    rot: Option<RotationOffset>,
-) -> Vec<[f64; 72]> {
-    offsets_by_segment(rows, segments, [0.0; 72], |prev, next| {
-        let mut out = [0.0; 72];
-        match rot {
-            None | Some(RotationOffset::Componentwise) => {
-                for ((o, a), b) in out.iter_mut().zip(next).zip(prev) {
-                    *o = a - b;
+/// One frame's rows: the fields of [`Features`] at one index.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameRow {
+    pub pose: [f64; 72],
+    pub joints: [f64; 72],
+    pub object_rotation: Vec3,
+    pub object_translation: Vec3,
+}
+
+impl Default for FrameRow {
+    fn default() -> Self {
+        Self {
+            pose: [0.0; 72],
+            joints: [0.0; 72],
+            object_rotation: Vec3::zeros(),
+            object_translation: Vec3::zeros(),
+        }
+    }
+}
+
+/// Calls `f` with the rows of `track` in `encoding`, frame by frame in order, in one reused
+/// buffer: each frame's offsets need only its predecessor, so nothing of the track's size is
+/// built (the window loader writes the rows straight into its f32 storage).
+pub fn for_each_row(track: &Track, encoding: Encoding, mut f: impl FnMut(&FrameRow)) {
+    let rot: RotationOffset = encoding.rotation.into();
+    // Frames with a predecessor in their segment; the others' offset rows stay zero.
+    let mut has_previous = vec![false; track.len()];
+    for seg in &track.segments {
+        has_previous[(seg.start + 1).min(seg.end)..seg.end].fill(true);
+    }
+    let mut row = FrameRow::default();
+    let mut previous_rotation = Vec3::zeros();
+    for (t, pose) in track.pose.iter().enumerate() {
+        let rotation = track.object_pose[t].axis_angle();
+        let translation = track.object_pose[t].translation;
+        if encoding.system == CoordinateSystem::Absolute {
+            row.pose = *pose;
+            for (k, p) in track.joints[t].iter().enumerate() {
+                row.joints[3 * k..3 * k + 3].copy_from_slice(p.as_slice());
+            }
+            row.object_rotation = rotation;
+            row.object_translation = translation;
+        } else if !has_previous[t] {
+            row = FrameRow::default();
+        } else {
+            let previous = &track.pose[t - 1];
+            match rot {
+                RotationOffset::Componentwise => {
+                    for ((o, a), b) in row.pose.iter_mut().zip(pose).zip(previous) {
+                        *o = a - b;
+                    }
+                }
+                r => {
+                    for j in 0..JOINTS {
+                        let d = r.step(&triple(previous, j), &triple(pose, j));
+                        row.pose[3 * j..3 * j + 3].copy_from_slice(d.as_slice());
+                    }
                 }
             }
-            Some(r) => {
-                for j in 0..JOINTS {
-                    let d = r.step(&triple(prev, j), &triple(next, j));
-                    out[3 * j..3 * j + 3].copy_from_slice(d.as_slice());
-                }
+            for (k, (a, b)) in track.joints[t].iter().zip(&track.joints[t - 1]).enumerate() {
+                row.joints[3 * k..3 * k + 3].copy_from_slice((a - b).as_slice());
+            }
+            row.object_rotation = rot.step(&previous_rotation, &rotation);
+            row.object_translation = translation - track.object_pose[t - 1].translation;
+            if encoding.system == CoordinateSystem::CrossOffsets {
+                // Relative to the root's rotation offset and the pelvis's displacement.
+                row.object_rotation = rot.cross_one(&row.object_rotation, &triple(&row.pose, 0));
+                row.object_translation = RotationOffset::Componentwise
+                    .cross_one(&row.object_translation, &triple(&row.joints, 0));
             }
         }
-        out
-    })
+        previous_rotation = rotation;
+        f(&row);
+    }
 }
 
 /// The rows of `track` in `encoding`.
 pub fn features(track: &Track, encoding: Encoding) -> Features {
-    let rot: RotationOffset = encoding.rotation.into();
-    let joints: Vec<[f64; 72]> = track
-        .joints
-        .iter()
-        .map(|js| {
-            let mut row = [0.0; 72];
-            for (k, p) in js.iter().enumerate() {
-                row[3 * k..3 * k + 3].copy_from_slice(p.as_slice());
-            }
-            row
-        })
-        .collect();
-    let object_rotation = track.object_axis_angles();
-    let object_translation = track.object_translations();
-    let segments = track.segments.clone();
-    if encoding.system == CoordinateSystem::Absolute {
-        return Features {
-            pose: track.pose.clone(),
-            joints,
-            object_rotation,
-            object_translation,
-            segments,
-        };
-    }
-    let zero = Vec3::zeros();
-    let pose = row_offsets(&track.pose, &segments, Some(rot));
-    let joints = row_offsets(&joints, &segments, None);
-    let mut obj_rot = offsets_by_segment(&object_rotation, &segments, zero, |a, b| rot.step(a, b));
-    let mut obj_trans = offsets_by_segment(&object_translation, &segments, zero, |a, b| b - a);
-    if encoding.system == CoordinateSystem::CrossOffsets {
-        let root = joint_triples(&pose, 0);
-        let pelvis = joint_triples(&joints, 0);
-        obj_rot = rot.cross(&obj_rot, &root).expect("same length");
-        obj_trans = offsets::cross_translation(&obj_trans, &pelvis).expect("same length");
-    }
-    Features {
-        pose,
-        joints,
-        object_rotation: obj_rot,
-        object_translation: obj_trans,
-        segments,
-    }
+    let n = track.len();
+    let mut out = Features {
+        pose: Vec::with_capacity(n),
+        joints: Vec::with_capacity(n),
+        object_rotation: Vec::with_capacity(n),
+        object_translation: Vec::with_capacity(n),
+        segments: track.segments.clone(),
+    };
+    for_each_row(track, encoding, |row| {
+        out.pose.push(row.pose);
+        out.joints.push(row.joints);
+        out.object_rotation.push(row.object_rotation);
+        out.object_translation.push(row.object_translation);
+    });
+    out
 }
 
 /// The human rows of the frames being integrated (cross-offsets need the root and the pelvis).

@@ -15,7 +15,7 @@ use std::sync::Mutex;
 use serde::Serialize;
 
 use crate::calib::{CameraRig, load_rig};
-use crate::sequence::{Gender, SMPL_FILE, Sequence, read_sequence};
+use crate::sequence::{Gender, OBJECT_FILE, SMPL_FILE, Sequence, read_sequence};
 use crate::split::{Split, SplitPart};
 use crate::template::{Template, is_known_object, load_template};
 use crate::{DataError, Problem, Result};
@@ -109,6 +109,22 @@ impl Dataset {
             .ok_or_else(|| {
                 DataError::dataset(&self.root, format!("no sequence `{name}` in the dataset"))
             })
+    }
+
+    /// Asks the operating system to start reading the files of `names` into its cache, so that
+    /// the disk works while the first sequences are being computed (a hint: failures are
+    /// harmless and ignored, and it does nothing where the system has no such call).
+    pub fn prefetch(&self, names: &[String]) {
+        #[cfg(target_os = "linux")]
+        for dir in names.iter().filter_map(|n| self.sequence_dir(n).ok()) {
+            for file in [SMPL_FILE, OBJECT_FILE] {
+                if let Ok(f) = std::fs::File::open(dir.join(file)) {
+                    let _ = rustix::fs::fadvise(&f, 0, None, rustix::fs::Advice::WillNeed);
+                }
+            }
+        }
+        #[cfg(not(target_os = "linux"))]
+        let _ = names;
     }
 
     /// Reads a sequence; what was dropped or guessed goes to `problems`.

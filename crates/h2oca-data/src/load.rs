@@ -4,9 +4,9 @@
 use h2oca_body::BodyModel;
 use rayon::prelude::*;
 
-use crate::coords::{self, Encoding};
+use crate::coords::Encoding;
 use crate::sequence::{OBJECT_FILE, SMPL_FILE};
-use crate::view::views;
+use crate::view::WorldMotion;
 use crate::windows::{WindowSet, WindowSpec};
 use crate::{Dataset, Problem, Result};
 
@@ -27,6 +27,7 @@ pub fn windows(
     encoding: Encoding,
     spec: WindowSpec,
 ) -> Result<Loaded> {
+    data.prefetch(names);
     let per_sequence: Vec<Result<Loaded>> = names
         .par_iter()
         .map(|name| {
@@ -48,8 +49,10 @@ pub fn windows(
                 .cloned()
                 .collect();
             let mut set = WindowSet::new(encoding.system, spec);
-            for track in views(&seq, &chosen, model)? {
-                set.push(&coords::features(&track, encoding));
+            // One camera's track at a time: they are large and used once.
+            let motion = WorldMotion::new(&seq, model)?;
+            for camera in &chosen {
+                set.push_track(&motion.in_camera(camera), encoding);
             }
             Ok(Loaded {
                 set,

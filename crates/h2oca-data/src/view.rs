@@ -9,7 +9,7 @@ use std::ops::Range;
 
 use h2oca_body::BodyModel;
 use h2oca_body::skeleton::{SMPLH_TO_SMPL, pose_for_model, smplh_pose_to_smpl};
-use h2oca_geometry::{RigidTransform, Vec3, rotation};
+use h2oca_geometry::{Mat3, RigidTransform, Vec3, rotation};
 
 use crate::calib::Camera;
 use crate::sequence::Sequence;
@@ -26,8 +26,15 @@ pub fn move_human(
     frame_from_world: &RigidTransform,
 ) -> (Vec3, Vec3) {
     let r = frame_from_world.rotation * rotation::exp(root);
-    let t = frame_from_world.apply(&(j0 + trans)) - j0;
-    (rotation::log(&r), t)
+    (
+        rotation::log(&r),
+        moved_translation(trans, j0, frame_from_world),
+    )
+}
+
+/// The SMPL translation part of [`move_human`].
+fn moved_translation(trans: &Vec3, j0: &Vec3, frame_from_world: &RigidTransform) -> Vec3 {
+    frame_from_world.apply(&(j0 + trans)) - j0
 }
 
 /// One sequence seen from one camera: what the model and the tracker consume.
@@ -82,91 +89,115 @@ pub fn view(seq: &Sequence, camera: &Camera, body: &BodyModel) -> Result<Track> 
 
 /// The body of one frame in the world: what every camera's view is made from.
 struct WorldFrame {
-    root: Vec3,
+    root: Mat3,
     j0: Vec3,
     joints: [Vec3; JOINTS],
     object: RigidTransform,
 }
 
-/// [`view`] for several cameras at once: the body is posed once per frame in the world and
-/// then moved rigidly into each camera, which gives the same joints as forward kinematics of
-/// the camera-frame parameters (the `J0` correction makes the two agree exactly).
-pub fn views(seq: &Sequence, cameras: &[Camera], body: &BodyModel) -> Result<Vec<Track>> {
-    let joints_24 = match body.num_joints() {
-        24 => None,
-        52 => Some(SMPLH_TO_SMPL),
-        n => {
-            return Err(DataError::dataset(
-                &body.source,
-                format!("a body model of {n} joints cannot give SMPL's 24 (expected 24 or 52)"),
-            ));
-        }
-    };
-    let n = seq.len();
-    let mut world = Vec::with_capacity(n);
-    let mut pose72 = Vec::with_capacity(n);
-    let mut shaped: Option<h2oca_body::Shaped> = None;
-    for t in 0..n {
-        let betas = &seq.betas[t];
-        if shaped.as_ref().is_none_or(|s| s.betas != betas[..]) {
-            shaped = Some(body.shape(betas)?);
-        }
-        let shaped = shaped.as_ref().expect("just set");
-        let stored = seq.pose(t);
-        let p: [f64; 72] = if stored.len() == 156 {
-            smplh_pose_to_smpl(stored)?.try_into().expect("72 values")
-        } else {
-            stored
-                .try_into()
-                .map_err(|_| DataError::dataset(&seq.dir, "poses must have 72 or 156 values"))?
+/// A sequence posed once in the world, from which each camera's [`Track`] is a rigid move
+/// (forward kinematics of the camera-frame parameters gives the same joints: the `J0`
+/// correction makes the two agree exactly).
+pub struct WorldMotion<'a> {
+    seq: &'a Sequence,
+    frames: Vec<WorldFrame>,
+    pose72: Vec<[f64; 72]>,
+}
+
+impl<'a> WorldMotion<'a> {
+    /// Poses every frame of `seq` with `body` (an SMPL-H model takes the 156-value poses as
+    /// they are; a 24-joint model, such as the built-in one, their SMPL selection).
+    pub fn new(seq: &'a Sequence, body: &BodyModel) -> Result<Self> {
+        let joints_24 = match body.num_joints() {
+            24 => None,
+            52 => Some(SMPLH_TO_SMPL),
+            n => {
+                return Err(DataError::dataset(
+                    &body.source,
+                    format!("a body model of {n} joints cannot give SMPL's 24 (expected 24 or 52)"),
+                ));
+            }
         };
-        // A 24-joint model takes the SMPL selection just made; others convert the stored pose.
-        let model_pose = if body.num_joints() == 24 {
-            &p[..]
-        } else {
-            &pose_for_model(stored, body.num_joints())?
-        };
-        let all = body.posed_joints(shaped, model_pose, &seq.trans[t])?;
-        let mut joints = [Vec3::zeros(); JOINTS];
-        for (k, slot) in joints.iter_mut().enumerate() {
-            *slot = all[joints_24.map_or(k, |map| map[k])];
+        let n = seq.len();
+        let mut frames = Vec::with_capacity(n);
+        let mut pose72 = Vec::with_capacity(n);
+        let mut shaped: Option<h2oca_body::Shaped> = None;
+        for t in 0..n {
+            let betas = &seq.betas[t];
+            if shaped.as_ref().is_none_or(|s| s.betas != betas[..]) {
+                shaped = Some(body.shape(betas)?);
+            }
+            let shaped = shaped.as_ref().expect("just set");
+            let stored = seq.pose(t);
+            let p: [f64; 72] = if stored.len() == 156 {
+                smplh_pose_to_smpl(stored)?.try_into().expect("72 values")
+            } else {
+                stored
+                    .try_into()
+                    .map_err(|_| DataError::dataset(&seq.dir, "poses must have 72 or 156 values"))?
+            };
+            // A 24-joint model takes the SMPL selection just made; others convert the stored
+            // pose.
+            let model_pose = if body.num_joints() == 24 {
+                &p[..]
+            } else {
+                &pose_for_model(stored, body.num_joints())?
+            };
+            let all = body.posed_joints(shaped, model_pose, &seq.trans[t])?;
+            frames.push(WorldFrame {
+                root: rotation::exp(&Vec3::new(stored[0], stored[1], stored[2])),
+                j0: shaped.joints[0],
+                joints: std::array::from_fn(|k| all[joints_24.map_or(k, |map| map[k])]),
+                object: RigidTransform::from_axis_angle(
+                    &seq.object_angles[t],
+                    &seq.object_trans[t],
+                ),
+            });
+            pose72.push(p);
         }
-        world.push(WorldFrame {
-            root: Vec3::new(stored[0], stored[1], stored[2]),
-            j0: shaped.joints[0],
-            joints,
-            object: RigidTransform::from_axis_angle(&seq.object_angles[t], &seq.object_trans[t]),
-        });
-        pose72.push(p);
+        Ok(Self {
+            seq,
+            frames,
+            pose72,
+        })
     }
 
-    let tracks = cameras
-        .iter()
-        .map(|camera| {
-            let camera_from_world = camera.world_from_camera.inverse();
-            let mut track = Track {
-                sequence: seq.name.clone(),
-                object: seq.object.clone(),
-                camera: camera.index,
-                frame_times: seq.frame_times.clone(),
-                segments: seq.segments.clone(),
-                pose: pose72.clone(),
-                trans: Vec::with_capacity(n),
-                betas: seq.betas.clone(),
-                joints: Vec::with_capacity(n),
-                object_pose: Vec::with_capacity(n),
-            };
-            for (t, w) in world.iter().enumerate() {
-                let (root, trans) = move_human(&w.root, &seq.trans[t], &w.j0, &camera_from_world);
-                track.pose[t][..3].copy_from_slice(root.as_slice());
-                track.trans.push(trans);
-                track
-                    .joints
-                    .push(w.joints.map(|p| camera_from_world.apply(&p)));
-                track.object_pose.push(camera_from_world.compose(&w.object));
-            }
+    /// The sequence seen from `camera`.
+    pub fn in_camera(&self, camera: &Camera) -> Track {
+        let seq = self.seq;
+        let n = self.frames.len();
+        let camera_from_world = camera.world_from_camera.inverse();
+        let a = camera_from_world.rotation;
+        let mut track = Track {
+            sequence: seq.name.clone(),
+            object: seq.object.clone(),
+            camera: camera.index,
+            frame_times: seq.frame_times.clone(),
+            segments: seq.segments.clone(),
+            pose: self.pose72.clone(),
+            trans: Vec::with_capacity(n),
+            betas: seq.betas.clone(),
+            joints: Vec::with_capacity(n),
+            object_pose: Vec::with_capacity(n),
+        };
+        for ((w, pose), trans) in self.frames.iter().zip(&mut track.pose).zip(&seq.trans) {
+            // As `move_human`, with the root rotation already a matrix.
+            let root = rotation::log(&(a * w.root));
+            pose[..3].copy_from_slice(root.as_slice());
             track
-        })
-        .collect();
-    Ok(tracks)
+                .trans
+                .push(moved_translation(trans, &w.j0, &camera_from_world));
+            track
+                .joints
+                .push(w.joints.map(|p| camera_from_world.apply(&p)));
+            track.object_pose.push(camera_from_world.compose(&w.object));
+        }
+        track
+    }
+}
+
+/// [`view`] for several cameras at once: the body is posed once per frame in the world.
+pub fn views(seq: &Sequence, cameras: &[Camera], body: &BodyModel) -> Result<Vec<Track>> {
+    let motion = WorldMotion::new(seq, body)?;
+    Ok(cameras.iter().map(|c| motion.in_camera(c)).collect())
 }

@@ -11,7 +11,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::coords::{CoordinateSystem, Features};
+use std::ops::Range;
+
+use crate::coords::{self, CoordinateSystem, Encoding, Features, FrameRow};
+use crate::view::Track;
 
 /// Window geometry: `width` frames, of which the last `masked` are to be predicted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -160,27 +163,59 @@ impl WindowSet {
 
     /// Adds one track's rows and windows.
     pub fn push(&mut self, f: &Features) {
+        self.push_rows(f.len(), &f.segments, |sink| {
+            for t in 0..f.len() {
+                sink(&FrameRow {
+                    pose: f.pose[t],
+                    joints: f.joints[t],
+                    object_rotation: f.object_rotation[t],
+                    object_translation: f.object_translation[t],
+                });
+            }
+        });
+    }
+
+    /// Adds one track's rows in `encoding` (whose system must be the set's) and its windows,
+    /// as `push(&features(track, encoding))` without the f64 copy of the track in between.
+    pub fn push_track(&mut self, track: &Track, encoding: Encoding) {
+        debug_assert_eq!(
+            self.zero_first,
+            encoding.system != CoordinateSystem::Absolute
+        );
+        self.push_rows(track.len(), &track.segments, |sink| {
+            coords::for_each_row(track, encoding, sink);
+        });
+    }
+
+    /// Adds `n` rows, which `rows` hands to its sink in order, and the windows of `segments`.
+    fn push_rows(
+        &mut self,
+        n: usize,
+        segments: &[Range<usize>],
+        rows: impl FnOnce(&mut dyn FnMut(&FrameRow)),
+    ) {
         if self.chunks.is_empty() {
             self.chunks.push(Rows::default());
         }
         let chunk = self.chunks.len() - 1;
-        let rows = &mut self.chunks[chunk];
-        let base = rows.len();
-        let n = f.len();
-        rows.pose.reserve(n * 72);
-        rows.joints.reserve(n * 72);
-        rows.object_rotation.reserve(n * 3);
-        rows.object_translation.reserve(n * 3);
-        for (pose, joints) in f.pose.iter().zip(&f.joints) {
-            extend_f32(&mut rows.pose, pose);
-            extend_f32(&mut rows.joints, joints);
-        }
-        for (r, t) in f.object_rotation.iter().zip(&f.object_translation) {
-            extend_f32(&mut rows.object_rotation, r.as_slice());
-            extend_f32(&mut rows.object_translation, t.as_slice());
-        }
+        let store = &mut self.chunks[chunk];
+        let base = store.len();
+        store.pose.reserve(n * 72);
+        store.joints.reserve(n * 72);
+        store.object_rotation.reserve(n * 3);
+        store.object_translation.reserve(n * 3);
+        rows(&mut |row| {
+            extend_f32(&mut store.pose, &row.pose);
+            extend_f32(&mut store.joints, &row.joints);
+            extend_f32(&mut store.object_rotation, row.object_rotation.as_slice());
+            extend_f32(
+                &mut store.object_translation,
+                row.object_translation.as_slice(),
+            );
+        });
+        assert_eq!(store.pose.len(), (base + n) * 72, "one row per frame");
         let mut starts = vec![false; n];
-        for seg in &f.segments {
+        for seg in segments {
             starts[seg.start] = true;
             for s in self.spec.starts(seg.len()) {
                 let start = seg.start + s;
@@ -194,7 +229,7 @@ impl WindowSet {
                 });
             }
         }
-        rows.segment_start.extend(starts);
+        store.segment_start.extend(starts);
         self.tracks += 1;
     }
 

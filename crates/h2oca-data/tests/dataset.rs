@@ -190,6 +190,26 @@ fn coordinate_systems_convert_both_ways() {
 }
 
 #[test]
+fn tracks_pushed_directly_equal_their_features_pushed() {
+    let (_dir, data) = dataset();
+    let seq = data.read_sequence(SEQUENCES[0].0, &mut Vec::new()).unwrap();
+    let rig = data.rig(&seq.date, &mut Vec::new()).unwrap();
+    let tracks = h2oca_data::view::views(&seq, &rig.cameras, &builtin::model()).unwrap();
+    for enc in encodings() {
+        let (mut direct, mut via) = (
+            WindowSet::new(enc.system, WindowSpec::default()),
+            WindowSet::new(enc.system, WindowSpec::default()),
+        );
+        for track in &tracks {
+            direct.push_track(track, enc);
+            via.push(&coords::features(track, enc));
+        }
+        assert!(!direct.is_empty());
+        assert!(direct == via, "{enc:?}");
+    }
+}
+
+#[test]
 fn windows_cover_every_start_without_rereading() {
     let (_dir, data) = dataset();
     let model = builtin::model();

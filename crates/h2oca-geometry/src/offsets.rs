@@ -104,11 +104,18 @@ impl RotationOffset {
         Ok(object
             .iter()
             .zip(human)
-            .map(|(o, h)| match self {
-                Self::Componentwise => o - h,
-                Self::Geodesic => rotation::log(&(rotation::exp(o) * rotation::exp(h).transpose())),
-            })
+            .map(|(o, h)| self.cross_one(o, h))
             .collect())
+    }
+
+    /// One frame of [`Self::cross`].
+    pub fn cross_one(self, object: &Vec3, human: &Vec3) -> Vec3 {
+        match self {
+            Self::Componentwise => object - human,
+            Self::Geodesic => {
+                rotation::log(&(rotation::exp(object) * rotation::exp(human).transpose()))
+            }
+        }
     }
 
     /// Inverts [`Self::cross`]: the object's own offsets from cross-offsets and the human's.

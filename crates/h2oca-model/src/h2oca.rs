@@ -12,7 +12,22 @@ use serde::{Deserialize, Serialize};
 use crate::encoding::{DecoderMask, PositionalEncoding};
 use crate::transformer::{EncoderLayer, Transformer, TransformerSizes};
 
-/// Every size and choice of the network; the defaults are the original's.
+/// The object tokens of the masked frames (their content is never seen).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MaskedTokens {
+    /// Zero, positional encoding included (the original's): the four are alike, so a masked
+    /// row cannot tell which frame's human motion is its own.
+    Zero,
+    /// The positional encoding alone: each masked row knows its frame.
+    #[default]
+    Position,
+}
+
+/// Every size and choice of the network. The defaults are the original's sizes and choices but
+/// for two fixes ([`Self::original`] is the original exactly): masked tokens that keep their
+/// position, and heads that predict the change from constant velocity. On the built-in dataset
+/// the original's network never beats constant velocity; with both fixes it does.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct H2ocaConfig {
@@ -30,6 +45,11 @@ pub struct H2ocaConfig {
     pub joint_dim: usize,
     pub positional_encoding: PositionalEncoding,
     pub decoder_mask: DecoderMask,
+    /// What the decoder's masked tokens carry.
+    pub masked_tokens: MaskedTokens,
+    /// Heads predict the change from the last visible object offset (the constant-velocity
+    /// guess) instead of the offset itself. Off in the original.
+    pub residual: bool,
 }
 
 impl Default for H2ocaConfig {
@@ -47,11 +67,22 @@ impl Default for H2ocaConfig {
             joint_dim: 72,
             positional_encoding: PositionalEncoding::Original,
             decoder_mask: DecoderMask::Original,
+            masked_tokens: MaskedTokens::Position,
+            residual: true,
         }
     }
 }
 
 impl H2ocaConfig {
+    /// The original's network exactly (what its PyTorch state dicts hold).
+    pub fn original() -> Self {
+        Self {
+            masked_tokens: MaskedTokens::Zero,
+            residual: false,
+            ..Self::default()
+        }
+    }
+
     fn sizes(&self) -> TransformerSizes {
         TransformerSizes {
             d_model: self.d_model,
@@ -102,6 +133,16 @@ impl H2ocaConfig {
         ]
     }
 
+    /// The object tokens: embeddings `[B, window, d]` with the positional encoding, the
+    /// masked frames' content removed as [`Self::masked_tokens`] says.
+    fn object_tokens(&self, embedded: Tensor<3>) -> Tensor<3> {
+        let (pe, keep) = self.encoding_and_keep(&embedded.device());
+        match self.masked_tokens {
+            MaskedTokens::Zero => (embedded + pe) * keep,
+            MaskedTokens::Position => embedded * keep + pe,
+        }
+    }
+
     /// The positional encoding `[1, window, d]` and the decoder-token keep mask `[1, window, 1]`.
     fn encoding_and_keep(&self, device: &Device) -> (Tensor<3>, Tensor<3>) {
         let pe = Tensor::<1>::from_floats(
@@ -117,6 +158,33 @@ impl H2ocaConfig {
             .collect();
         let keep = Tensor::<1>::from_floats(keep.as_slice(), device).reshape([1, self.window, 1]);
         (pe, keep)
+    }
+
+    /// The heads' outputs as offsets: with [`Self::residual`], plus the last visible row of
+    /// the (normalised) object context, repeated over the window.
+    fn prediction(
+        &self,
+        rotation: Tensor<3>,
+        translation: Tensor<3>,
+        context: [&Tensor<3>; 2],
+    ) -> Prediction {
+        if !self.residual {
+            return Prediction {
+                rotation,
+                translation,
+            };
+        }
+        let last = self.window - self.masked.min(self.window);
+        let prior = |x: &Tensor<3>| {
+            let [b, w, c] = x.dims();
+            x.clone()
+                .slice(s![.., last.saturating_sub(1)..last.max(1), ..])
+                .expand([b, w, c])
+        };
+        Prediction {
+            rotation: rotation + prior(context[0]),
+            translation: translation + prior(context[1]),
+        }
     }
 
     pub fn init(&self, device: &Device) -> H2oca {
@@ -174,7 +242,7 @@ impl H2oca {
     ) -> Prediction {
         let c = &self.config;
         let device = pose.device();
-        let (pe, keep) = c.encoding_and_keep(&device);
+        let (pe, _) = c.encoding_and_keep(&device);
         let mask = Tensor::<1, Bool>::from_bool(
             TensorData::new(
                 c.decoder_mask.table(c.window, c.masked),
@@ -184,20 +252,22 @@ impl H2oca {
         )
         .reshape([c.window, c.window]);
 
+        let context = [&object_rotation, &object_translation];
         let src_pose = self.mlp_smpl_pose.forward(pose) + pe.clone();
-        let src_joints = self.mlp_smpl_joints.forward(joints) + pe.clone();
-        let tgt_rot = (self.mlp_obj_pose.forward(object_rotation) + pe.clone()) * keep.clone();
-        let tgt_trans = (self.mlp_obj_trans.forward(object_translation) + pe) * keep;
+        let src_joints = self.mlp_smpl_joints.forward(joints) + pe;
+        let tgt_rot = c.object_tokens(self.mlp_obj_pose.forward(object_rotation.clone()));
+        let tgt_trans = c.object_tokens(self.mlp_obj_trans.forward(object_translation.clone()));
         let rot = self
             .transformer_model_pose
             .forward(src_pose, tgt_rot, Some(mask.clone()));
         let trans = self
             .transformer_model_trans
             .forward(src_joints, tgt_trans, Some(mask));
-        Prediction {
-            rotation: self.mlp_output_pose.forward(rot),
-            translation: self.mlp_output_trans.forward(trans),
-        }
+        c.prediction(
+            self.mlp_output_pose.forward(rot),
+            self.mlp_output_trans.forward(trans),
+            context,
+        )
     }
 }
 
@@ -219,17 +289,16 @@ pub struct EncoderOnly {
 impl EncoderOnly {
     /// Object offsets `[B, window, 3]` twice (their last `masked` frames are not seen).
     pub fn forward(&self, object_rotation: Tensor<3>, object_translation: Tensor<3>) -> Prediction {
-        let (pe, keep) = self.config.encoding_and_keep(&object_rotation.device());
-        let rot = (self.mlp_obj_pose.forward(object_rotation) + pe.clone()) * keep.clone();
-        let trans = (self.mlp_obj_trans.forward(object_translation) + pe) * keep;
-        Prediction {
-            rotation: self
-                .mlp_output_pose
+        let c = &self.config;
+        let rot = c.object_tokens(self.mlp_obj_pose.forward(object_rotation.clone()));
+        let trans = c.object_tokens(self.mlp_obj_trans.forward(object_translation.clone()));
+        c.prediction(
+            self.mlp_output_pose
                 .forward(self.transformer_model_pose.forward(rot, None)),
-            translation: self
-                .mlp_output_trans
+            self.mlp_output_trans
                 .forward(self.transformer_model_trans.forward(trans, None)),
-        }
+            [&object_rotation, &object_translation],
+        )
     }
 }
 
@@ -299,6 +368,40 @@ impl Network {
         match self {
             Self::H2oca(m) => m.forward(pose, joints, object_rotation, object_translation),
             Self::EncoderOnly(m) => m.forward(object_rotation, object_translation),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn masked_tokens_are_zero_or_their_position_alone() {
+        let device = Device::flex();
+        let config = H2ocaConfig {
+            d_model: 8,
+            ..H2ocaConfig::original()
+        };
+        let embedded = Tensor::<3>::ones([1, 12, 8], &device) * 3.0;
+        let (pe, _) = config.encoding_and_keep(&device);
+        let rows = |t: Tensor<3>| t.into_data().try_to_vec::<f32>().unwrap();
+        let zero = rows(config.object_tokens(embedded.clone()));
+        let position = rows(
+            H2ocaConfig {
+                masked_tokens: MaskedTokens::Position,
+                ..config.clone()
+            }
+            .object_tokens(embedded),
+        );
+        let pe = rows(pe);
+        for (i, ((z, p), e)) in zero.iter().zip(&position).zip(&pe).enumerate() {
+            if i / 8 < 8 {
+                // Visible frames: content and position, either way.
+                assert_eq!((*z, *p), (3.0 + e, 3.0 + e), "element {i}");
+            } else {
+                assert_eq!((*z, *p), (0.0, *e), "element {i}");
+            }
         }
     }
 }

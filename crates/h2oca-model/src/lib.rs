@@ -13,4 +13,4 @@ pub mod transformer;
 pub mod weights;
 
 pub use burn;
-pub use h2oca::{Architecture, EncoderOnly, H2oca, H2ocaConfig, Network, Prediction};
+pub use h2oca::{Architecture, EncoderOnly, H2oca, H2ocaConfig, MaskedTokens, Network, Prediction};

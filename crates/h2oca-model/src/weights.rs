@@ -222,7 +222,7 @@ fn describe_bytes(path: &Path, bytes: &[u8]) -> Result<Description, WeightsError
         d_model: pose[0],
         pose_dim: pose[1],
         joint_dim: joints[1],
-        ..H2ocaConfig::default()
+        ..H2ocaConfig::original()
     };
     match architecture {
         Architecture::H2oca => {

@@ -2,7 +2,7 @@
 
 use burn::module::Module;
 use burn::prelude::*;
-use h2oca_model::H2ocaConfig;
+use h2oca_model::{H2ocaConfig, MaskedTokens};
 
 fn small() -> H2ocaConfig {
     H2ocaConfig {
@@ -59,8 +59,20 @@ fn encoder_only_baseline_sees_only_the_visible_object_frames() {
 
 #[test]
 fn masked_object_tokens_do_not_leak_into_the_predictions() {
+    for masked_tokens in [MaskedTokens::Zero, MaskedTokens::Position] {
+        for residual in [false, true] {
+            masked_tokens_do_not_leak(H2ocaConfig {
+                masked_tokens,
+                residual,
+                ..small()
+            });
+        }
+    }
+}
+
+fn masked_tokens_do_not_leak(config: H2ocaConfig) {
     let device = Device::flex();
-    let model = small().init(&device);
+    let model = config.init(&device);
     let b = 3;
     let rand = |d: usize, seed: u64| {
         let data: Vec<f32> = (0..b * 12 * d)
@@ -103,4 +115,33 @@ fn masked_object_tokens_do_not_leak_into_the_predictions() {
         max_diff(out.translation, moved.translation) < 1e-6,
         "the branches are independent"
     );
+}
+
+#[test]
+fn a_residual_network_with_silent_heads_predicts_constant_velocity() {
+    let device = Device::flex();
+    let config = H2ocaConfig {
+        residual: true,
+        masked_tokens: MaskedTokens::Position,
+        ..small()
+    };
+    let mut model = config.init(&device);
+    let silence = |l: burn::nn::Linear| burn::nn::Linear {
+        weight: burn::module::Param::from_tensor(l.weight.val().zeros_like()),
+        bias: l.bias.map(|b| burn::module::Param::from_tensor(b.val().zeros_like())),
+    };
+    model.mlp_output_pose = silence(model.mlp_output_pose);
+    model.mlp_output_trans = silence(model.mlp_output_trans);
+    let ramp = |d: usize, k: f32| {
+        let v: Vec<f32> = (0..2 * 12 * d).map(|i| (i as f32 * k).sin()).collect();
+        Tensor::<1>::from_floats(v.as_slice(), &device).reshape([2, 12, d])
+    };
+    let (rot, trans) = (ramp(3, 0.37), ramp(3, 0.71));
+    let out = model.forward(ramp(72, 0.1), ramp(72, 0.2), rot.clone(), trans.clone());
+    // Every row is the last visible one (frame 7): the offset held, the velocity kept.
+    for (pred, ctx) in [(out.rotation, rot), (out.translation, trans)] {
+        let last = ctx.slice(s![.., 7..8, ..]).expand([2, 12, 3]);
+        let diff = (pred - last).abs().max().into_scalar::<f32>();
+        assert!(diff < 1e-6, "{diff}");
+    }
 }

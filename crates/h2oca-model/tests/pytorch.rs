@@ -74,7 +74,7 @@ fn pytorch_state_dict_loads_and_gives_pytorch_outputs() {
     let expected = H2ocaConfig {
         d_model: 16,
         feed_forward: 24,
-        ..H2ocaConfig::default()
+        ..H2ocaConfig::original()
     };
     assert_eq!(description.config, expected);
     assert_eq!(network.num_params(), 16_694);

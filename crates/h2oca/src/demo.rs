@@ -40,7 +40,7 @@ pub struct DemoArgs {
 }
 
 /// The training settings of the demo's runs.
-fn train_config(quick: bool) -> String {
+pub(crate) fn train_config(quick: bool) -> String {
     let (d_model, ff, epochs) = if quick { (64, 256, 4) } else { (128, 2048, 12) };
     format!(
         "[train]\nepochs = {epochs}\nbatch_size = 64\nlearning_rate = 5e-4\n\
@@ -49,7 +49,7 @@ fn train_config(quick: bool) -> String {
 }
 
 /// Runs one subcommand as `h2oca <args>` would.
-fn h2oca(args: &[&str]) -> Result<()> {
+pub(crate) fn h2oca(args: &[&str]) -> Result<()> {
     eprintln!("$ h2oca {}", args.join(" "));
     let mut argv = vec!["h2oca"];
     argv.extend_from_slice(args);
@@ -57,7 +57,7 @@ fn h2oca(args: &[&str]) -> Result<()> {
     crate::dispatch(cli.command)
 }
 
-fn s(p: &Path) -> &str {
+pub(crate) fn s(p: &Path) -> &str {
     p.to_str().expect("paths of the demo are UTF-8")
 }
 
@@ -78,6 +78,25 @@ fn history(run: &Path) -> Result<History> {
             ))
         })
         .collect())
+}
+
+/// Trains `variant` from `config` into `run`, or resumes it when `run` already has a
+/// configuration (an interrupted command goes on where it stopped).
+pub(crate) fn train_or_resume(
+    data: &Path,
+    run: &Path,
+    config: &Path,
+    variant: &str,
+    extra: &[&str],
+) -> Result<()> {
+    let mut args = vec!["train", "--data", s(data), "--out", s(run)];
+    if run.join("config.toml").is_file() {
+        args.push("--resume");
+    } else {
+        args.extend(["--config", s(config), "--variant", variant]);
+        args.extend_from_slice(extra);
+    }
+    h2oca(&args)
 }
 
 fn fmt(v: f64) -> String {
@@ -173,21 +192,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
     let mut trained = Vec::new();
     for (name, variant) in [("h2oca", "h2oca"), ("encoder-only", "encoder")] {
         let run = runs.join(name);
-        if run.join("config.toml").is_file() {
-            h2oca(&["train", "--data", s(&data), "--out", s(&run), "--resume"])?;
-        } else {
-            h2oca(&[
-                "train",
-                "--data",
-                s(&data),
-                "--out",
-                s(&run),
-                "--config",
-                s(&config),
-                "--variant",
-                variant,
-            ])?;
-        }
+        train_or_resume(&data, &run, &config, variant, &[])?;
         trained.push((name.to_string(), run));
     }
     let mut eval_args = vec!["eval", "--data", s(&data)];

@@ -1,5 +1,6 @@
 //! `h2oca`: human-guided 6-DoF object tracking, one subcommand per job.
 
+mod ablate;
 mod bench;
 mod body;
 mod demo;
@@ -34,6 +35,7 @@ pub(crate) struct Cli {
 
 #[derive(Subcommand)]
 pub(crate) enum Command {
+    Ablate(ablate::AblateArgs),
     Bench(bench::BenchArgs),
     Body(body::BodyArgs),
     Demo(demo::DemoArgs),
@@ -68,6 +70,7 @@ fn emit(text: &str) -> anyhow::Result<()> {
 /// Runs one subcommand.
 pub(crate) fn dispatch(command: Command) -> anyhow::Result<()> {
     match command {
+        Command::Ablate(args) => ablate::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Body(args) => body::run(args),
         Command::Demo(args) => demo::run(args),

@@ -399,3 +399,75 @@ fn bench_reports_every_figure_as_json() {
     }
     assert!(v["infer_b1_p99_ms"].as_f64() >= v["infer_b1_ms"].as_f64());
 }
+
+#[test]
+fn ablate_trains_every_setup_and_tabulates_each_mode() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    ok(h2oca(&[
+        "synth",
+        "--out",
+        s(&data),
+        "--sequences",
+        "9",
+        "--frames",
+        "60",
+    ]));
+    let config = dir.path().join("tiny.toml");
+    std::fs::write(&config, TINY.replace("[train]", "[train]\nepochs = 1")).unwrap();
+    let out = dir.path().join("ablation");
+    ok(h2oca(&[
+        "ablate",
+        "--data",
+        s(&data),
+        "--out",
+        s(&out),
+        "--config",
+        s(&config),
+        "--cameras",
+        "1",
+    ]));
+    let csv = std::fs::read_to_string(out.join("ablation.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        "setup,next_n,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg"
+    );
+    // Four setups by three modes, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 4 * 3, "{csv}");
+    for (line, (setup, n)) in lines[1..].iter().zip(
+        [
+            "H2O-CA w/ next-frame loss",
+            "H2O-CA (next-4 loss)",
+            "H2O-CA chain",
+            "H2O-Encoder",
+        ]
+        .iter()
+        .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n))),
+    ) {
+        let fields: Vec<&str> = line.split(',').collect();
+        assert_eq!((fields[0], fields[1]), (setup, n), "{line}");
+        let add: f64 = fields[2].parse().unwrap();
+        assert!((0.0..=100.0).contains(&add), "{line}");
+        assert!(
+            fields[2..]
+                .iter()
+                .all(|v| v.parse::<f64>().unwrap().is_finite())
+        );
+    }
+    // Each setup was trained as its variant, on the camera asked for.
+    let chain = std::fs::read_to_string(out.join("runs/chain/config.toml")).unwrap();
+    assert!(chain.contains("strategy = \"chain\""), "{chain}");
+    let encoder = std::fs::read_to_string(out.join("runs/encoder-only/config.toml")).unwrap();
+    assert!(
+        encoder.contains("architecture = \"encoder-only\""),
+        "{encoder}"
+    );
+    let next = std::fs::read_to_string(out.join("runs/next-frame-loss/config.toml")).unwrap();
+    assert!(
+        next.contains("frames = \"next-frame\"") && next.contains("cameras = [1]"),
+        "{next}"
+    );
+    let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
+    assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");
+}

@@ -6,6 +6,8 @@ use thiserror::Error;
 pub enum EvalError {
     #[error(transparent)]
     Io(#[from] h2oca_io::IoError),
+    #[error(transparent)]
+    Geometry(#[from] h2oca_geometry::GeometryError),
     #[error("{}: drawing failed: {why}", path.display())]
     Draw { path: PathBuf, why: String },
 }

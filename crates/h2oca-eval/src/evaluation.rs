@@ -153,8 +153,8 @@ fn colour(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }
 
-/// Lines on one chart: `(label, points)`.
-fn line_chart(
+/// Lines on one chart: `(label, points)`, both axes from 0.
+pub fn line_chart(
     path: &Path,
     title: &str,
     (x_label, y_label): (&str, &str),

@@ -8,5 +8,6 @@ pub mod plot;
 pub mod report;
 pub mod score;
 pub mod simplify;
+pub mod trilateration;
 
 pub use error::EvalError;

@@ -128,7 +128,9 @@ fn a_residual_network_with_silent_heads_predicts_constant_velocity() {
     let mut model = config.init(&device);
     let silence = |l: burn::nn::Linear| burn::nn::Linear {
         weight: burn::module::Param::from_tensor(l.weight.val().zeros_like()),
-        bias: l.bias.map(|b| burn::module::Param::from_tensor(b.val().zeros_like())),
+        bias: l
+            .bias
+            .map(|b| burn::module::Param::from_tensor(b.val().zeros_like())),
     };
     model.mlp_output_pose = silence(model.mlp_output_pose);
     model.mlp_output_trans = silence(model.mlp_output_trans);

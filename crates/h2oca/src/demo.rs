@@ -41,7 +41,9 @@ pub struct DemoArgs {
 
 /// The training settings of the demo's runs.
 pub(crate) fn train_config(quick: bool) -> String {
-    let (d_model, ff, epochs) = if quick { (64, 256, 4) } else { (128, 2048, 12) };
+    // The full run's feed-forward width is a quarter of the original's 2048, which holds 3.1M
+    // of its 3.7M parameters: 12 epochs then fit in the 45 minutes the demo is allowed.
+    let (d_model, ff, epochs) = if quick { (64, 256, 4) } else { (128, 512, 12) };
     format!(
         "[train]\nepochs = {epochs}\nbatch_size = 64\nlearning_rate = 5e-4\n\
          [train.model]\nd_model = {d_model}\nheads = 4\nfeed_forward = {ff}\n"

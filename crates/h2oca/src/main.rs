@@ -10,6 +10,7 @@ mod inspect;
 mod metrics;
 mod split_choice;
 mod stats;
+mod study;
 mod synth;
 mod track;
 mod train;
@@ -44,6 +45,7 @@ pub(crate) enum Command {
     Inspect(inspect::InspectArgs),
     Metrics(metrics::MetricsArgs),
     Stats(stats::StatsArgs),
+    Study(study::StudyArgs),
     Synth(synth::SynthArgs),
     Track(track::TrackArgs),
     Train(train::TrainArgs),
@@ -79,6 +81,7 @@ pub(crate) fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Inspect(args) => inspect::run(args),
         Command::Metrics(args) => metrics::run(args),
         Command::Stats(args) => stats::run(args),
+        Command::Study(args) => study::run(args),
         Command::Synth(args) => synth::run(args),
         Command::Track(args) => track::run(args),
         Command::Train(args) => train::run(args),

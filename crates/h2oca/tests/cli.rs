@@ -464,3 +464,68 @@ fn metrics_score_the_ground_truth_perfectly_and_a_shift_exactly() {
         stderr(&o)
     );
 }
+
+#[test]
+fn trilateration_study_is_reproducible_and_summarised() {
+    let dir = tempfile::tempdir().unwrap();
+    // No BEHAVE sample: the joints come from a built-in dataset the study makes.
+    let run = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "study",
+            "trilateration",
+            "--out",
+            out.to_str().unwrap(),
+            "--trials",
+            "6",
+            "--steps",
+            "5",
+            "--starts",
+            "6",
+        ];
+        args.extend_from_slice(extra);
+        Command::new(env!("CARGO_BIN_EXE_h2oca"))
+            .args(&args)
+            .env("H2OCA_BEHAVE_SAMPLE", dir.path().join("absent"))
+            .output()
+            .unwrap()
+    };
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let summary = json(&run(&a, &["--json"]));
+    let fig = &summary["fig3_4"];
+    assert!(fig["slope"].as_f64().unwrap() > 0.0, "{summary}");
+    let r2 = fig["r2"].as_f64().unwrap();
+    assert!(r2 > 0.5 && r2 <= 1.0, "{summary}");
+    assert_eq!(summary["fig3_5"]["at_zero_pct"], 100.0);
+    assert_eq!(summary["fig3_6"]["top"], 10);
+    let joints = &summary["joint_error"];
+    assert!(joints["sequence"].as_str().unwrap().starts_with("Date"));
+    let at3 = joints["position_error_cm_at_3cm"].as_f64().unwrap();
+    let at5 = joints["position_error_cm_at_5cm"].as_f64().unwrap();
+    assert!(at3 > 0.0 && at5 > at3, "{joints}");
+    for file in ["fig3_4.png", "fig3_5.png", "fig3_6.png", "joint_error.png"] {
+        assert!(a.join(file).is_file(), "{file}");
+    }
+    let csv = std::fs::read_to_string(a.join("fig3_5_6.csv")).unwrap();
+    assert_eq!(csv.lines().next(), Some("sigma,top3_pct,top10_pct"));
+    assert_eq!(csv.lines().count(), 1 + 5);
+
+    // The same seed gives the same numbers; another seed others.
+    assert!(run(&b, &[]).status.success());
+    for file in ["fig3_4.csv", "fig3_5_6.csv", "joint_error.csv"] {
+        let (x, y) = (
+            std::fs::read(a.join(file)).unwrap(),
+            std::fs::read(b.join(file)).unwrap(),
+        );
+        assert!(x == y, "{file} differs");
+    }
+    let c = dir.path().join("c");
+    assert!(run(&c, &["--seed", "3"]).status.success());
+    assert!(
+        std::fs::read(a.join("fig3_4.csv")).unwrap()
+            != std::fs::read(c.join("fig3_4.csv")).unwrap()
+    );
+
+    let o = run(&a, &["--frame", "100000"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--frame 100000"), "{}", stderr(&o));
+}

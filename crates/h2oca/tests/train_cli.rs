@@ -42,6 +42,21 @@ heads = 2
 feed_forward = 32
 "#;
 
+/// A small built-in dataset in `dir/data` and the path `dir/tiny.toml` for a configuration.
+fn tiny_setup(dir: &Path) -> (PathBuf, PathBuf) {
+    let data = dir.join("data");
+    ok(h2oca(&[
+        "synth",
+        "--out",
+        s(&data),
+        "--sequences",
+        "9",
+        "--frames",
+        "60",
+    ]));
+    (data, dir.join("tiny.toml"))
+}
+
 /// history.csv without its timing column.
 fn losses(run: &Path) -> Vec<String> {
     std::fs::read_to_string(run.join("history.csv"))
@@ -54,17 +69,7 @@ fn losses(run: &Path) -> Vec<String> {
 #[test]
 fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    ok(h2oca(&[
-        "synth",
-        "--out",
-        s(&data),
-        "--sequences",
-        "9",
-        "--frames",
-        "60",
-    ]));
-    let config = dir.path().join("tiny.toml");
+    let (data, config) = tiny_setup(dir.path());
     std::fs::write(&config, TINY).unwrap();
     let (a, b, c) = (
         dir.path().join("a"),
@@ -403,17 +408,7 @@ fn bench_reports_every_figure_as_json() {
 #[test]
 fn ablate_trains_every_setup_and_tabulates_each_mode() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    ok(h2oca(&[
-        "synth",
-        "--out",
-        s(&data),
-        "--sequences",
-        "9",
-        "--frames",
-        "60",
-    ]));
-    let config = dir.path().join("tiny.toml");
+    let (data, config) = tiny_setup(dir.path());
     std::fs::write(&config, TINY.replace("[train]", "[train]\nepochs = 1")).unwrap();
     let out = dir.path().join("ablation");
     ok(h2oca(&[

@@ -162,8 +162,34 @@ fn percent(found: &[bool]) -> f64 {
     100.0 * found.iter().filter(|&&f| f).count() as f64 / found.len().max(1) as f64
 }
 
-fn target(config: &StudyConfig) -> Vec3 {
-    Vec3::repeat(config.cube / 2.0)
+/// Anchors drawn once in the cube, the target at its centre, and their exact distances.
+struct Scene {
+    anchors: Vec<Vec3>,
+    target: Vec3,
+    exact: Vec<f64>,
+}
+
+impl Scene {
+    fn new(config: &StudyConfig, figure: u64, anchors: usize) -> Self {
+        let anchors = uniform_points(
+            &mut generator(config.seed, figure, None),
+            anchors,
+            config.cube,
+        );
+        let target = Vec3::repeat(config.cube / 2.0);
+        let exact = distances(&anchors, &target);
+        Self {
+            anchors,
+            target,
+            exact,
+        }
+    }
+
+    /// The exact distances, each with independent N(0, sigma^2) noise.
+    fn noisy_distances(&self, rng: &mut ChaCha8Rng, sigma: f64) -> Vec<f64> {
+        let noise = normal(sigma);
+        self.exact.iter().map(|d| d + noise.sample(rng)).collect()
+    }
 }
 
 /// Fig 3.4: per distance-noise sigma, the mean distance from the target of the least-squares
@@ -172,23 +198,16 @@ pub fn localisation_error(
     config: &StudyConfig,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<(f64, f64)>, EvalError> {
-    let anchors = uniform_points(
-        &mut generator(config.seed, 1, None),
-        config.fig3_4_anchors,
-        config.cube,
-    );
-    let target = target(config);
-    let exact = distances(&anchors, &target);
+    let scene = Scene::new(config, 1, config.fig3_4_anchors);
     let levels = trials_per_level(
         (config.seed, 1),
         &sigmas(config.steps, config.sigma_max),
         config.trials,
         progress,
         |rng, sigma| {
-            let noise = normal(sigma);
-            let noisy: Vec<f64> = exact.iter().map(|d| d + noise.sample(rng)).collect();
-            let estimate = least_squares(&anchors, &noisy, &SolverOptions::default())?;
-            Ok((estimate.position - target).norm())
+            let noisy = scene.noisy_distances(rng, sigma);
+            let estimate = least_squares(&scene.anchors, &noisy, &SolverOptions::default())?;
+            Ok((estimate.position - scene.target).norm())
         },
     )?;
     Ok(levels.iter().map(|(s, e)| (*s, mean(e))).collect())
@@ -203,13 +222,7 @@ pub fn true_position_in_top(
     ks: &[usize],
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<Vec<(f64, f64)>>, EvalError> {
-    let anchors = uniform_points(
-        &mut generator(config.seed, 2, None),
-        config.fig3_5_anchors,
-        config.cube,
-    );
-    let target = target(config);
-    let exact = distances(&anchors, &target);
+    let scene = Scene::new(config, 2, config.fig3_5_anchors);
     // Each trial gives the rank of the best minimum near the target (`None`: none is).
     let levels = trials_per_level(
         (config.seed, 2),
@@ -217,14 +230,13 @@ pub fn true_position_in_top(
         config.trials,
         progress,
         |rng, sigma| {
-            let noise = normal(sigma);
-            let noisy: Vec<f64> = exact.iter().map(|d| d + noise.sample(rng)).collect();
+            let noisy = scene.noisy_distances(rng, sigma);
             let starts = uniform_points(rng, config.starts, config.cube);
             let minima =
-                sphere_intersections(&anchors, &noisy, &starts, &SolverOptions::default())?;
+                sphere_intersections(&scene.anchors, &noisy, &starts, &SolverOptions::default())?;
             Ok(minima
                 .iter()
-                .position(|m| (m.position - target).norm() <= config.threshold))
+                .position(|m| (m.position - scene.target).norm() <= config.threshold))
         },
     )?;
     Ok(ks

@@ -5,6 +5,7 @@ pub mod evaluation;
 pub mod figures;
 pub mod metrics;
 pub mod plot;
+pub mod render;
 pub mod report;
 pub mod score;
 pub mod simplify;

@@ -10,7 +10,7 @@ use crate::EvalError;
 /// The font family every plot uses (DejaVu Sans, embedded).
 pub const FONT: &str = "sans-serif";
 
-fn register_fonts() {
+pub(crate) fn register_fonts() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         for (style, bytes) in [

@@ -8,6 +8,7 @@ mod eval;
 mod infer;
 mod inspect;
 mod metrics;
+mod render;
 mod split_choice;
 mod stats;
 mod study;
@@ -44,6 +45,7 @@ pub(crate) enum Command {
     Infer(infer::InferArgs),
     Inspect(inspect::InspectArgs),
     Metrics(metrics::MetricsArgs),
+    Render(render::RenderArgs),
     Stats(stats::StatsArgs),
     Study(study::StudyArgs),
     Synth(synth::SynthArgs),
@@ -80,6 +82,7 @@ pub(crate) fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Infer(args) => infer::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Metrics(args) => metrics::run(args),
+        Command::Render(args) => render::run(args),
         Command::Stats(args) => stats::run(args),
         Command::Study(args) => study::run(args),
         Command::Synth(args) => synth::run(args),

@@ -1,12 +1,13 @@
 //! `h2oca metrics`: any trajectory scored against a sequence's ground truth in one camera.
 
 use std::collections::HashMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
 use clap::Args;
 use h2oca_data::Dataset;
-use h2oca_eval::score::{Poses, VERTEX_BUDGET, score};
+use h2oca_data::view::Track;
+use h2oca_eval::score::{FrameErrors, Poses, Scores, VERTEX_BUDGET, score};
 use h2oca_eval::simplify::simplify_to;
 use h2oca_geometry::Vec3;
 use h2oca_io::NpzFile;
@@ -70,17 +71,24 @@ fn triples(npz: &mut NpzFile, key: &str) -> Result<Vec<Vec3>> {
         .collect())
 }
 
-pub fn run(args: MetricsArgs) -> Result<()> {
-    let data = Dataset::open(&args.data)?;
-    let track = crate::track::camera_track(&data, &args.sequence, args.camera, &args.body)?;
+/// A trajectory file matched to a track's frames: per frame of the track, the predicted pose
+/// (zero where the file has no row for it) and whether the frame counts.
+pub struct Prediction {
+    pub rotation: Vec<Vec3>,
+    pub translation: Vec<Vec3>,
+    pub counted: Vec<bool>,
+}
 
-    let mut npz = NpzFile::open(&args.pred)?;
+/// Reads `path` (BEHAVE's object layout, `predicted` and `frame_times` optional) against
+/// `track`'s frames: by frame_times when the file has them, else by position.
+pub fn read_prediction(path: &Path, track: &Track) -> Result<Prediction> {
+    let mut npz = NpzFile::open(path)?;
     let rotation = triples(&mut npz, "angles")?;
     let translation = triples(&mut npz, "trans")?;
     if rotation.len() != translation.len() {
         bail!(
             "{}: `angles` has {} rows and `trans` {}",
-            args.pred.display(),
+            path.display(),
             rotation.len(),
             translation.len()
         );
@@ -114,38 +122,59 @@ pub fn run(args: MetricsArgs) -> Result<()> {
     } else {
         bail!(
             "{}: {} rows for {} frames, and no frame_times to match them by",
-            args.pred.display(),
+            path.display(),
             rotation.len(),
             track.len()
         );
     };
-    let counted: Vec<bool> = rows
+    let counted = rows
         .iter()
-        .map(|r| r.is_some_and(|i| flags.as_ref().is_none_or(|f| f[i])))
+        .map(|r| r.is_some_and(|i| flags.as_ref().is_none_or(|f| f.get(i) == Some(&true))))
         .collect();
     let pick = |v: &[Vec3]| -> Vec<Vec3> {
         rows.iter()
             .map(|r| r.map_or(Vec3::zeros(), |i| v[i]))
             .collect()
     };
-    let (pred_r, pred_t) = (pick(&rotation), pick(&translation));
-    let (true_r, true_t) = (track.object_axis_angles(), track.object_translations());
+    Ok(Prediction {
+        rotation: pick(&rotation),
+        translation: pick(&translation),
+        counted,
+    })
+}
 
+/// `prediction` scored against `track` on its template (simplified to the metrics' budget):
+/// the scores, each frame's errors (`None` where the frame does not count) and the number of
+/// template points scored on.
+pub fn score_prediction(
+    data: &Dataset,
+    track: &Track,
+    prediction: &Prediction,
+) -> Result<(Scores, Vec<Option<FrameErrors>>, usize)> {
+    let (true_r, true_t) = (track.object_axis_angles(), track.object_translations());
     let template = data.template(&track.object)?;
     let (points, _) = simplify_to(&template.centred(), &template.mesh.faces, VERTEX_BUDGET);
-    let (scores, _) = score(
+    let (scores, per_frame) = score(
         &points,
         Poses {
             rotation: &true_r,
             translation: &true_t,
         },
         Poses {
-            rotation: &pred_r,
-            translation: &pred_t,
+            rotation: &prediction.rotation,
+            translation: &prediction.translation,
         },
-        &counted,
+        &prediction.counted,
         FPS,
     );
+    Ok((scores, per_frame, points.len()))
+}
+
+pub fn run(args: MetricsArgs) -> Result<()> {
+    let data = Dataset::open(&args.data)?;
+    let track = crate::track::camera_track(&data, &args.sequence, args.camera, &args.body)?;
+    let prediction = read_prediction(&args.pred, &track)?;
+    let (scores, _, points) = score_prediction(&data, &track, &prediction)?;
     if scores.frames == 0 {
         bail!(
             "{}: no frame to score (no predicted frame matches the sequence's frame times)",
@@ -165,7 +194,7 @@ pub fn run(args: MetricsArgs) -> Result<()> {
         args.sequence,
         args.camera,
         scores.frames,
-        points.len(),
+        points,
         scores.add_auc,
         scores.add_auc_voc,
         100.0 * scores.add_mean_m,

@@ -529,3 +529,81 @@ fn trilateration_study_is_reproducible_and_summarised() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("--frame 100000"), "{}", stderr(&o));
 }
+
+#[test]
+fn render_draws_the_human_and_the_objects_frame_by_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let o = h2oca(&[
+        "synth",
+        "--out",
+        data.to_str().unwrap(),
+        "--sequences",
+        "3",
+        "--frames",
+        "60",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let seq = std::fs::read_dir(data.join("behave-30fps-params-v1"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .min()
+        .unwrap();
+    // The world is camera 1's frame, so the object file itself is a perfect prediction there.
+    let pred = data.join(format!("behave-30fps-params-v1/{seq}/object_fit_all.npz"));
+    let out = dir.path().join("render");
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "render",
+            "--data",
+            data.to_str().unwrap(),
+            "--sequence",
+            &seq,
+            "--camera",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        a.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    let run = |extra: &[&str]| {
+        let a = args(extra);
+        h2oca(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let o = run(&[
+        "--pred",
+        pred.to_str().unwrap(),
+        "--every",
+        "20",
+        "--size",
+        "160x120",
+        "--gif",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).starts_with("3 frames"), "{}", stdout(&o));
+    for t in [0, 20, 40] {
+        let png = out.join(format!("frame_{t:05}.png"));
+        let bytes = std::fs::read(&png).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG");
+        // Width and height from the IHDR chunk.
+        let dims = (
+            u32::from_be_bytes(bytes[16..20].try_into().unwrap()),
+            u32::from_be_bytes(bytes[20..24].try_into().unwrap()),
+        );
+        assert_eq!(dims, (160, 120));
+    }
+    assert!(!out.join("frame_00010.png").exists());
+    let gif = std::fs::read(out.join("animation.gif")).unwrap();
+    assert_eq!(&gif[..6], b"GIF89a");
+
+    for (extra, message) in [
+        (&["--every", "0"][..], "--every must be at least 1"),
+        (&["--size", "10x10"][..], "16 to 8192"),
+        (&["--size", "big"][..], "not a size like 640x480"),
+    ] {
+        let o = run(extra);
+        assert!(!o.status.success());
+        assert!(stderr(&o).contains(message), "{}", stderr(&o));
+    }
+}

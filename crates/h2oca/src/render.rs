@@ -1,0 +1,254 @@
+//! `h2oca render`: a sequence seen through one camera, the human blue, the ground-truth object
+//! green and a prediction red (thesis Fig 4.2), as PNG frames and an animated GIF.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use h2oca_body::skeleton::pose_for_model;
+use h2oca_data::Dataset;
+use h2oca_data::sequence::{SequenceName, frame_time_ms};
+use h2oca_data::view::Track;
+use h2oca_eval::render::{self as raster, Canvas, Pinhole};
+use h2oca_geometry::{RigidTransform, Vec3};
+
+use crate::body::load_model;
+use crate::metrics::{Prediction, read_prediction, score_prediction};
+use crate::track::camera_track;
+
+#[derive(Args)]
+#[command(
+    about = "Render a sequence with its ground truth and a prediction",
+    long_about = "Draw sequence S as camera K sees it (its intrinsics; a 60-degree pinhole when \
+                  the dataset has none): the human mesh (the body model posed by each frame's \
+                  parameters) in blue, the ground-truth object in green, the predicted object \
+                  of --pred (a trajectory in BEHAVE's object layout, as `h2oca track` writes) in \
+                  red on the frames it predicts, a floor grid under the feet, and in a corner \
+                  the frame and its errors (ADD, centre error). Writes DIR/frame_NNNNN.png for \
+                  every N-th frame and, with --gif, DIR/animation.gif at the data's frame rate.",
+    after_help = "Examples:\n  \
+        h2oca render --data target/demo/data --sequence Date03_Sub03_boxlarge_lift --camera 1 --out target/render --gif\n  \
+        h2oca render --data ../shared/behave-sample --sequence Date01_Sub01_backpack_back --camera 0 --pred traj.npz --out target/render --every 5 --gif"
+)]
+pub struct RenderArgs {
+    #[arg(long)]
+    data: PathBuf,
+    #[arg(long)]
+    sequence: String,
+    #[arg(long)]
+    camera: usize,
+    /// A trajectory to draw in red (and score, frame by frame).
+    #[arg(long)]
+    pred: Option<PathBuf>,
+    #[arg(long)]
+    out: PathBuf,
+    /// Also write DIR/animation.gif.
+    #[arg(long)]
+    gif: bool,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x480", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Every N-th frame.
+    #[arg(long, default_value_t = 1)]
+    every: usize,
+    /// `builtin`, or an SMPL / SMPL-H .npz, for the human mesh.
+    #[arg(long, default_value = "builtin")]
+    body: String,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("`{s}` is not a size like 640x480");
+    let (w, h) = s.split_once('x').ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (w.parse().map_err(|_| bad())?, h.parse().map_err(|_| bad())?);
+    if !(16..=8192).contains(&w) || !(16..=8192).contains(&h) {
+        return Err(format!("`{s}`: each side must be 16 to 8192 pixels"));
+    }
+    Ok((w, h))
+}
+
+/// What `render_sequence` made.
+pub struct Rendered {
+    pub frames: usize,
+    pub gif: Option<PathBuf>,
+    /// Seconds spent drawing (posing and rasterising) and in all.
+    pub drawing_s: f64,
+    pub total_s: f64,
+}
+
+/// A floor grid under the body: the plane through its lowest foot point, normal to its mean
+/// pelvis-to-neck direction, around its mean pelvis (camera frame).
+fn floor(track: &Track) -> Vec<(Vec3, Vec3)> {
+    const PELVIS: usize = 0;
+    const NECK: usize = 12;
+    const FEET: [usize; 4] = [7, 8, 10, 11];
+    let up = track
+        .joints
+        .iter()
+        .map(|j| j[NECK] - j[PELVIS])
+        .sum::<Vec3>()
+        .normalize();
+    let pelvis = track.joints.iter().map(|j| j[PELVIS]).sum::<Vec3>() / track.len() as f64;
+    let lowest = track
+        .joints
+        .iter()
+        .flat_map(|j| FEET.map(|f| up.dot(&(j[f] - pelvis))))
+        .fold(f64::INFINITY, f64::min);
+    raster::floor_grid(&(pelvis + up * lowest), &up, 3.0, 0.5)
+}
+
+/// The median step between frames, in milliseconds (30 fps when there are too few frames).
+fn frame_step_ms(track: &Track) -> f64 {
+    let ms: Vec<u64> = track
+        .frame_times
+        .iter()
+        .filter_map(|t| frame_time_ms(t))
+        .collect();
+    let mut steps: Vec<u64> = ms.windows(2).map(|w| w[1].saturating_sub(w[0])).collect();
+    steps.sort_unstable();
+    steps
+        .get(steps.len() / 2)
+        .map_or(1000.0 / 30.0, |&s| s as f64)
+}
+
+/// Draws `track` (and `prediction`) frame by frame into `out`.
+pub fn render_sequence(
+    data: &Dataset,
+    track: &Track,
+    prediction: Option<&Prediction>,
+    body: &str,
+    out: &Path,
+    (size, every, gif): ((u32, u32), usize, bool),
+) -> Result<Rendered> {
+    let started = Instant::now();
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let date = SequenceName::parse(&track.sequence).map_or("", |n| n.date);
+    let rig = data.rig(date, &mut Vec::new())?;
+    let camera = match rig
+        .cameras
+        .iter()
+        .find(|c| c.index == track.camera)
+        .and_then(|c| c.intrinsics.as_ref())
+    {
+        Some(k) => Pinhole::fitted(k, size.0, size.1),
+        None => Pinhole::with_fov(size.0, size.1, 60.0),
+    };
+    let model = load_model(body)?;
+    let template = data.template(&track.object)?;
+    let object = template.centred();
+    let errors = match prediction {
+        Some(p) => Some(score_prediction(data, track, p)?.1),
+        None => None,
+    };
+    let grid = floor(track);
+    let mut shaped: Option<h2oca_body::Shaped> = None;
+    let mut drawing = 0.0;
+    let mut draw = |t: usize| -> Result<Canvas> {
+        let begun = Instant::now();
+        let betas = &track.betas[t];
+        if shaped.as_ref().is_none_or(|s| s.betas != betas[..]) {
+            shaped = Some(model.shape(betas)?);
+        }
+        let pose = pose_for_model(&track.pose[t], model.num_joints())?;
+        let human = model.pose(shaped.as_ref().expect("just set"), &pose, &track.trans[t])?;
+        let mut canvas = Canvas::new(camera, raster::BACKGROUND);
+        for (a, b) in &grid {
+            canvas.draw_segment(a, b, raster::FLOOR);
+        }
+        canvas.draw_mesh(&human.vertices, &model.faces, raster::HUMAN);
+        let at =
+            |pose: &RigidTransform| -> Vec<Vec3> { object.iter().map(|v| pose.apply(v)).collect() };
+        canvas.draw_mesh(
+            &at(&track.object_pose[t]),
+            &template.mesh.faces,
+            raster::TRUTH,
+        );
+        let mut label = vec![
+            format!("{} camera {}", track.sequence, track.camera),
+            format!("frame {t} ({})", track.frame_times[t]),
+        ];
+        if let (Some(p), Some(errors)) = (prediction, &errors) {
+            match errors[t] {
+                Some(e) => {
+                    let pose = RigidTransform::from_axis_angle(&p.rotation[t], &p.translation[t]);
+                    canvas.draw_mesh(&at(&pose), &template.mesh.faces, raster::PREDICTION);
+                    label.push(format!(
+                        "ADD {:.1} cm, centre {:.1} cm",
+                        100.0 * e.add,
+                        100.0 * e.centre
+                    ));
+                }
+                None => label.push("given (ground truth)".into()),
+            }
+        }
+        canvas.label(&label)?;
+        drawing += begun.elapsed().as_secs_f64();
+        Ok(canvas)
+    };
+    let frames: Vec<usize> = (0..track.len()).step_by(every.max(1)).collect();
+    let mut write_frame = |t: usize| -> Result<Canvas> {
+        let canvas = draw(t)?;
+        raster::write_png(&out.join(format!("frame_{t:05}.png")), &canvas)?;
+        Ok(canvas)
+    };
+    let gif_path = out.join("animation.gif");
+    if gif {
+        // The data's frame step, in the GIF's hundredths of a second.
+        let delay = (frame_step_ms(track) * every as f64 / 10.0)
+            .round()
+            .clamp(2.0, 65535.0) as u16;
+        raster::write_gif(
+            &gif_path,
+            size,
+            delay,
+            frames.iter().map(|&t| {
+                write_frame(t).map_err(|e| h2oca_eval::EvalError::Draw {
+                    path: gif_path.clone(),
+                    why: format!("{e:#}"),
+                })
+            }),
+        )?;
+    } else {
+        for &t in &frames {
+            write_frame(t)?;
+        }
+    }
+    Ok(Rendered {
+        frames: frames.len(),
+        gif: gif.then_some(gif_path),
+        drawing_s: drawing,
+        total_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+pub fn run(args: RenderArgs) -> Result<()> {
+    if args.every == 0 {
+        bail!("--every must be at least 1");
+    }
+    let data = Dataset::open(&args.data)?;
+    let track = camera_track(&data, &args.sequence, args.camera, &args.body)?;
+    let prediction = match &args.pred {
+        Some(p) => Some(read_prediction(p, &track)?),
+        None => None,
+    };
+    let r = render_sequence(
+        &data,
+        &track,
+        prediction.as_ref(),
+        &args.body,
+        &args.out,
+        (args.size, args.every, args.gif),
+    )?;
+    crate::emit(&format!(
+        "{} frames of {} camera {} in {:.2} s ({:.0} frames/s drawing, {:.0} with the files) -> {}{}",
+        r.frames,
+        args.sequence,
+        args.camera,
+        r.total_s,
+        r.frames as f64 / r.drawing_s.max(1e-9),
+        r.frames as f64 / r.total_s.max(1e-9),
+        args.out.display(),
+        r.gif
+            .map_or(String::new(), |g| format!(" and {}", g.display()))
+    ))
+}

@@ -12,6 +12,8 @@ use h2oca_eval::simplify::simplify_to;
 use h2oca_geometry::Vec3;
 use h2oca_io::NpzFile;
 
+use crate::track::VideoArgs;
+
 /// BEHAVE's frame rate (the 30 fps release).
 const FPS: f64 = 30.0;
 
@@ -33,19 +35,12 @@ const FPS: f64 = 30.0;
         h2oca metrics --data ../shared/behave-sample --sequence Date01_Sub01_backpack_back --camera 0 --pred traj.npz --json"
 )]
 pub struct MetricsArgs {
-    #[arg(long)]
-    data: PathBuf,
-    #[arg(long)]
-    sequence: String,
-    #[arg(long)]
-    camera: usize,
+    #[command(flatten)]
+    video: VideoArgs,
     #[arg(long)]
     pred: PathBuf,
     #[arg(long)]
     json: bool,
-    /// `builtin`, or an SMPL / SMPL-H .npz (the ground truth's camera views use its J0).
-    #[arg(long, default_value = "builtin")]
-    body: String,
 }
 
 /// `[T, 3]` rows of `key` as vectors.
@@ -171,8 +166,7 @@ pub fn score_prediction(
 }
 
 pub fn run(args: MetricsArgs) -> Result<()> {
-    let data = Dataset::open(&args.data)?;
-    let track = crate::track::camera_track(&data, &args.sequence, args.camera, &args.body)?;
+    let (data, track) = args.video.open()?;
     let prediction = read_prediction(&args.pred, &track)?;
     let (scores, _, points) = score_prediction(&data, &track, &prediction)?;
     if scores.frames == 0 {
@@ -191,8 +185,8 @@ pub fn run(args: MetricsArgs) -> Result<()> {
          Chamfer {:.2} cm (original's {:.2} cm), centre {:.2} cm, v2v {:.2} cm\n\
          translation {:.2} cm, rotation {:.2} deg\n\
          Procrustes-aligned: per frame {:.2} cm, per 10 s {:.2} cm",
-        args.sequence,
-        args.camera,
+        args.video.sequence,
+        args.video.camera,
         scores.frames,
         points,
         scores.add_auc,

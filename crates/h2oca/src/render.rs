@@ -15,7 +15,7 @@ use h2oca_geometry::{RigidTransform, Vec3};
 
 use crate::body::load_model;
 use crate::metrics::{Prediction, read_prediction, score_prediction};
-use crate::track::camera_track;
+use crate::track::VideoArgs;
 
 #[derive(Args)]
 #[command(
@@ -32,12 +32,8 @@ use crate::track::camera_track;
         h2oca render --data ../shared/behave-sample --sequence Date01_Sub01_backpack_back --camera 0 --pred traj.npz --out target/render --every 5 --gif"
 )]
 pub struct RenderArgs {
-    #[arg(long)]
-    data: PathBuf,
-    #[arg(long)]
-    sequence: String,
-    #[arg(long)]
-    camera: usize,
+    #[command(flatten)]
+    video: VideoArgs,
     /// A trajectory to draw in red (and score, frame by frame).
     #[arg(long)]
     pred: Option<PathBuf>,
@@ -52,9 +48,6 @@ pub struct RenderArgs {
     /// Every N-th frame.
     #[arg(long, default_value_t = 1)]
     every: usize,
-    /// `builtin`, or an SMPL / SMPL-H .npz, for the human mesh.
-    #[arg(long, default_value = "builtin")]
-    body: String,
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -225,8 +218,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if args.every == 0 {
         bail!("--every must be at least 1");
     }
-    let data = Dataset::open(&args.data)?;
-    let track = camera_track(&data, &args.sequence, args.camera, &args.body)?;
+    let (data, track) = args.video.open()?;
     let prediction = match &args.pred {
         Some(p) => Some(read_prediction(p, &track)?),
         None => None,
@@ -235,15 +227,15 @@ pub fn run(args: RenderArgs) -> Result<()> {
         &data,
         &track,
         prediction.as_ref(),
-        &args.body,
+        &args.video.body,
         &args.out,
         (args.size, args.every, args.gif),
     )?;
     crate::emit(&format!(
         "{} frames of {} camera {} in {:.2} s ({:.0} frames/s drawing, {:.0} with the files) -> {}{}",
         r.frames,
-        args.sequence,
-        args.camera,
+        args.video.sequence,
+        args.video.camera,
         r.total_s,
         r.frames as f64 / r.drawing_s.max(1e-9),
         r.frames as f64 / r.total_s.max(1e-9),

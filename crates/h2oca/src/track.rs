@@ -28,26 +28,43 @@ use crate::body::load_model;
         h2oca track --data ../shared/behave-sample --model runs/first --sequence Date01_Sub01_backpack_back --camera 0 --mode recursive --out traj.npz"
 )]
 pub struct TrackArgs {
-    #[arg(long)]
-    data: PathBuf,
+    #[command(flatten)]
+    video: VideoArgs,
     /// A run folder, or a model.safetensors written by `h2oca train`.
     #[arg(long)]
     model: PathBuf,
-    #[arg(long)]
-    sequence: String,
-    #[arg(long)]
-    camera: usize,
     /// next-N (next-1, next-4, ...) or recursive.
     #[arg(long, default_value = "next-1")]
     mode: Mode,
     #[arg(long)]
     out: PathBuf,
-    /// `builtin`, or an SMPL / SMPL-H .npz, for J0 and the joints.
-    #[arg(long, default_value = "builtin")]
-    body: String,
     /// `cpu`, or a GPU backend built in (`cuda`, `wgpu`).
     #[arg(long, default_value = "cpu")]
     device: String,
+}
+
+/// One sequence seen from one camera: the options of the commands that read a video.
+#[derive(Args)]
+pub struct VideoArgs {
+    /// The dataset's root folder.
+    #[arg(long)]
+    pub data: PathBuf,
+    #[arg(long)]
+    pub sequence: String,
+    #[arg(long)]
+    pub camera: usize,
+    /// `builtin`, or an SMPL / SMPL-H .npz, for J0 and the joints.
+    #[arg(long, default_value = "builtin")]
+    pub body: String,
+}
+
+impl VideoArgs {
+    /// The dataset and the video's track.
+    pub fn open(&self) -> Result<(Dataset, Track)> {
+        let data = Dataset::open(&self.data)?;
+        let track = camera_track(&data, &self.sequence, self.camera, &self.body)?;
+        Ok((data, track))
+    }
 }
 
 /// A trained network and its inputs' preparation, from a run folder or its model file.
@@ -114,8 +131,7 @@ pub fn camera_track(data: &Dataset, sequence: &str, camera: usize, body: &str) -
 
 pub fn run(args: TrackArgs) -> Result<()> {
     let tracker = load_tracker(&args.model, &args.device)?;
-    let data = Dataset::open(&args.data)?;
-    let track = camera_track(&data, &args.sequence, args.camera, &args.body)?;
+    let (_, track) = args.video.open()?;
     let trajectory = tracker
         .track(std::slice::from_ref(&track), args.mode)
         .remove(0);
@@ -123,9 +139,9 @@ pub fn run(args: TrackArgs) -> Result<()> {
     let predicted = trajectory.predicted.iter().filter(|&&p| p).count();
     crate::emit(&format!(
         "{}: {} frames in camera {} ({predicted} predicted, {} given), mode {} -> {}",
-        args.sequence,
+        args.video.sequence,
         trajectory.frame_times.len(),
-        args.camera,
+        args.video.camera,
         trajectory.frame_times.len() - predicted,
         args.mode,
         args.out.display()

@@ -95,8 +95,25 @@ pub fn html(title: &str, blocks: &[Block]) -> String {
     out + "</body></html>\n"
 }
 
-/// `report.md` and `report.html` in `dir`.
+/// `report.md` and `report.html` in `dir`, only when every picture they show is there (a page
+/// with a broken image is refused, naming it).
 pub fn write(dir: &Path, title: &str, blocks: &[Block]) -> Result<(), EvalError> {
+    let missing: Vec<&str> = blocks
+        .iter()
+        .filter_map(|b| match b {
+            Block::Image(path, _) if !dir.join(path).is_file() => Some(path.as_str()),
+            _ => None,
+        })
+        .collect();
+    if !missing.is_empty() {
+        return Err(EvalError::Draw {
+            path: dir.join("report.html"),
+            why: format!(
+                "it would show files that are not there: {}",
+                missing.join(", ")
+            ),
+        });
+    }
     let mut all = vec![Block::Heading(1, title.to_string())];
     all.extend_from_slice(blocks);
     for (name, text) in [
@@ -132,5 +149,28 @@ mod tests {
         assert!(page.contains("<td>a&lt;b</td><td><b>1.5</b></td>"));
         assert!(page.contains("<img src=\"p.png\""));
         assert!(page.ends_with("</html>\n"));
+    }
+
+    #[test]
+    fn a_report_showing_a_missing_picture_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let blocks = vec![
+            Block::Image("plots/p.png".into(), "a plot".into()),
+            Block::Image("a.gif".into(), "an animation".into()),
+        ];
+        std::fs::create_dir(dir.path().join("plots")).unwrap();
+        std::fs::write(dir.path().join("plots/p.png"), b"png").unwrap();
+        let err = write(dir.path(), "T", &blocks).unwrap_err().to_string();
+        assert!(err.contains("a.gif") && !err.contains("p.png,"), "{err}");
+        assert!(!dir.path().join("report.html").exists());
+        std::fs::write(dir.path().join("a.gif"), b"gif").unwrap();
+        write(dir.path(), "T", &blocks).unwrap();
+        let page = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
+        // Every src the page names is a file beside it.
+        for src in page.split("src=\"").skip(1) {
+            let file = &src[..src.find('"').unwrap()];
+            assert!(dir.path().join(file).is_file(), "{file}");
+        }
+        assert_eq!(page.matches("src=\"").count(), 2);
     }
 }

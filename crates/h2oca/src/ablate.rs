@@ -88,7 +88,13 @@ pub fn run(args: AblateArgs) -> Result<()> {
         eval.extend(["--model", s(run)]);
     }
     let eval_dir = args.out.join("eval");
-    eval.extend(["--baselines", "none", "--modes", "next-1,next-4,recursive"]);
+    eval.extend([
+        "--baselines",
+        "none",
+        "--modes",
+        "next-1,next-4,recursive",
+        "--no-renders",
+    ]);
     eval.extend(&cameras);
     eval.extend(["--out", s(&eval_dir)]);
     h2oca(&eval)?;

@@ -158,6 +158,39 @@ fn results_table(eval: &Path) -> Result<(Block, serde_json::Value)> {
     Ok((Block::Table(head, rows), summary))
 }
 
+/// The animations `h2oca eval` made (its renders/renders.json), as report blocks.
+fn render_blocks(eval: &Path) -> Result<Vec<Block>> {
+    let path = eval.join("renders/renders.json");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(Vec::new());
+    };
+    let renders: Vec<serde_json::Value> =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let mut blocks = vec![
+        Block::Heading(2, "What the tracker did".into()),
+        Block::Paragraph(
+            "The test videos where H2O-CA scored best, median and worst (ADD AUC), every second \
+             frame: the human blue, the ground-truth object green, the prediction red (hidden \
+             where it lies on the truth), each frame's ADD and centre error in the corner."
+                .into(),
+        ),
+    ];
+    for r in renders {
+        let file = r["file"].as_str().unwrap_or_default();
+        blocks.push(Block::Image(
+            format!("eval/{file}"),
+            format!(
+                "{} video: {}, {} (ADD AUC {:.2} %)",
+                r["which"].as_str().unwrap_or_default(),
+                r["video"].as_str().unwrap_or_default(),
+                r["mode"].as_str().unwrap_or_default(),
+                r["add_auc"].as_f64().unwrap_or(f64::NAN)
+            ),
+        ));
+    }
+    Ok(blocks)
+}
+
 /// Whether H2O-CA beats `other` on ADD AUC in `mode`, as a sentence with the numbers.
 fn comparison(summary: &serde_json::Value, other: &str, mode: &str) -> Option<String> {
     let ours = summary["methods"]["h2oca"][mode]["add_auc"].as_f64()?;
@@ -312,6 +345,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             format!("mean ADD over time, {mode}"),
         ));
     }
+    blocks.extend(render_blocks(&eval)?);
     if args.behave.is_some() {
         let (table, _) = results_table(&behave_eval)?;
         blocks.push(Block::Heading(2, "Real data (BEHAVE)".into()));

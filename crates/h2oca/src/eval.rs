@@ -20,6 +20,8 @@ use h2oca_track::{Mode, Trajectory};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::body::load_model;
+use crate::metrics::Prediction;
+use crate::render::{RenderOptions, render_sequence};
 use crate::split_choice::SplitChoice;
 use crate::track::load_tracker;
 
@@ -34,8 +36,10 @@ const FPS: f64 = 30.0;
                   metrics of `h2oca metrics`). DIR gets per_video.csv and per_video.md (one row \
                   per video, method and mode, as the thesis's Table A.2), summary.json (the \
                   means per method and mode: {\"methods\": {NAME: {MODE: {metric: value}}}}), \
-                  and per mode add_recall_<mode>.png (ADD recall against the threshold) and \
-                  add_over_time_<mode>.png (mean ADD at each frame).",
+                  per mode add_recall_<mode>.png (ADD recall against the threshold) and \
+                  add_over_time_<mode>.png (mean ADD at each frame), and renders/: animations \
+                  of the first network's best, median and worst video (by ADD AUC, in next-4 \
+                  when it is evaluated) with renders/renders.json naming them.",
     after_help = "Examples:\n  \
         h2oca eval --data target/synthetic --model runs/first --out runs/first/eval\n  \
         h2oca eval --data target/synthetic --model runs/first --model runs/encoder --modes next-1,recursive --baselines hold,constant-velocity --out eval"
@@ -69,6 +73,90 @@ pub struct EvalArgs {
     /// `cpu`, or a GPU backend built in (`cuda`, `wgpu`).
     #[arg(long, default_value = "cpu")]
     device: String,
+    /// Leave out the animations.
+    #[arg(long)]
+    no_renders: bool,
+}
+
+/// The mode the animations show: next-4 when evaluated (the thesis's reset interval), else the
+/// first.
+fn render_mode(modes: &[Mode]) -> Option<Mode> {
+    modes
+        .iter()
+        .copied()
+        .find(|m| *m == Mode::Next(4))
+        .or_else(|| modes.first().copied())
+}
+
+/// Animations of the best, median and worst video of `method` in `mode` (by ADD AUC) into
+/// `out/renders`, listed in `out/renders/renders.json`.
+fn write_renders(
+    args: &EvalArgs,
+    data: &Dataset,
+    tracks: &[Track],
+    trajectories: &[Trajectory],
+    rows: &[VideoScore],
+    (method, mode): (&str, Mode),
+) -> Result<()> {
+    let mut scored: Vec<(usize, f64)> = tracks
+        .iter()
+        .enumerate()
+        .filter_map(|(i, t)| {
+            let video = format!("{}.{}", t.sequence, t.camera);
+            rows.iter()
+                .find(|r| r.video == video && r.method == method && r.mode == mode.to_string())
+                .map(|r| (i, r.scores.add_auc))
+        })
+        .filter(|(_, auc)| auc.is_finite())
+        .collect();
+    if scored.is_empty() {
+        return Ok(());
+    }
+    scored.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let dir = args.out.join("renders");
+    let picks = [
+        ("best", scored[0]),
+        ("median", scored[scored.len() / 2]),
+        ("worst", scored[scored.len() - 1]),
+    ];
+    let mut listed = Vec::new();
+    for (which, (i, auc)) in picks {
+        let (track, traj) = (&tracks[i], &trajectories[i]);
+        let prediction = Prediction {
+            rotation: traj.rotation.clone(),
+            translation: traj.translation.clone(),
+            counted: traj.predicted.clone(),
+        };
+        let folder = dir.join(which);
+        let rendered = render_sequence(
+            data,
+            track,
+            Some(&prediction),
+            &args.body,
+            &folder,
+            RenderOptions {
+                size: (320, 240),
+                every: 2,
+                gif: true,
+                png: false,
+            },
+        )?;
+        let gif = rendered.gif.expect("asked for");
+        let file = gif.strip_prefix(&args.out).unwrap_or(&gif).to_path_buf();
+        listed.push(serde_json::json!({
+            "which": which,
+            "video": format!("{}.{}", track.sequence, track.camera),
+            "method": method,
+            "mode": mode.to_string(),
+            "add_auc": auc,
+            "file": file,
+        }));
+    }
+    let text = serde_json::to_string_pretty(&listed)?;
+    h2oca_io::write_atomic(&dir.join("renders.json"), |w| {
+        std::io::Write::write_all(w, text.as_bytes())
+    })?;
+    Ok(())
 }
 
 /// The nearest-neighbour baseline's name (it needs the training split, unlike the others).
@@ -225,11 +313,16 @@ pub fn run(args: EvalArgs) -> Result<()> {
     );
     let mut templates: HashMap<String, Vec<Vec3>> = HashMap::new();
     let mut rows = Vec::new();
+    let shown = render_mode(&args.modes).filter(|_| !args.no_renders);
+    let mut shown_runs = Vec::new();
     for &mode in &args.modes {
         let mut runs: Vec<(String, Vec<Trajectory>)> = Vec::new();
         for (tracker, name) in trackers.iter().zip(&names) {
             bar.set_message(format!("{name} {mode}"));
             runs.push((name.clone(), tracker.track(&tracks, mode)));
+        }
+        if shown == Some(mode) {
+            shown_runs = runs[0].1.clone();
         }
         for &b in &baselines {
             let trajectories = tracks
@@ -287,6 +380,10 @@ pub fn run(args: EvalArgs) -> Result<()> {
     write_per_video(&args.out, &rows)?;
     write_summary(&args.out, &rows)?;
     write_plots(&args.out, &rows)?;
+    if let Some(mode) = shown {
+        eprintln!("rendering the best, median and worst video of {}", names[0]);
+        write_renders(&args, &data, &tracks, &shown_runs, &rows, (&names[0], mode))?;
+    }
     summary_text(&args.out, &rows, tracks.len())
 }
 

@@ -60,6 +60,17 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((w, h))
 }
 
+/// How `render_sequence` draws.
+#[derive(Debug, Clone, Copy)]
+pub struct RenderOptions {
+    pub size: (u32, u32),
+    /// Every N-th frame.
+    pub every: usize,
+    pub gif: bool,
+    /// Each frame as a PNG too.
+    pub png: bool,
+}
+
 /// What `render_sequence` made.
 pub struct Rendered {
     pub frames: usize,
@@ -111,8 +122,14 @@ pub fn render_sequence(
     prediction: Option<&Prediction>,
     body: &str,
     out: &Path,
-    (size, every, gif): ((u32, u32), usize, bool),
+    options: RenderOptions,
 ) -> Result<Rendered> {
+    let RenderOptions {
+        size,
+        every,
+        gif,
+        png,
+    } = options;
     let started = Instant::now();
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let date = SequenceName::parse(&track.sequence).map_or("", |n| n.date);
@@ -181,7 +198,9 @@ pub fn render_sequence(
     let frames: Vec<usize> = (0..track.len()).step_by(every.max(1)).collect();
     let mut write_frame = |t: usize| -> Result<Canvas> {
         let canvas = draw(t)?;
-        raster::write_png(&out.join(format!("frame_{t:05}.png")), &canvas)?;
+        if png {
+            raster::write_png(&out.join(format!("frame_{t:05}.png")), &canvas)?;
+        }
         Ok(canvas)
     };
     let gif_path = out.join("animation.gif");
@@ -229,7 +248,12 @@ pub fn run(args: RenderArgs) -> Result<()> {
         prediction.as_ref(),
         &args.video.body,
         &args.out,
-        (args.size, args.every, args.gif),
+        RenderOptions {
+            size: args.size,
+            every: args.every,
+            gif: args.gif,
+            png: true,
+        },
     )?;
     crate::emit(&format!(
         "{} frames of {} camera {} in {:.2} s ({:.0} frames/s drawing, {:.0} with the files) -> {}{}",

@@ -201,6 +201,24 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(eval_dir.join("summary.json")).unwrap())
             .unwrap();
+    // Animations of the network's best, median and worst video, each file there.
+    let renders: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(eval_dir.join("renders/renders.json")).unwrap(),
+    )
+    .unwrap();
+    let renders = renders.as_array().unwrap();
+    assert_eq!(renders.len(), 3);
+    for (r, which) in renders.iter().zip(["best", "median", "worst"]) {
+        assert_eq!(r["which"], which);
+        assert_eq!(r["mode"], "next-1");
+        let gif = std::fs::read(eval_dir.join(r["file"].as_str().unwrap())).unwrap();
+        assert_eq!(&gif[..6], b"GIF89a");
+    }
+    let aucs: Vec<f64> = renders
+        .iter()
+        .map(|r| r["add_auc"].as_f64().unwrap())
+        .collect();
+    assert!(aucs[0] >= aucs[1] && aucs[1] >= aucs[2], "{aucs:?}");
     for method in ["h2oca", "hold", "constant-velocity", "nearest-neighbour"] {
         for mode in ["next-1", "recursive"] {
             let m = &summary["methods"][method][mode];

@@ -101,6 +101,16 @@ pub(crate) fn train_or_resume(
     h2oca(&args)
 }
 
+/// The seconds a run's epochs took (the last column of its history.csv).
+fn training_seconds(run: &Path) -> f64 {
+    std::fs::read_to_string(run.join("history.csv"))
+        .unwrap_or_default()
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.rsplit(',').next()?.parse::<f64>().ok())
+        .sum()
+}
+
 fn fmt(v: f64) -> String {
     format!("{v:.2}")
 }
@@ -273,9 +283,15 @@ pub fn run(args: DemoArgs) -> Result<()> {
 
     let mut blocks = vec![
         Block::Paragraph(format!(
-            "Made by `h2oca demo{}` in {:.0} s. Every number below was measured by this run.",
+            "Made by `h2oca demo{}`: this invocation took {:.0} s; the networks' training took \
+             {:.0} s in all, by their history.csv (a network an earlier invocation trained is \
+             resumed, not trained again). Every number below was measured by these runs.",
             if args.quick { " --quick" } else { "" },
-            started.elapsed().as_secs_f64()
+            started.elapsed().as_secs_f64(),
+            trained
+                .iter()
+                .map(|(_, run)| training_seconds(run))
+                .sum::<f64>()
         )),
         Block::Heading(2, "Dataset".into()),
         Block::Paragraph(format!(

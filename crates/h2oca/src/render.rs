@@ -80,9 +80,10 @@ pub struct Rendered {
     pub total_s: f64,
 }
 
-/// A floor grid under the body: the plane through its lowest foot point, normal to its mean
-/// pelvis-to-neck direction, around its mean pelvis (camera frame).
-fn floor(track: &Track) -> Vec<(Vec3, Vec3)> {
+/// A floor grid around the body's mean pelvis (camera frame): on the recorded floor `(n, d)`
+/// (`n . p + d = 0`, `n` up) when there is one, else on the plane through the lowest foot
+/// point, normal to the mean pelvis-to-neck direction.
+fn floor(track: &Track, recorded: Option<(Vec3, f64)>) -> Vec<(Vec3, Vec3)> {
     const PELVIS: usize = 0;
     const NECK: usize = 12;
     const FEET: [usize; 4] = [7, 8, 10, 11];
@@ -93,6 +94,9 @@ fn floor(track: &Track) -> Vec<(Vec3, Vec3)> {
         .sum::<Vec3>()
         .normalize();
     let pelvis = track.joints.iter().map(|j| j[PELVIS]).sum::<Vec3>() / track.len() as f64;
+    if let Some((n, d)) = recorded {
+        return raster::floor_grid(&(pelvis - n * (n.dot(&pelvis) + d)), &n, 3.0, 0.5);
+    }
     let lowest = track
         .joints
         .iter()
@@ -134,15 +138,23 @@ pub fn render_sequence(
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let date = SequenceName::parse(&track.sequence).map_or("", |n| n.date);
     let rig = data.rig(date, &mut Vec::new())?;
-    let camera = match rig
-        .cameras
-        .iter()
-        .find(|c| c.index == track.camera)
-        .and_then(|c| c.intrinsics.as_ref())
-    {
+    let seen_by = rig.cameras.iter().find(|c| c.index == track.camera);
+    let camera = match seen_by.and_then(|c| c.intrinsics.as_ref()) {
         Some(k) => Pinhole::fitted(k, size.0, size.1),
         None => Pinhole::with_fov(size.0, size.1, 60.0),
     };
+    // The floor the dataset records (world frame), moved into the camera: n' = A n,
+    // d' = d - n' . b for p' = A p + b.
+    let recorded = data
+        .read_sequence(&track.sequence, &mut Vec::new())?
+        .annotations
+        .and_then(|a| a.floor)
+        .zip(seen_by)
+        .map(|(f, c)| {
+            let camera_from_world = c.world_from_camera.inverse();
+            let n = camera_from_world.rotation * Vec3::new(f[0], f[1], f[2]);
+            (n, f[3] - n.dot(&camera_from_world.translation))
+        });
     let model = load_model(body)?;
     let template = data.template(&track.object)?;
     let object = template.centred();
@@ -150,7 +162,7 @@ pub fn render_sequence(
         Some(p) => Some(score_prediction(data, track, p)?.1),
         None => None,
     };
-    let grid = floor(track);
+    let grid = floor(track, recorded);
     let mut shaped: Option<h2oca_body::Shaped> = None;
     let mut drawing = 0.0;
     let mut draw = |t: usize| -> Result<Canvas> {

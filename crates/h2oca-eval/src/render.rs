@@ -289,13 +289,14 @@ pub fn write_png(path: &Path, canvas: &Canvas) -> Result<(), EvalError> {
 }
 
 /// Writes the frames `frames` yields (each drawn when it is needed, so a long sequence never
-/// sits in memory) as an animated GIF of `width x height` that loops, `delay_cs` hundredths of
-/// a second apart, atomically; returns how many there were. No frames, or a failed one, write
+/// sits in memory) as an animated GIF of `width x height` that loops, `step_ms` milliseconds
+/// apart on average (GIF counts in hundredths of a second, so the delays alternate: 30 fps is
+/// 3, 4, 3, ...), atomically; returns how many there were. No frames, or a failed one, write
 /// nothing.
 pub fn write_gif(
     path: &Path,
     (width, height): (u32, u32),
-    delay_cs: u16,
+    step_ms: f64,
     frames: impl IntoIterator<Item = Result<Canvas, EvalError>>,
 ) -> Result<usize, EvalError> {
     let (w, h) = (
@@ -317,7 +318,9 @@ pub fn write_gif(
             })?;
             // Speed 10 of 1-30: a good palette at a few milliseconds a frame.
             let mut frame = gif::Frame::from_rgb_speed(w, h, &canvas.rgb, 10);
-            frame.delay = delay_cs;
+            // Each frame's delay rounds its end time, so the rounding never accumulates.
+            let end = |k: usize| (k as f64 * step_ms / 10.0).round() as u64;
+            frame.delay = (end(count + 1) - end(count)).clamp(2, 65535) as u16;
             encoder.write_frame(&frame).map_err(std::io::Error::other)?;
             count += 1;
         }
@@ -453,25 +456,32 @@ mod tests {
         assert!(canvas.rgb()[..3 * 64 * 12].iter().any(|&c| c < 100));
 
         let gif_path = dir.path().join("a.gif");
-        let n = write_gif(&gif_path, (64, 48), 3, [Ok(canvas.clone()), Ok(canvas)]).unwrap();
-        assert_eq!(n, 2);
+        let n = write_gif(
+            &gif_path,
+            (64, 48),
+            1000.0 / 30.0,
+            [Ok(canvas.clone()), Ok(canvas.clone()), Ok(canvas)],
+        )
+        .unwrap();
+        assert_eq!(n, 3);
         let mut options = gif::DecodeOptions::new();
         options.set_color_output(gif::ColorOutput::RGBA);
         let mut decoder = options
             .read_info(std::fs::File::open(&gif_path).unwrap())
             .unwrap();
-        let mut frames = 0;
+        let mut delays = Vec::new();
         while let Some(frame) = decoder.read_next_frame().unwrap() {
-            assert_eq!((frame.width, frame.height, frame.delay), (64, 48, 3));
-            frames += 1;
+            assert_eq!((frame.width, frame.height), (64, 48));
+            delays.push(frame.delay);
         }
-        assert_eq!(frames, 2);
+        // 30 fps: 0.1 s after three frames.
+        assert_eq!(delays, vec![3, 4, 3]);
         let none = dir.path().join("none.gif");
-        assert!(write_gif(&none, (64, 48), 3, []).is_err());
+        assert!(write_gif(&none, (64, 48), 33.3, []).is_err());
         let failed = write_gif(
             &none,
             (64, 48),
-            3,
+            33.3,
             [Err(EvalError::Draw {
                 path: "x".into(),
                 why: "broken frame".into(),

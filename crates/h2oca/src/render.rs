@@ -217,14 +217,11 @@ pub fn render_sequence(
     };
     let gif_path = out.join("animation.gif");
     if gif {
-        // The data's frame step, in the GIF's hundredths of a second.
-        let delay = (frame_step_ms(track) * every as f64 / 10.0)
-            .round()
-            .clamp(2.0, 65535.0) as u16;
+        // At the data's frame rate.
         raster::write_gif(
             &gif_path,
             size,
-            delay,
+            frame_step_ms(track) * every as f64,
             frames.iter().map(|&t| {
                 write_frame(t).map_err(|e| h2oca_eval::EvalError::Draw {
                     path: gif_path.clone(),

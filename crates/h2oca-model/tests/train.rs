@@ -167,9 +167,12 @@ fn recursive_and_chain_rollouts_train_and_repeat() {
     let device = Device::flex();
     for strategy in [Strategy::Recursive, Strategy::Chain] {
         let run = || {
+            // Batches of 4 want a smaller step than the tiny runs' 1e-3, which knocks a
+            // residual network (starting at constant velocity) off in two epochs.
             let config = TrainConfig {
                 strategy,
                 batch_size: 4,
+                learning_rate: 1e-4,
                 ..tiny_config(8)
             };
             let mut t = Trainer::new(config, Normaliser::fit(&train), &device);

@@ -54,10 +54,15 @@ fn small() -> H2ocaConfig {
     }
 }
 
-/// A network that predicts zero for every row.
-fn zero_network() -> Network {
+/// A network whose heads say nothing: it predicts zero for every row, or with `residual` the
+/// last visible row again.
+fn silent_network(residual: bool) -> Network {
     let device = Device::flex();
-    let mut network = Network::new(Architecture::H2oca, &small(), &device);
+    let config = H2ocaConfig {
+        residual,
+        ..small()
+    };
+    let mut network = Network::new(Architecture::H2oca, &config, &device);
     if let Network::H2oca(h) = &mut network {
         for head in [&mut h.mlp_output_pose, &mut h.mlp_output_trans] {
             head.weight = Param::from_tensor(Tensor::zeros([16, 3], &device));
@@ -96,7 +101,7 @@ fn modes_parse_and_print() {
 #[test]
 fn zero_offsets_hold_the_pose_each_mode_integrates_from() {
     let tracks = tracks();
-    let tracker = tracker(zero_network(), CoordinateSystem::Offsets);
+    let tracker = tracker(silent_network(false), CoordinateSystem::Offsets);
     let visible = tracker.visible();
     assert_eq!(visible, 8);
     for mode in [Mode::Next(1), Mode::Next(4), Mode::Recursive] {
@@ -181,7 +186,7 @@ fn results_do_not_depend_on_the_batch_size_and_long_resets_are_recursive() {
 #[test]
 fn holding_the_pose_is_the_zero_offset_network_in_every_mode() {
     let tracks = tracks();
-    let tracker = tracker(zero_network(), CoordinateSystem::Offsets);
+    let tracker = tracker(silent_network(false), CoordinateSystem::Offsets);
     let body = h2oca_body::builtin::model();
     for mode in [Mode::Next(1), Mode::Next(3), Mode::Recursive] {
         let network = tracker.track(&tracks, mode);
@@ -197,6 +202,27 @@ fn holding_the_pose_is_the_zero_offset_network_in_every_mode() {
                     same(&hold.rotation[t], &net.rotation[t]),
                     "{mode} frame {t}"
                 );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_residual_network_with_silent_heads_moves_at_constant_velocity() {
+    let tracks = tracks();
+    let tracker = tracker(silent_network(true), CoordinateSystem::Offsets);
+    let body = h2oca_body::builtin::model();
+    for mode in [Mode::Next(1), Mode::Next(4)] {
+        let network = tracker.track(&tracks, mode);
+        for (net, track) in network.iter().zip(&tracks) {
+            let cv =
+                baselines::track(Baseline::ConstantVelocity, track, mode, 8, 4, &body).unwrap();
+            assert_eq!(cv.predicted, net.predicted, "{mode}");
+            // The centre moves on the same line (rotations differ: the network repeats the
+            // component-wise offset, the baseline the geodesic one). f32 rows: 1e-5 m.
+            for t in 0..track.len() {
+                let gap = (cv.translation[t] - net.translation[t]).norm();
+                assert!(gap < 1e-5, "{mode} frame {t}: {gap:e}");
             }
         }
     }

@@ -165,12 +165,39 @@ impl BodyModel {
         pose: &[f64],
         trans: &Vec3,
     ) -> Result<Vec<Vec3>, BodyError> {
-        let rotations = self.rotations(pose)?;
-        Ok(self
-            .kinematics(&shaped.joints, &rotations, trans)
-            .iter()
-            .map(|g| g.translation)
-            .collect())
+        // As `kinematics`, positions only: a joint's own rotation moves only its children, so
+        // the leaves' (hands, feet, head) are not computed.
+        let pose = pose_for_model(pose, self.num_joints())?;
+        if pose.iter().any(|x| !x.is_finite()) {
+            return Err(BodyError::NonFinite { what: "pose" });
+        }
+        let mut is_parent = vec![false; self.num_joints()];
+        for p in self.parents.iter().flatten() {
+            is_parent[*p] = true;
+        }
+        let rest = &shaped.joints;
+        let mut rotations: Vec<Mat3> = Vec::with_capacity(self.num_joints());
+        let mut positions: Vec<Vec3> = Vec::with_capacity(self.num_joints());
+        for (j, parent) in self.parents.iter().enumerate() {
+            let local = || {
+                let a = &pose[3 * j..3 * j + 3];
+                rotation::exp(&Vec3::new(a[0], a[1], a[2]))
+            };
+            let (r, p) = match parent {
+                None => (local(), rest[j] + trans),
+                Some(p) => (
+                    if is_parent[j] {
+                        rotations[*p] * local()
+                    } else {
+                        Mat3::identity()
+                    },
+                    rotations[*p] * (rest[j] - rest[*p]) + positions[*p],
+                ),
+            };
+            rotations.push(r);
+            positions.push(p);
+        }
+        Ok(positions)
     }
 
     /// Poses a shaped body: pose blend, forward kinematics, linear blend skinning, `+ trans`.

@@ -7,7 +7,9 @@
 //! into absolute poses, exactly.
 
 use h2oca_geometry::offsets::{self, RotationOffset};
-use h2oca_geometry::{Vec3, rotation};
+use std::ops::Range;
+
+use h2oca_geometry::{RigidTransform, Vec3, rotation};
 use serde::{Deserialize, Serialize};
 
 use crate::view::{JOINTS, Track};
@@ -82,52 +84,88 @@ fn joint_triples(rows: &[[f64; 72]], j: usize) -> Vec<Vec3> {
     rows.iter().map(|r| triple(r, j)).collect()
 }
 
-/// One frame's rows: the fields of [`Features`] at one index.
+/// What rows are computed from: a track's frames in some frame of reference (a camera's, or
+/// the world's for the rows every camera shares).
+#[derive(Debug, Clone, Copy)]
+pub struct Motion<'a> {
+    /// SMPL's 72-value pose per frame.
+    pub pose: &'a [[f64; 72]],
+    pub joints: &'a [[Vec3; JOINTS]],
+    pub object: &'a [RigidTransform],
+    /// The gap-free runs of frames.
+    pub segments: &'a [Range<usize>],
+}
+
+impl Motion<'_> {
+    pub fn len(&self) -> usize {
+        self.pose.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pose.is_empty()
+    }
+
+    /// Whether each frame has a predecessor in its segment (the offset rows of the others are
+    /// zero).
+    fn has_previous(&self) -> Vec<bool> {
+        has_previous(self.len(), self.segments)
+    }
+}
+
+fn has_previous(n: usize, segments: &[Range<usize>]) -> Vec<bool> {
+    let mut has = vec![false; n];
+    for seg in segments {
+        has[(seg.start + 1).min(seg.end)..seg.end].fill(true);
+    }
+    has
+}
+
+/// The rows of one frame that a rigid change of frame moves linearly, or not at all: the pose
+/// (whose root triple a camera replaces, see [`ViewRow`]), the joints and the object's
+/// translation. In a camera `(A, b)` the joints and translation rows are `A x` (`A x + b` in
+/// absolute coordinates), so one sequence's shared rows serve all of its cameras.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FrameRow {
+pub struct SharedRow {
     pub pose: [f64; 72],
     pub joints: [f64; 72],
-    pub object_rotation: Vec3,
     pub object_translation: Vec3,
 }
 
-impl Default for FrameRow {
+impl Default for SharedRow {
     fn default() -> Self {
         Self {
             pose: [0.0; 72],
             joints: [0.0; 72],
-            object_rotation: Vec3::zeros(),
             object_translation: Vec3::zeros(),
         }
     }
 }
 
-/// Calls `f` with the rows of `track` in `encoding`, frame by frame in order, in one reused
+/// The rows of one frame that each camera has its own of: the root's rotation and the object's.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ViewRow {
+    pub root: Vec3,
+    pub object_rotation: Vec3,
+}
+
+/// Calls `f` with the shared rows of `motion` in `encoding`, frame by frame, in one reused
 /// buffer: each frame's offsets need only its predecessor, so nothing of the track's size is
 /// built (the window loader writes the rows straight into its f32 storage).
-pub fn for_each_row(track: &Track, encoding: Encoding, mut f: impl FnMut(&FrameRow)) {
+pub fn for_each_shared_row(motion: Motion<'_>, encoding: Encoding, mut f: impl FnMut(&SharedRow)) {
     let rot: RotationOffset = encoding.rotation.into();
-    // Frames with a predecessor in their segment; the others' offset rows stay zero.
-    let mut has_previous = vec![false; track.len()];
-    for seg in &track.segments {
-        has_previous[(seg.start + 1).min(seg.end)..seg.end].fill(true);
-    }
-    let mut row = FrameRow::default();
-    let mut previous_rotation = Vec3::zeros();
-    for (t, pose) in track.pose.iter().enumerate() {
-        let rotation = track.object_pose[t].axis_angle();
-        let translation = track.object_pose[t].translation;
+    let has_previous = motion.has_previous();
+    let mut row = SharedRow::default();
+    for (t, pose) in motion.pose.iter().enumerate() {
         if encoding.system == CoordinateSystem::Absolute {
             row.pose = *pose;
-            for (k, p) in track.joints[t].iter().enumerate() {
+            for (k, p) in motion.joints[t].iter().enumerate() {
                 row.joints[3 * k..3 * k + 3].copy_from_slice(p.as_slice());
             }
-            row.object_rotation = rotation;
-            row.object_translation = translation;
+            row.object_translation = motion.object[t].translation;
         } else if !has_previous[t] {
-            row = FrameRow::default();
+            row = SharedRow::default();
         } else {
-            let previous = &track.pose[t - 1];
+            let previous = &motion.pose[t - 1];
             match rot {
                 RotationOffset::Componentwise => {
                     for ((o, a), b) in row.pose.iter_mut().zip(pose).zip(previous) {
@@ -141,19 +179,53 @@ pub fn for_each_row(track: &Track, encoding: Encoding, mut f: impl FnMut(&FrameR
                     }
                 }
             }
-            for (k, (a, b)) in track.joints[t].iter().zip(&track.joints[t - 1]).enumerate() {
+            let (now, before) = (&motion.joints[t], &motion.joints[t - 1]);
+            for (k, (a, b)) in now.iter().zip(before).enumerate() {
                 row.joints[3 * k..3 * k + 3].copy_from_slice((a - b).as_slice());
             }
-            row.object_rotation = rot.step(&previous_rotation, &rotation);
-            row.object_translation = translation - track.object_pose[t - 1].translation;
+            row.object_translation =
+                motion.object[t].translation - motion.object[t - 1].translation;
             if encoding.system == CoordinateSystem::CrossOffsets {
-                // Relative to the root's rotation offset and the pelvis's displacement.
-                row.object_rotation = rot.cross_one(&row.object_rotation, &triple(&row.pose, 0));
+                // Relative to the pelvis's displacement.
                 row.object_translation = RotationOffset::Componentwise
                     .cross_one(&row.object_translation, &triple(&row.joints, 0));
             }
         }
-        previous_rotation = rotation;
+        f(&row);
+    }
+}
+
+/// Calls `f` with the view rows, frame by frame, of a track whose root rotations are `roots`
+/// and whose object rotations are `objects` (rotation vectors in the view's frame).
+pub fn for_each_view_row(
+    roots: &[Vec3],
+    objects: &[Vec3],
+    segments: &[Range<usize>],
+    encoding: Encoding,
+    mut f: impl FnMut(&ViewRow),
+) {
+    let rot: RotationOffset = encoding.rotation.into();
+    let has_previous = has_previous(roots.len(), segments);
+    for (t, (root, object)) in roots.iter().zip(objects).enumerate() {
+        let row = if encoding.system == CoordinateSystem::Absolute {
+            ViewRow {
+                root: *root,
+                object_rotation: *object,
+            }
+        } else if !has_previous[t] {
+            ViewRow::default()
+        } else {
+            let root = rot.step(&roots[t - 1], root);
+            let mut object_rotation = rot.step(&objects[t - 1], object);
+            if encoding.system == CoordinateSystem::CrossOffsets {
+                // Relative to the root's rotation offset.
+                object_rotation = rot.cross_one(&object_rotation, &root);
+            }
+            ViewRow {
+                root,
+                object_rotation,
+            }
+        };
         f(&row);
     }
 }
@@ -168,11 +240,18 @@ pub fn features(track: &Track, encoding: Encoding) -> Features {
         object_translation: Vec::with_capacity(n),
         segments: track.segments.clone(),
     };
-    for_each_row(track, encoding, |row| {
+    for_each_shared_row(track.motion(), encoding, |row| {
         out.pose.push(row.pose);
         out.joints.push(row.joints);
-        out.object_rotation.push(row.object_rotation);
         out.object_translation.push(row.object_translation);
+    });
+    let roots: Vec<Vec3> = track.pose.iter().map(|p| triple(p, 0)).collect();
+    let objects = track.object_axis_angles();
+    let mut t = 0;
+    for_each_view_row(&roots, &objects, &track.segments, encoding, |row| {
+        out.pose[t][..3].copy_from_slice(row.root.as_slice());
+        out.object_rotation.push(row.object_rotation);
+        t += 1;
     });
     out
 }

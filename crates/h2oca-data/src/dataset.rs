@@ -102,7 +102,8 @@ impl Dataset {
             .collect()
     }
 
-    fn sequence_dir(&self, name: &str) -> Result<&PathBuf> {
+    /// The folder of sequence `name`.
+    pub fn sequence_dir(&self, name: &str) -> Result<&PathBuf> {
         self.sequence_dirs
             .iter()
             .find(|d| d.file_name().and_then(|n| n.to_str()) == Some(name))

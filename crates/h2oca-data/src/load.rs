@@ -28,42 +28,22 @@ pub fn windows(
     spec: WindowSpec,
 ) -> Result<Loaded> {
     data.prefetch(names);
-    let per_sequence: Vec<Result<Loaded>> = names
-        .par_iter()
-        .map(|name| {
-            let mut problems = Vec::new();
-            let seq = data.read_sequence(name, &mut problems)?;
-            let bytes_read = [SMPL_FILE, OBJECT_FILE]
-                .iter()
-                .map(|f| {
-                    std::fs::metadata(seq.dir.join(f))
-                        .map(|m| m.len())
-                        .unwrap_or(0)
-                })
-                .sum();
-            let rig = data.rig(&seq.date, &mut problems)?;
-            let chosen: Vec<_> = rig
-                .cameras
-                .iter()
-                .filter(|c| cameras.is_none_or(|wanted| wanted.contains(&c.index)))
-                .cloned()
-                .collect();
-            let mut set = WindowSet::new(encoding.system, spec);
-            // One camera's track at a time: they are large and used once.
-            let motion = WorldMotion::new(&seq, model)?;
-            for camera in &chosen {
-                set.push_track(&motion.in_camera(camera), encoding);
-            }
-            Ok(Loaded {
-                set,
-                problems,
-                bytes_read,
-            })
+    // Sequences are taken in order (not split in halves), the order the disk reads them in.
+    let mut per_sequence: Vec<(usize, Result<Loaded>)> = names
+        .iter()
+        .enumerate()
+        .par_bridge()
+        .map(|(i, name)| {
+            (
+                i,
+                sequence_windows(data, name, model, cameras, encoding, spec),
+            )
         })
         .collect();
+    per_sequence.sort_unstable_by_key(|(i, _)| *i);
     let mut parts = Vec::with_capacity(per_sequence.len());
     let (mut problems, mut bytes_read) = (Vec::new(), 0);
-    for result in per_sequence {
+    for (_, result) in per_sequence {
         let part = result?;
         problems.extend(part.problems);
         bytes_read += part.bytes_read;
@@ -72,6 +52,41 @@ pub fn windows(
     problems.dedup();
     Ok(Loaded {
         set: WindowSet::concat(encoding.system, spec, parts),
+        problems,
+        bytes_read,
+    })
+}
+
+/// The windows of one sequence.
+fn sequence_windows(
+    data: &Dataset,
+    name: &str,
+    model: &BodyModel,
+    cameras: Option<&[usize]>,
+    encoding: Encoding,
+    spec: WindowSpec,
+) -> Result<Loaded> {
+    let mut problems = Vec::new();
+    let seq = data.read_sequence(name, &mut problems)?;
+    let bytes_read = [SMPL_FILE, OBJECT_FILE]
+        .iter()
+        .map(|f| {
+            std::fs::metadata(seq.dir.join(f))
+                .map(|m| m.len())
+                .unwrap_or(0)
+        })
+        .sum();
+    let rig = data.rig(&seq.date, &mut problems)?;
+    let chosen: Vec<_> = rig
+        .cameras
+        .iter()
+        .filter(|c| cameras.is_none_or(|wanted| wanted.contains(&c.index)))
+        .cloned()
+        .collect();
+    let mut set = WindowSet::new(encoding.system, spec);
+    set.push_cameras(&WorldMotion::new(&seq, model)?, &chosen, encoding);
+    Ok(Loaded {
+        set,
         problems,
         bytes_read,
     })

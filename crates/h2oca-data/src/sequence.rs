@@ -383,18 +383,26 @@ pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence
         annotations: None,
     };
     let mut non_finite = Vec::new();
+    // The frames are checked one by one only when some value is not finite.
+    let finite = |values: &[f64]| values.iter().fold(true, |ok, x| ok & x.is_finite());
+    let all_finite = finite(&poses.data)
+        && finite(&betas.data)
+        && [&trans, &angles, &otrans]
+            .iter()
+            .all(|rows| rows.iter().all(|v| finite(v.as_slice())));
     for (i, j) in joined {
         let pose = &poses.data[i * pose_width..(i + 1) * pose_width];
         let mut b = [0.0; 10];
         let used = betas_width.min(10);
         b[..used].copy_from_slice(&betas.data[i * betas_width..i * betas_width + used]);
-        let finite = pose
-            .iter()
-            .chain(&b)
-            .chain(trans[i].iter())
-            .chain(angles[j].iter())
-            .chain(otrans[j].iter())
-            .all(|x| x.is_finite());
+        let finite = all_finite
+            || pose
+                .iter()
+                .chain(&b)
+                .chain(trans[i].iter())
+                .chain(angles[j].iter())
+                .chain(otrans[j].iter())
+                .all(|x| x.is_finite());
         if !finite {
             non_finite.push(smpl_times[i].clone());
             continue;

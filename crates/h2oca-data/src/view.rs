@@ -12,6 +12,7 @@ use h2oca_body::skeleton::{SMPLH_TO_SMPL, pose_for_model, smplh_pose_to_smpl};
 use h2oca_geometry::{Mat3, RigidTransform, Vec3, rotation};
 
 use crate::calib::Camera;
+use crate::coords::Motion;
 use crate::sequence::Sequence;
 use crate::{DataError, Result};
 
@@ -78,6 +79,16 @@ impl Track {
     pub fn object_translations(&self) -> Vec<Vec3> {
         self.object_pose.iter().map(|p| p.translation).collect()
     }
+
+    /// The frames the rows are computed from.
+    pub fn motion(&self) -> Motion<'_> {
+        Motion {
+            pose: &self.pose,
+            joints: &self.joints,
+            object: &self.object_pose,
+            segments: &self.segments,
+        }
+    }
 }
 
 /// Expresses `seq` in `camera`, with `body` for `J0` and the joints (an SMPL-H model takes
@@ -87,21 +98,18 @@ pub fn view(seq: &Sequence, camera: &Camera, body: &BodyModel) -> Result<Track> 
     Ok(views(seq, std::slice::from_ref(camera), body)?.remove(0))
 }
 
-/// The body of one frame in the world: what every camera's view is made from.
-struct WorldFrame {
-    root: Mat3,
-    j0: Vec3,
-    joints: [Vec3; JOINTS],
-    object: RigidTransform,
-}
-
 /// A sequence posed once in the world, from which each camera's [`Track`] is a rigid move
 /// (forward kinematics of the camera-frame parameters gives the same joints: the `J0`
 /// correction makes the two agree exactly).
 pub struct WorldMotion<'a> {
     seq: &'a Sequence,
-    frames: Vec<WorldFrame>,
+    /// The 72-value poses, root in the world.
     pose72: Vec<[f64; 72]>,
+    roots: Vec<Mat3>,
+    /// The rest pelvis of each frame's shape.
+    j0: Vec<Vec3>,
+    joints: Vec<[Vec3; JOINTS]>,
+    object: Vec<RigidTransform>,
 }
 
 impl<'a> WorldMotion<'a> {
@@ -119,8 +127,14 @@ impl<'a> WorldMotion<'a> {
             }
         };
         let n = seq.len();
-        let mut frames = Vec::with_capacity(n);
-        let mut pose72 = Vec::with_capacity(n);
+        let mut motion = Self {
+            seq,
+            pose72: Vec::with_capacity(n),
+            roots: Vec::with_capacity(n),
+            j0: Vec::with_capacity(n),
+            joints: Vec::with_capacity(n),
+            object: Vec::with_capacity(n),
+        };
         let mut shaped: Option<h2oca_body::Shaped> = None;
         for t in 0..n {
             let betas = &seq.betas[t];
@@ -144,55 +158,80 @@ impl<'a> WorldMotion<'a> {
                 &pose_for_model(stored, body.num_joints())?
             };
             let all = body.posed_joints(shaped, model_pose, &seq.trans[t])?;
-            frames.push(WorldFrame {
-                root: rotation::exp(&Vec3::new(stored[0], stored[1], stored[2])),
-                j0: shaped.joints[0],
-                joints: std::array::from_fn(|k| all[joints_24.map_or(k, |map| map[k])]),
-                object: RigidTransform::from_axis_angle(
-                    &seq.object_angles[t],
-                    &seq.object_trans[t],
-                ),
-            });
-            pose72.push(p);
+            motion
+                .roots
+                .push(rotation::exp(&Vec3::new(stored[0], stored[1], stored[2])));
+            motion.j0.push(shaped.joints[0]);
+            motion.joints.push(std::array::from_fn(|k| {
+                all[joints_24.map_or(k, |map| map[k])]
+            }));
+            motion.object.push(RigidTransform::from_axis_angle(
+                &seq.object_angles[t],
+                &seq.object_trans[t],
+            ));
+            motion.pose72.push(p);
         }
-        Ok(Self {
-            seq,
-            frames,
-            pose72,
-        })
+        Ok(motion)
+    }
+
+    /// The frames in the world.
+    pub fn motion(&self) -> Motion<'_> {
+        Motion {
+            pose: &self.pose72,
+            joints: &self.joints,
+            object: &self.object,
+            segments: &self.seq.segments,
+        }
+    }
+
+    /// What differs between cameras: the change of frame from the world to `camera`, and the
+    /// root and object rotation vectors in it (principal branch).
+    pub fn camera_rotations(&self, camera: &Camera) -> (RigidTransform, Vec<Vec3>, Vec<Vec3>) {
+        let camera_from_world = camera.world_from_camera.inverse();
+        let a = camera_from_world.rotation;
+        let roots = self.roots.iter().map(|r| rotation::log(&(a * r))).collect();
+        let objects = self
+            .object
+            .iter()
+            .map(|o| rotation::log(&(a * o.rotation)))
+            .collect();
+        (camera_from_world, roots, objects)
     }
 
     /// The sequence seen from `camera`.
     pub fn in_camera(&self, camera: &Camera) -> Track {
         let seq = self.seq;
-        let n = self.frames.len();
-        let camera_from_world = camera.world_from_camera.inverse();
-        let a = camera_from_world.rotation;
-        let mut track = Track {
+        let (camera_from_world, roots, _) = self.camera_rotations(camera);
+        let mut pose = self.pose72.clone();
+        for (p, root) in pose.iter_mut().zip(&roots) {
+            p[..3].copy_from_slice(root.as_slice());
+        }
+        let trans = seq
+            .trans
+            .iter()
+            .zip(&self.j0)
+            .map(|(trans, j0)| moved_translation(trans, j0, &camera_from_world))
+            .collect();
+        Track {
             sequence: seq.name.clone(),
             object: seq.object.clone(),
             camera: camera.index,
             frame_times: seq.frame_times.clone(),
             segments: seq.segments.clone(),
-            pose: self.pose72.clone(),
-            trans: Vec::with_capacity(n),
+            pose,
+            trans,
             betas: seq.betas.clone(),
-            joints: Vec::with_capacity(n),
-            object_pose: Vec::with_capacity(n),
-        };
-        for ((w, pose), trans) in self.frames.iter().zip(&mut track.pose).zip(&seq.trans) {
-            // As `move_human`, with the root rotation already a matrix.
-            let root = rotation::log(&(a * w.root));
-            pose[..3].copy_from_slice(root.as_slice());
-            track
-                .trans
-                .push(moved_translation(trans, &w.j0, &camera_from_world));
-            track
+            joints: self
                 .joints
-                .push(w.joints.map(|p| camera_from_world.apply(&p)));
-            track.object_pose.push(camera_from_world.compose(&w.object));
+                .iter()
+                .map(|j| j.map(|p| camera_from_world.apply(&p)))
+                .collect(),
+            object_pose: self
+                .object
+                .iter()
+                .map(|o| camera_from_world.compose(o))
+                .collect(),
         }
-        track
     }
 }
 

@@ -7,14 +7,19 @@
 //! original: the window starts from nothing it knows of.
 //!
 //! A [`WindowSet`] keeps each frame's row once and cuts windows out of them on demand
-//! ([`WindowSet::batch`]), so stride-1 windows cost no more memory than the frames.
+//! ([`WindowSet::batch`]), so stride-1 windows cost no more memory than the frames; the rows
+//! a camera only rotates (joints, object translation) or leaves alone (the pose below the root)
+//! are stored once per sequence, in the world, and moved into each camera as a batch is cut.
 
 use serde::{Deserialize, Serialize};
 
 use std::ops::Range;
 
-use crate::coords::{self, CoordinateSystem, Encoding, Features, FrameRow};
-use crate::view::Track;
+use h2oca_geometry::{RigidTransform, Vec3};
+
+use crate::calib::Camera;
+use crate::coords::{self, CoordinateSystem, Encoding, Features, Motion, SharedRow, ViewRow};
+use crate::view::{Track, WorldMotion};
 
 /// Window geometry: `width` frames, of which the last `masked` are to be predicted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -83,58 +88,90 @@ impl Windows {
     }
 }
 
-/// The f32 rows of the frames of some tracks, stored together.
+/// The rows of one sequence's frames that its cameras share (see [`SharedRow`]), f32.
 #[derive(Debug, Clone, Default)]
-struct Rows {
+struct Shared {
     pose: Vec<f32>,
     joints: Vec<f32>,
-    object_rotation: Vec<f32>,
     object_translation: Vec<f32>,
     /// Whether each row starts a segment (zero in the offset systems).
     segment_start: Vec<bool>,
 }
 
-impl Rows {
+impl Shared {
     fn len(&self) -> usize {
         self.segment_start.len()
     }
+}
 
-    /// The four row arrays with their widths, in [`Windows::columns_mut`]'s order.
-    fn columns(&self) -> [(&[f32], usize); 4] {
-        [
-            (&self.pose, 72),
-            (&self.joints, 72),
-            (&self.object_rotation, 3),
-            (&self.object_translation, 3),
-        ]
+/// One track: a sequence's shared rows seen through a rigid change of frame, with its own root
+/// and object rotation rows.
+#[derive(Debug, Clone)]
+struct View {
+    shared: usize,
+    /// The change of frame, row-major: `x -> A x + b` on joint and translation rows (`b` is
+    /// zero but in absolute coordinates).
+    rotation: [f64; 9],
+    shift: [f64; 3],
+    root: Vec<f32>,
+    object_rotation: Vec<f32>,
+}
+
+impl View {
+    fn len(&self) -> usize {
+        self.root.len() / 3
+    }
+
+    /// Writes rows `rows` of this view, as model inputs, to the ends of `out`'s four tensors.
+    fn extend(&self, shared: &Shared, rows: Range<usize>, out: &mut Windows) {
+        for r in rows {
+            let pose = &shared.pose[r * 72..(r + 1) * 72];
+            out.pose.extend_from_slice(&self.root[r * 3..(r + 1) * 3]);
+            out.pose.extend_from_slice(&pose[3..]);
+            for p in shared.joints[r * 72..(r + 1) * 72].chunks_exact(3) {
+                out.joints.extend(self.moved(p));
+            }
+            out.object_rotation
+                .extend_from_slice(&self.object_rotation[r * 3..(r + 1) * 3]);
+            out.object_translation
+                .extend(self.moved(&shared.object_translation[r * 3..(r + 1) * 3]));
+        }
+    }
+
+    fn moved(&self, p: &[f32]) -> [f32; 3] {
+        let (a, [x, y, z]) = (&self.rotation, [p[0], p[1], p[2]].map(f64::from));
+        std::array::from_fn(|i| {
+            (a[3 * i] * x + a[3 * i + 1] * y + a[3 * i + 2] * z + self.shift[i]) as f32
+        })
     }
 }
 
-/// A window: where it comes from, and its first row (chunk, row in the chunk).
+/// A window: where it comes from, its view and its first row.
 #[derive(Debug, Clone, Copy)]
 struct Slot {
     origin: WindowOrigin,
-    chunk: usize,
+    view: usize,
     row: usize,
 }
 
-/// The rows of every frame of some tracks, and the windows they hold. Sets join without
-/// copying their rows: each keeps its own chunk.
+/// The rows of every frame of some tracks, and the windows they hold. A sequence's cameras
+/// share the rows no camera changes, so a set holds little more than one camera's worth of
+/// rows per sequence; sets join without copying their rows.
 #[derive(Debug, Clone)]
 pub struct WindowSet {
     spec: WindowSpec,
-    zero_first: bool,
-    tracks: usize,
-    chunks: Vec<Rows>,
+    encoding_system: CoordinateSystem,
+    shared: Vec<Shared>,
+    views: Vec<View>,
     windows: Vec<Slot>,
 }
 
 impl PartialEq for WindowSet {
-    /// The same windows with the same contents, however the rows are chunked.
+    /// The same windows with the same contents, however the rows are stored.
     fn eq(&self, other: &Self) -> bool {
         self.spec == other.spec
-            && self.zero_first == other.zero_first
-            && self.tracks == other.tracks
+            && self.encoding_system == other.encoding_system
+            && self.tracks() == other.tracks()
             && self.len() == other.len()
             && self.all() == other.all()
             && self.informative_rows() == other.informative_rows()
@@ -145,9 +182,9 @@ impl WindowSet {
     pub fn new(system: CoordinateSystem, spec: WindowSpec) -> Self {
         Self {
             spec,
-            zero_first: system != CoordinateSystem::Absolute,
-            tracks: 0,
-            chunks: Vec::new(),
+            encoding_system: system,
+            shared: Vec::new(),
+            views: Vec::new(),
             windows: Vec::new(),
         }
     }
@@ -163,13 +200,20 @@ impl WindowSet {
 
     /// Adds one track's rows and windows.
     pub fn push(&mut self, f: &Features) {
-        self.push_rows(f.len(), &f.segments, |sink| {
+        self.push_shared(f.len(), &f.segments, |sink| {
             for t in 0..f.len() {
-                sink(&FrameRow {
+                sink(&SharedRow {
                     pose: f.pose[t],
                     joints: f.joints[t],
-                    object_rotation: f.object_rotation[t],
                     object_translation: f.object_translation[t],
+                });
+            }
+        });
+        self.push_view(&RigidTransform::identity(), &f.segments, |sink| {
+            for t in 0..f.len() {
+                sink(&ViewRow {
+                    root: Vec3::new(f.pose[t][0], f.pose[t][1], f.pose[t][2]),
+                    object_rotation: f.object_rotation[t],
                 });
             }
         });
@@ -178,59 +222,118 @@ impl WindowSet {
     /// Adds one track's rows in `encoding` (whose system must be the set's) and its windows,
     /// as `push(&features(track, encoding))` without the f64 copy of the track in between.
     pub fn push_track(&mut self, track: &Track, encoding: Encoding) {
-        debug_assert_eq!(
-            self.zero_first,
-            encoding.system != CoordinateSystem::Absolute
-        );
-        self.push_rows(track.len(), &track.segments, |sink| {
-            coords::for_each_row(track, encoding, sink);
+        self.push_shared_rows(track.motion(), encoding);
+        let roots: Vec<Vec3> = track
+            .pose
+            .iter()
+            .map(|p| Vec3::new(p[0], p[1], p[2]))
+            .collect();
+        let objects = track.object_axis_angles();
+        self.push_view(&RigidTransform::identity(), &track.segments, |sink| {
+            coords::for_each_view_row(&roots, &objects, &track.segments, encoding, sink);
         });
     }
 
-    /// Adds `n` rows, which `rows` hands to its sink in order, and the windows of `segments`.
-    fn push_rows(
+    /// Adds the tracks of `motion` seen from each of `cameras`, in that order, as
+    /// `push_track(&motion.in_camera(c), encoding)` for each, with the rows that no camera
+    /// changes computed and stored once.
+    pub fn push_cameras(
+        &mut self,
+        motion: &WorldMotion<'_>,
+        cameras: &[Camera],
+        encoding: Encoding,
+    ) {
+        let world = motion.motion();
+        self.push_shared_rows(world, encoding);
+        for camera in cameras {
+            let (camera_from_world, roots, objects) = motion.camera_rotations(camera);
+            self.push_view(&camera_from_world, world.segments, |sink| {
+                coords::for_each_view_row(&roots, &objects, world.segments, encoding, sink);
+            });
+        }
+    }
+
+    fn push_shared_rows(&mut self, motion: Motion<'_>, encoding: Encoding) {
+        assert_eq!(
+            self.encoding_system, encoding.system,
+            "rows of another system"
+        );
+        self.push_shared(motion.len(), motion.segments, |sink| {
+            coords::for_each_shared_row(motion, encoding, sink);
+        });
+    }
+
+    /// Adds `n` shared rows, which `rows` hands to its sink in order.
+    fn push_shared(
         &mut self,
         n: usize,
         segments: &[Range<usize>],
-        rows: impl FnOnce(&mut dyn FnMut(&FrameRow)),
+        rows: impl FnOnce(&mut dyn FnMut(&SharedRow)),
     ) {
-        if self.chunks.is_empty() {
-            self.chunks.push(Rows::default());
-        }
-        let chunk = self.chunks.len() - 1;
-        let store = &mut self.chunks[chunk];
-        let base = store.len();
-        store.pose.reserve(n * 72);
-        store.joints.reserve(n * 72);
-        store.object_rotation.reserve(n * 3);
-        store.object_translation.reserve(n * 3);
+        let mut store = Shared {
+            pose: Vec::with_capacity(n * 72),
+            joints: Vec::with_capacity(n * 72),
+            object_translation: Vec::with_capacity(n * 3),
+            segment_start: vec![false; n],
+        };
         rows(&mut |row| {
             extend_f32(&mut store.pose, &row.pose);
             extend_f32(&mut store.joints, &row.joints);
-            extend_f32(&mut store.object_rotation, row.object_rotation.as_slice());
             extend_f32(
                 &mut store.object_translation,
                 row.object_translation.as_slice(),
             );
         });
-        assert_eq!(store.pose.len(), (base + n) * 72, "one row per frame");
-        let mut starts = vec![false; n];
+        assert_eq!(store.pose.len(), n * 72, "one row per frame");
         for seg in segments {
-            starts[seg.start] = true;
+            store.segment_start[seg.start] = true;
+        }
+        self.shared.push(store);
+    }
+
+    /// Adds a track over the last shared rows, seen through `frame_from_rows`, with the view
+    /// rows that `rows` hands to its sink in order, and the windows of `segments`.
+    fn push_view(
+        &mut self,
+        frame_from_rows: &RigidTransform,
+        segments: &[Range<usize>],
+        rows: impl FnOnce(&mut dyn FnMut(&ViewRow)),
+    ) {
+        let shared = self.shared.len() - 1;
+        let n = self.shared[shared].len();
+        let a = frame_from_rows.rotation;
+        let absolute = self.encoding_system == CoordinateSystem::Absolute;
+        let mut view = View {
+            shared,
+            rotation: std::array::from_fn(|k| a[(k / 3, k % 3)]),
+            shift: if absolute {
+                frame_from_rows.translation.into()
+            } else {
+                [0.0; 3]
+            },
+            root: Vec::with_capacity(n * 3),
+            object_rotation: Vec::with_capacity(n * 3),
+        };
+        rows(&mut |row| {
+            extend_f32(&mut view.root, row.root.as_slice());
+            extend_f32(&mut view.object_rotation, row.object_rotation.as_slice());
+        });
+        assert_eq!(view.len(), n, "one view row per frame");
+        let index = self.views.len();
+        for seg in segments {
             for s in self.spec.starts(seg.len()) {
                 let start = seg.start + s;
                 self.windows.push(Slot {
                     origin: WindowOrigin {
-                        track: self.tracks,
+                        track: index,
                         start,
                     },
-                    chunk,
-                    row: base + start,
+                    view: index,
+                    row: start,
                 });
             }
         }
-        store.segment_start.extend(starts);
-        self.tracks += 1;
+        self.views.push(view);
     }
 
     /// Joins sets in order (as [`Self::append`] one after the other).
@@ -248,20 +351,23 @@ impl WindowSet {
     /// rows are moved, not copied.
     pub fn append(&mut self, other: WindowSet) {
         assert!(
-            self.spec == other.spec && self.zero_first == other.zero_first,
+            self.spec == other.spec && self.encoding_system == other.encoding_system,
             "window sets of different kinds"
         );
-        let (chunks, tracks) = (self.chunks.len(), self.tracks);
-        self.chunks.extend(other.chunks);
+        let (shared, views) = (self.shared.len(), self.views.len());
+        self.shared.extend(other.shared);
+        self.views.extend(other.views.into_iter().map(|v| View {
+            shared: v.shared + shared,
+            ..v
+        }));
         self.windows.extend(other.windows.into_iter().map(|w| Slot {
             origin: WindowOrigin {
-                track: w.origin.track + tracks,
+                track: w.origin.track + views,
                 start: w.origin.start,
             },
-            chunk: w.chunk + chunks,
+            view: w.view + views,
             row: w.row,
         }));
-        self.tracks += other.tracks;
     }
 
     pub fn len(&self) -> usize {
@@ -274,12 +380,12 @@ impl WindowSet {
 
     /// How many tracks the set was built from.
     pub fn tracks(&self) -> usize {
-        self.tracks
+        self.views.len()
     }
 
-    /// How many frame rows it holds.
+    /// How many frames its tracks hold (each camera's counted).
     pub fn frames(&self) -> usize {
-        self.chunks.iter().map(Rows::len).sum()
+        self.views.iter().map(View::len).sum()
     }
 
     pub fn spec(&self) -> WindowSpec {
@@ -288,7 +394,7 @@ impl WindowSet {
 
     /// Whether each window's first row is zero (the offset systems: no previous frame).
     pub fn zero_first(&self) -> bool {
-        self.zero_first
+        self.encoding_system != CoordinateSystem::Absolute
     }
 
     /// The maximal runs of windows that follow one another frame by frame (same track and
@@ -302,7 +408,7 @@ impl WindowSet {
                 let (a, b) = (self.windows[i - 1], self.windows[i]);
                 a.origin.track == b.origin.track
                     && b.origin.start == a.origin.start + 1
-                    && b.chunk == a.chunk
+                    && b.view == a.view
                     && b.row == a.row + 1
             };
             if !follows {
@@ -329,16 +435,18 @@ impl WindowSet {
             object_translation: Vec::with_capacity(indices.len() * w * 3),
             origin: Vec::with_capacity(indices.len()),
         };
+        let zero_first = self.zero_first();
         for &i in indices {
-            let Slot { origin, chunk, row } = self.windows[i];
-            let rows = &self.chunks[chunk];
-            for (dst, (src, c)) in out.columns_mut().into_iter().zip(rows.columns()) {
-                if self.zero_first {
+            let Slot { origin, view, row } = self.windows[i];
+            let view = &self.views[view];
+            let shared = &self.shared[view.shared];
+            if zero_first {
+                for (dst, c) in out.columns_mut().into_iter().zip([72, 72, 3, 3]) {
                     dst.extend(std::iter::repeat_n(0.0, c));
-                    dst.extend_from_slice(&src[(row + 1) * c..(row + w) * c]);
-                } else {
-                    dst.extend_from_slice(&src[row * c..(row + w) * c]);
                 }
+                view.extend(shared, row + 1..row + w, &mut out);
+            } else {
+                view.extend(shared, row..row + w, &mut out);
             }
             out.origin.push(origin);
         }
@@ -350,20 +458,19 @@ impl WindowSet {
         self.batch(&(0..self.len()).collect::<Vec<_>>())
     }
 
-    /// The stored rows that carry information: all of them in absolute coordinates; in the
+    /// Every track's rows that carry information: all of them in absolute coordinates; in the
     /// offset systems all but each segment's first (always zero). For normalisation statistics.
     pub fn informative_rows(&self) -> Windows {
         let mut out = Windows {
             width: 1,
             ..Windows::default()
         };
-        for rows in &self.chunks {
-            for r in 0..rows.len() {
-                if self.zero_first && rows.segment_start[r] {
-                    continue;
-                }
-                for (dst, (src, c)) in out.columns_mut().into_iter().zip(rows.columns()) {
-                    dst.extend_from_slice(&src[r * c..(r + 1) * c]);
+        let zero_first = self.zero_first();
+        for view in &self.views {
+            let shared = &self.shared[view.shared];
+            for r in 0..shared.len() {
+                if !(zero_first && shared.segment_start[r]) {
+                    view.extend(shared, r..r + 1, &mut out);
                 }
             }
         }

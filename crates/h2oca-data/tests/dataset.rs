@@ -209,6 +209,69 @@ fn tracks_pushed_directly_equal_their_features_pushed() {
     }
 }
 
+/// The largest difference between two buffers, relative to the larger's largest magnitude.
+fn relative_gap(a: &[f32], b: &[f32]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let scale = a
+        .iter()
+        .chain(b)
+        .fold(0.0f64, |m, &x| m.max(f64::from(x.abs())));
+    let gap = a
+        .iter()
+        .zip(b)
+        .fold(0.0f64, |m, (&x, &y)| m.max(f64::from((x - y).abs())));
+    gap / scale.max(1e-30)
+}
+
+#[test]
+fn cameras_sharing_world_rows_equal_each_camera_pushed_alone() {
+    let (_dir, data) = dataset();
+    let seq = data.read_sequence(SEQUENCES[0].0, &mut Vec::new()).unwrap();
+    let rig = data.rig(&seq.date, &mut Vec::new()).unwrap();
+    let model = builtin::model();
+    let motion = h2oca_data::view::WorldMotion::new(&seq, &model).unwrap();
+    for enc in encodings() {
+        let (mut shared, mut alone) = (
+            WindowSet::new(enc.system, WindowSpec::default()),
+            WindowSet::new(enc.system, WindowSpec::default()),
+        );
+        shared.push_cameras(&motion, &rig.cameras, enc);
+        for camera in &rig.cameras {
+            alone.push_track(&motion.in_camera(camera), enc);
+        }
+        assert_eq!(
+            (shared.len(), shared.tracks(), shared.frames()),
+            (alone.len(), alone.tracks(), alone.frames())
+        );
+        assert_eq!(shared.runs(), alone.runs());
+        for (a, b) in [
+            (shared.all(), alone.all()),
+            (shared.informative_rows(), alone.informative_rows()),
+        ] {
+            assert_eq!(a.origin, b.origin);
+            // The joints and translations moved into the camera in f64 from f32 world rows:
+            // equal to f32 rounding.
+            for (x, y) in [
+                (&a.pose, &b.pose),
+                (&a.joints, &b.joints),
+                (&a.object_rotation, &b.object_rotation),
+                (&a.object_translation, &b.object_translation),
+            ] {
+                assert!(relative_gap(x, y) < 1e-6, "{enc:?}: {}", relative_gap(x, y));
+            }
+        }
+        // The cameras see different things.
+        let w = shared.all();
+        let per_camera = w.joints.len() / rig.cameras.len();
+        assert!(
+            relative_gap(
+                &w.joints[..per_camera],
+                &w.joints[per_camera..2 * per_camera]
+            ) > 0.01
+        );
+    }
+}
+
 #[test]
 fn windows_cover_every_start_without_rereading() {
     let (_dir, data) = dataset();

@@ -228,15 +228,20 @@ impl Raw {
     /// Decodes fixed-size items of `N` bytes with the right byte order, then widens them.
     fn decode<P, T, const N: usize>(
         &self,
-        le: fn([u8; N]) -> P,
-        be: fn([u8; N]) -> P,
+        le: impl Fn([u8; N]) -> P,
+        be: impl Fn([u8; N]) -> P,
         widen: impl Fn(P) -> T,
     ) -> Vec<T> {
-        let from = if self.big_endian { be } else { le };
-        self.bytes
+        // One loop per byte order, so that each compiles to straight conversions.
+        let items = self
+            .bytes
             .chunks_exact(N)
-            .map(|c| widen(from(c.try_into().expect("chunks of N bytes"))))
-            .collect()
+            .map(|c| -> [u8; N] { c.try_into().expect("chunks of N bytes") });
+        if self.big_endian {
+            items.map(|b| widen(be(b))).collect()
+        } else {
+            items.map(|b| widen(le(b))).collect()
+        }
     }
 
     /// Any integer or boolean dtype as i64.

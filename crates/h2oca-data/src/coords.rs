@@ -232,23 +232,38 @@ pub fn for_each_view_row(
 
 /// The rows of `track` in `encoding`.
 pub fn features(track: &Track, encoding: Encoding) -> Features {
-    let n = track.len();
+    motion_features(track.motion(), encoding)
+}
+
+/// The rows of `motion` in `encoding`.
+pub fn motion_features(motion: Motion<'_>, encoding: Encoding) -> Features {
+    let objects: Vec<Vec3> = motion
+        .object
+        .iter()
+        .map(RigidTransform::axis_angle)
+        .collect();
+    motion_features_with(motion, &objects, encoding)
+}
+
+/// [`motion_features`] with the object's rotation vectors given (one per frame, on whatever
+/// branch they continue on) rather than the principal ones of `motion.object`.
+pub fn motion_features_with(motion: Motion<'_>, objects: &[Vec3], encoding: Encoding) -> Features {
+    let n = motion.len();
     let mut out = Features {
         pose: Vec::with_capacity(n),
         joints: Vec::with_capacity(n),
         object_rotation: Vec::with_capacity(n),
         object_translation: Vec::with_capacity(n),
-        segments: track.segments.clone(),
+        segments: motion.segments.to_vec(),
     };
-    for_each_shared_row(track.motion(), encoding, |row| {
+    for_each_shared_row(motion, encoding, |row| {
         out.pose.push(row.pose);
         out.joints.push(row.joints);
         out.object_translation.push(row.object_translation);
     });
-    let roots: Vec<Vec3> = track.pose.iter().map(|p| triple(p, 0)).collect();
-    let objects = track.object_axis_angles();
+    let roots: Vec<Vec3> = motion.pose.iter().map(|p| triple(p, 0)).collect();
     let mut t = 0;
-    for_each_view_row(&roots, &objects, &track.segments, encoding, |row| {
+    for_each_view_row(&roots, objects, motion.segments, encoding, |row| {
         out.pose[t][..3].copy_from_slice(row.root.as_slice());
         out.object_rotation.push(row.object_rotation);
         t += 1;

@@ -75,6 +75,25 @@ pub fn principal(aa: &Vec3) -> Vec3 {
     }
 }
 
+/// The rotation vector of `aa`'s rotation nearest to `reference` (angles differing by whole
+/// turns about the same axis), so that a sequence of rotation vectors stays continuous.
+pub fn nearest_equivalent(aa: &Vec3, reference: &Vec3) -> Vec3 {
+    let p = principal(aa);
+    let theta = p.norm();
+    if theta < 1e-12 {
+        return p;
+    }
+    let axis = p / theta;
+    // The vectors `axis * (theta + k 2pi)`; the best k from the reference's component on the
+    // axis, checked against its neighbours.
+    let k0 = ((reference.dot(&axis) - theta) / TAU).round();
+    [k0 - 1.0, k0, k0 + 1.0]
+        .map(|k| axis * (theta + k * TAU))
+        .into_iter()
+        .min_by(|a, b| (a - reference).norm().total_cmp(&(b - reference).norm()))
+        .expect("three candidates")
+}
+
 /// The unit quaternion of a rotation vector: `(cos(theta/2), sin(theta/2) u)`.
 pub fn axis_angle_to_quaternion(aa: &Vec3) -> Quat {
     let theta2 = aa.norm_squared();

@@ -93,6 +93,18 @@ proptest! {
     }
 
     #[test]
+    fn nearest_equivalent_finds_the_continuous_branch(
+        u in axis(), t in 0.05f64..3.0, k in -3i32..=3, nudge in rotation_vector(),
+    ) {
+        // A vector some whole turns away, and a reference near it: that branch comes back.
+        let far = u * (t + f64::from(k) * std::f64::consts::TAU);
+        let reference = far + nudge * 0.01;
+        let near = rotation::nearest_equivalent(&(u * t), &reference);
+        prop_assert!((near - far).norm() <= 1e-9, "{near:?} vs {far:?}");
+        prop_assert!((rotation::exp(&near) - rotation::exp(&(u * t))).abs().max() <= 1e-12);
+    }
+
+    #[test]
     fn slerp_stays_on_the_geodesic(a in rotation_vector(), b in rotation_vector(), t in 0.0f64..=1.0) {
         let (ra, rb) = (rotation::exp(&a), rotation::exp(&b));
         let total = rotation::angle_between(&ra, &rb);

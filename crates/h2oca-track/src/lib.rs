@@ -18,13 +18,14 @@
 
 pub mod baselines;
 pub mod neighbour;
+pub mod stream;
 
 use std::fmt;
 use std::str::FromStr;
 
 use h2oca_data::coords::{self, CoordinateSystem, Encoding, Features, HumanRows};
 use h2oca_data::view::Track;
-use h2oca_data::windows::{WindowSet, WindowSpec};
+use h2oca_data::windows::{WindowSet, WindowSpec, Windows};
 use h2oca_geometry::Vec3;
 use h2oca_model::Network;
 use h2oca_model::burn::prelude::*;
@@ -138,6 +139,18 @@ impl Tracker {
     pub fn visible(&self) -> usize {
         let c = self.network.config();
         c.window - c.masked
+    }
+
+    /// The network's object rows for `windows`, each with its own object rows as context:
+    /// `[B, W, 3]` rotation and translation rows, in the encoding's units.
+    pub fn predict_windows(&self, windows: &Windows) -> (Vec<f32>, Vec<f32>) {
+        let batch = Batch::new(
+            windows,
+            Some(&self.inputs.normaliser),
+            &self.network.device(),
+        );
+        let p = batch.predict_forced(&self.network);
+        (values(p.rotation), values(p.translation))
     }
 
     /// The trajectories of `tracks` in `mode`, all tracks batched together.

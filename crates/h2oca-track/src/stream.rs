@@ -1,0 +1,499 @@
+//! Streaming: one object followed frame by frame as the person's pose arrives (a body suit or an
+//! avatar regressor in AR), with constant work and memory per frame.
+//!
+//! A stream starts from the object's pose in the network's `visible` (8) first frames. Frames
+//! up to `c - 1` are *committed* (given, observed, or predicted with a full window); the
+//! network's window is always the last `visible` committed frames and the `masked` (4) after
+//! them. When the person's pose has arrived for all four, frame `c` (the first masked one, the
+//! best informed) is committed and the newest frame's pose is the last masked position's; before
+//! that (the first frames after a start or an observation), the frames not yet seen are held
+//! at the newest one. So every frame's answer costs one window, and a stream holds one window
+//! of frames whatever its length.
+//!
+//! [`Tracker`] is the whole thing for one stream; a server that batches many streams through
+//! one network uses [`Stream`] with [`Stream::prepare`] and [`Stream::complete`].
+//!
+//! ```no_run
+//! # fn run(model: &h2oca_track::stream::Model, template: h2oca_data::template::Template,
+//! #        start: Vec<h2oca_track::stream::StartFrame>,
+//! #        frames: Vec<h2oca_track::stream::HumanFrame>) -> Result<(), h2oca_track::stream::StreamError> {
+//! use h2oca_track::stream::Tracker;
+//! let mut tracker = Tracker::new(model, template, &start)?;
+//! for frame in &frames {
+//!     let pose = tracker.push(frame)?;
+//!     println!("{:?} {:?}", pose.rotation, pose.translation);
+//! }
+//! # Ok(()) }
+//! ```
+//! A runnable example: `cargo run --release -p h2oca-track --example streaming`.
+
+use std::collections::VecDeque;
+
+use h2oca_body::{BodyError, BodyModel, Shaped};
+use h2oca_data::coords::{self, CoordinateSystem, Encoding, HumanRows, Motion};
+use h2oca_data::template::Template;
+use h2oca_data::view::JOINTS;
+use h2oca_data::windows::{WindowSet, WindowSpec, Windows};
+use h2oca_geometry::{RigidTransform, Vec3, rotation};
+
+use crate::Tracker as Network;
+
+/// One frame of the person: SMPL's 72 pose values, 10 shape coefficients and translation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HumanFrame {
+    pub pose: [f64; 72],
+    pub betas: [f64; 10],
+    pub trans: Vec3,
+}
+
+/// The object's pose: a rotation vector and the translation of its template's vertex mean.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectPose {
+    pub rotation: Vec3,
+    pub translation: Vec3,
+}
+
+impl ObjectPose {
+    pub fn transform(&self) -> RigidTransform {
+        RigidTransform::from_axis_angle(&self.rotation, &self.translation)
+    }
+
+    /// The same pose with its rotation vector on the principal branch (angle at most pi).
+    pub fn principal(&self) -> Self {
+        Self {
+            rotation: rotation::principal(&self.rotation),
+            translation: self.translation,
+        }
+    }
+}
+
+/// One of the frames a stream starts from: the person and the object both known.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StartFrame {
+    pub human: HumanFrame,
+    pub object: ObjectPose,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum StreamError {
+    #[error("a stream starts from {expected} frames with the object's pose, not {got}")]
+    StartFrames { expected: usize, got: usize },
+    #[error("{what} holds a NaN or infinite value")]
+    NonFinite { what: &'static str },
+    #[error("the previous frame's prediction has not been completed")]
+    Pending,
+    #[error("no frame is waiting for a prediction")]
+    NothingPending,
+    #[error("the prediction has {got} values, expected {expected} (one window's rows)")]
+    Prediction { expected: usize, got: usize },
+    #[error(transparent)]
+    Body(#[from] BodyError),
+}
+
+/// What a stream needs besides its own state: the network and the body model for the joints.
+pub struct Model {
+    pub network: Network,
+    pub body: BodyModel,
+}
+
+impl Model {
+    pub fn new(network: Network, body: BodyModel) -> Self {
+        Self { network, body }
+    }
+
+    /// The network's rows for `windows` (see [`Network::predict_windows`]).
+    pub fn predict(&self, windows: &Windows) -> (Vec<f32>, Vec<f32>) {
+        self.network.predict_windows(windows)
+    }
+
+    fn shape(&self) -> Shape {
+        Shape {
+            visible: self.network.visible(),
+            masked: self.network.masked(),
+            encoding: self.network.inputs().encoding,
+        }
+    }
+}
+
+/// The network's window and coordinate system.
+#[derive(Debug, Clone, Copy)]
+struct Shape {
+    visible: usize,
+    masked: usize,
+    encoding: Encoding,
+}
+
+impl Shape {
+    fn width(&self) -> usize {
+        self.visible + self.masked
+    }
+}
+
+/// A person's frame as the network reads it.
+#[derive(Debug, Clone, Copy)]
+struct Posed {
+    pose: [f64; 72],
+    joints: [Vec3; JOINTS],
+}
+
+/// One stream's state: at most one window of frames.
+pub struct Stream {
+    shape: Shape,
+    /// The last frames of the person, from the first of the window's visible frames on.
+    human: VecDeque<Posed>,
+    /// The object in the last `visible` committed frames, its rotation vectors continuous
+    /// (component-wise offsets of vectors that jump a turn would be nonsense).
+    committed: VecDeque<ObjectPose>,
+    /// Frames the person's pose has arrived for beyond the last committed one.
+    ahead: usize,
+    /// Frames received since the start, the start's included (the newest frame's index + 1).
+    frames: u64,
+    shaped: Option<Shaped>,
+    /// The person's rows (pose, joints) of the window awaiting its prediction.
+    pending: Option<(Vec<[f64; 72]>, Vec<[f64; 72]>)>,
+}
+
+impl Stream {
+    /// A stream starting from `start` (as many frames as the network sees, 8).
+    pub fn new(model: &Model, start: &[StartFrame]) -> Result<Self, StreamError> {
+        let shape = model.shape();
+        if start.len() != shape.visible {
+            return Err(StreamError::StartFrames {
+                expected: shape.visible,
+                got: start.len(),
+            });
+        }
+        let mut stream = Self {
+            shape,
+            human: VecDeque::with_capacity(shape.width()),
+            committed: VecDeque::with_capacity(shape.visible),
+            ahead: 0,
+            frames: 0,
+            shaped: None,
+            pending: None,
+        };
+        for f in start {
+            check_object(&f.object)?;
+            let posed = stream.pose(model, &f.human)?;
+            stream.human.push_back(posed);
+            stream.committed.push_back(f.object);
+            stream.frames += 1;
+        }
+        Ok(stream)
+    }
+
+    /// The index of the newest frame (the start's first is 0).
+    pub fn frame(&self) -> u64 {
+        self.frames - 1
+    }
+
+    /// The newest committed frame (given, observed, or predicted with its whole window) and
+    /// the object's pose in it.
+    pub fn committed(&self) -> (u64, ObjectPose) {
+        let newest = self.frames - 1 - self.ahead as u64;
+        (
+            newest,
+            self.committed.back().expect("never empty").principal(),
+        )
+    }
+
+    /// The frames held: at most one window, however long the stream.
+    pub fn held(&self) -> usize {
+        self.human.len().max(self.committed.len())
+    }
+
+    /// Takes the person's newest frame and returns the network's input window for it (one
+    /// window); [`Self::complete`] takes the network's rows for that window.
+    pub fn prepare(&mut self, model: &Model, frame: &HumanFrame) -> Result<Windows, StreamError> {
+        if self.pending.is_some() {
+            return Err(StreamError::Pending);
+        }
+        let posed = self.pose(model, frame)?;
+        self.human.push_back(posed);
+        self.ahead += 1;
+        self.frames += 1;
+        let (windows, features) = self.window();
+        self.pending = Some((features.pose, features.joints));
+        Ok(windows)
+    }
+
+    /// The newest frame's object pose from the network's rows for the prepared window
+    /// (`[1, W, 3]` rotation and translation rows).
+    pub fn complete(
+        &mut self,
+        rotation: &[f32],
+        translation: &[f32],
+    ) -> Result<ObjectPose, StreamError> {
+        let Some(human) = self.pending.take() else {
+            return Err(StreamError::NothingPending);
+        };
+        let expected = self.shape.width() * 3;
+        for got in [rotation.len(), translation.len()] {
+            if got != expected {
+                return Err(StreamError::Prediction { expected, got });
+            }
+        }
+        if rotation.iter().chain(translation).any(|x| !x.is_finite()) {
+            return Err(StreamError::NonFinite {
+                what: "the network's prediction",
+            });
+        }
+        let (visible, masked) = (self.shape.visible, self.shape.masked);
+        let row = |rows: &[f32], p: usize| {
+            Vec3::new(
+                rows[3 * p].into(),
+                rows[3 * p + 1].into(),
+                rows[3 * p + 2].into(),
+            )
+        };
+        let newest = visible + self.ahead - 1;
+        let integrated = self.integrate(
+            &human,
+            &(visible..=newest)
+                .map(|p| row(rotation, p))
+                .collect::<Vec<_>>(),
+            &(visible..=newest)
+                .map(|p| row(translation, p))
+                .collect::<Vec<_>>(),
+        );
+        if self.ahead == masked {
+            // Every masked frame's person is known: the first is committed.
+            self.committed.pop_front();
+            self.committed.push_back(integrated[0]);
+            self.human.pop_front();
+            self.ahead -= 1;
+        }
+        Ok(integrated.last().expect("at least one frame").principal())
+    }
+
+    /// The object seen at the newest frame by another sensor: it becomes the newest committed
+    /// frame, the frames between the last committed one and it interpolated (SLERP and
+    /// straight line).
+    pub fn observe(&mut self, object: &ObjectPose) -> Result<(), StreamError> {
+        check_object(object)?;
+        self.pending = None;
+        let last = *self.committed.back().expect("never empty");
+        let (from, to) = (last.transform(), object.transform());
+        let steps = self.ahead;
+        if steps == 0 {
+            // The newest frame is committed already: the observation replaces it.
+            self.committed.pop_back();
+        }
+        let mut previous = self.committed.back().map_or(last.rotation, |p| p.rotation);
+        for k in 1..=steps.max(1) {
+            let t = k as f64 / steps.max(1) as f64;
+            let rotation = rotation::slerp(&from.rotation, &to.rotation, t);
+            let between = ObjectPose {
+                rotation: rotation::nearest_equivalent(&rotation::log(&rotation), &previous),
+                translation: last.translation + (object.translation - last.translation) * t,
+            };
+            previous = between.rotation;
+            if steps > 0 {
+                self.committed.pop_front();
+                self.human.pop_front();
+            }
+            self.committed.push_back(between);
+        }
+        self.ahead = 0;
+        Ok(())
+    }
+
+    /// Starts again from `start`, as [`Self::new`].
+    pub fn reset(&mut self, model: &Model, start: &[StartFrame]) -> Result<(), StreamError> {
+        *self = Self::new(model, start)?;
+        Ok(())
+    }
+
+    fn pose(&mut self, model: &Model, frame: &HumanFrame) -> Result<Posed, StreamError> {
+        if frame.pose.iter().any(|x| !x.is_finite()) {
+            return Err(StreamError::NonFinite { what: "pose" });
+        }
+        if frame.betas.iter().any(|x| !x.is_finite()) {
+            return Err(StreamError::NonFinite { what: "betas" });
+        }
+        if frame.trans.iter().any(|x| !x.is_finite()) {
+            return Err(StreamError::NonFinite { what: "trans" });
+        }
+        if self
+            .shaped
+            .as_ref()
+            .is_none_or(|s| s.betas != frame.betas[..])
+        {
+            self.shaped = Some(model.body.shape(&frame.betas)?);
+        }
+        let shaped = self.shaped.as_ref().expect("just set");
+        let all = model.body.posed_joints(shaped, &frame.pose, &frame.trans)?;
+        let joints_24 = match model.body.num_joints() {
+            52 => Some(h2oca_body::skeleton::SMPLH_TO_SMPL),
+            _ => None,
+        };
+        Ok(Posed {
+            pose: frame.pose,
+            joints: std::array::from_fn(|k| all[joints_24.map_or(k, |map| map[k])]),
+        })
+    }
+
+    /// The window: the last `visible` committed frames and the `masked` after them, the person's
+    /// frames not yet seen held at the newest, the object's masked frames at the last committed
+    /// (the network does not read them).
+    fn window(&self) -> (Windows, coords::Features) {
+        let width = self.shape.width();
+        let newest = *self.human.back().expect("never empty");
+        let last = *self.committed.back().expect("never empty");
+        let human: Vec<Posed> = self
+            .human
+            .iter()
+            .copied()
+            .chain(std::iter::repeat(newest))
+            .take(width)
+            .collect();
+        let held: Vec<ObjectPose> = self
+            .committed
+            .iter()
+            .copied()
+            .chain(std::iter::repeat(last))
+            .take(width)
+            .collect();
+        let object: Vec<RigidTransform> = held.iter().map(ObjectPose::transform).collect();
+        let rotations: Vec<Vec3> = held.iter().map(|p| p.rotation).collect();
+        let pose: Vec<[f64; 72]> = human.iter().map(|h| h.pose).collect();
+        let joints: Vec<[Vec3; JOINTS]> = human.iter().map(|h| h.joints).collect();
+        let segments = [0..width];
+        let motion = Motion {
+            pose: &pose,
+            joints: &joints,
+            object: &object,
+            segments: &segments,
+        };
+        let encoding = self.shape.encoding;
+        let spec = WindowSpec {
+            width,
+            masked: self.shape.masked,
+            stride: 1,
+        };
+        let features = coords::motion_features_with(motion, &rotations, encoding);
+        let windows =
+            WindowSet::build(std::slice::from_ref(&features), encoding.system, spec).all();
+        (windows, features)
+    }
+
+    /// Absolute poses of the masked frames `visible..visible + rows.len()` from their rows.
+    fn integrate(
+        &self,
+        human: &(Vec<[f64; 72]>, Vec<[f64; 72]>),
+        rotation: &[Vec3],
+        translation: &[Vec3],
+    ) -> Vec<ObjectPose> {
+        let encoding = self.shape.encoding;
+        if encoding.system == CoordinateSystem::Absolute {
+            return rotation
+                .iter()
+                .zip(translation)
+                .map(|(r, t)| ObjectPose {
+                    rotation: *r,
+                    translation: *t,
+                })
+                .collect();
+        }
+        let last = self.committed.back().expect("never empty");
+        let v = self.shape.visible;
+        // Cross-offsets need the person's rows of the same frames (and the one before).
+        let n = rotation.len();
+        let with_zero = |rows: &[Vec3]| {
+            std::iter::once(Vec3::zeros())
+                .chain(rows.iter().copied())
+                .collect::<Vec<_>>()
+        };
+        let (r, t) = coords::integrate_object(
+            encoding,
+            (last.rotation, last.translation),
+            &with_zero(rotation),
+            &with_zero(translation),
+            Some(HumanRows {
+                pose: &human.0[v - 1..=v + n - 1],
+                joints: &human.1[v - 1..=v + n - 1],
+            }),
+        );
+        r[1..]
+            .iter()
+            .zip(&t[1..])
+            .map(|(r, t)| ObjectPose {
+                rotation: *r,
+                translation: *t,
+            })
+            .collect()
+    }
+}
+
+fn check_object(object: &ObjectPose) -> Result<(), StreamError> {
+    if object
+        .rotation
+        .iter()
+        .chain(object.translation.iter())
+        .all(|x| x.is_finite())
+    {
+        Ok(())
+    } else {
+        Err(StreamError::NonFinite {
+            what: "the object's pose",
+        })
+    }
+}
+
+/// One object followed through one stream of the person's frames.
+pub struct Tracker<'m> {
+    model: &'m Model,
+    template: Template,
+    stream: Stream,
+}
+
+impl<'m> Tracker<'m> {
+    /// Starts from the object's pose in `start` (the network's `visible` frames, 8).
+    pub fn new(
+        model: &'m Model,
+        template: Template,
+        start: &[StartFrame],
+    ) -> Result<Self, StreamError> {
+        Ok(Self {
+            model,
+            template,
+            stream: Stream::new(model, start)?,
+        })
+    }
+
+    /// The object's pose in the person's newest frame.
+    pub fn push(&mut self, frame: &HumanFrame) -> Result<ObjectPose, StreamError> {
+        let windows = self.stream.prepare(self.model, frame)?;
+        let (rotation, translation) = self.model.predict(&windows);
+        self.stream.complete(&rotation, &translation)
+    }
+
+    /// The object seen again (by another sensor) in the newest frame.
+    pub fn observe(&mut self, object: &ObjectPose) -> Result<(), StreamError> {
+        self.stream.observe(object)
+    }
+
+    /// Starts again from `start`.
+    pub fn reset(&mut self, start: &[StartFrame]) -> Result<(), StreamError> {
+        self.stream.reset(self.model, start)
+    }
+
+    /// The index of the newest frame (the start's first is 0).
+    pub fn frame(&self) -> u64 {
+        self.stream.frame()
+    }
+
+    /// The stream's state (the newest committed frame, the frames held).
+    pub fn stream(&self) -> &Stream {
+        &self.stream
+    }
+
+    /// The template's vertices at `pose`.
+    pub fn vertices(&self, pose: &ObjectPose) -> Vec<Vec3> {
+        self.template.posed(&pose.transform())
+    }
+
+    pub fn template(&self) -> &Template {
+        &self.template
+    }
+}

@@ -1,0 +1,223 @@
+//! The streaming tracker: what it commits is what the recursive tracker predicts for the same
+//! frames, an observation re-anchors it, it holds one window of frames, and bad input is refused
+//! without ending the stream.
+
+use h2oca_body::BodyModel;
+use h2oca_data::Dataset;
+use h2oca_data::coords::{self, CoordinateSystem, Encoding};
+use h2oca_data::normalise::{Moments, Normaliser};
+use h2oca_data::synth::{BODY_MODEL_FILE, SynthConfig, generate};
+use h2oca_data::view::{Track, views};
+use h2oca_geometry::Vec3;
+use h2oca_model::burn::module::Param;
+use h2oca_model::burn::prelude::*;
+use h2oca_model::weights::Inputs;
+use h2oca_model::{Architecture, H2ocaConfig, Network};
+use h2oca_track::stream::{HumanFrame, Model, ObjectPose, StartFrame, Stream, StreamError};
+use h2oca_track::{Mode, Tracker};
+
+fn track_and_body() -> (Track, BodyModel) {
+    let dir = tempfile::tempdir().unwrap();
+    let synth = SynthConfig {
+        sequences: 1,
+        frames: 60,
+        seed: 5,
+        ..SynthConfig::default()
+    };
+    generate(&synth, dir.path(), false, &|| {}).unwrap();
+    let data = Dataset::open(dir.path()).unwrap();
+    let body = BodyModel::from_npz(dir.path().join(BODY_MODEL_FILE)).unwrap();
+    let name = &data.sequence_names()[0];
+    let seq = data.read_sequence(name, &mut Vec::new()).unwrap();
+    let rig = data.rig(&seq.date, &mut Vec::new()).unwrap();
+    let track = views(&seq, &rig.cameras[1..2], &body).unwrap().remove(0);
+    (track, body)
+}
+
+fn identity() -> Normaliser {
+    Normaliser {
+        pose: Moments::shift(72, 0.0),
+        joints: Moments::shift(72, 0.0),
+        object_rotation: Moments::shift(3, 0.0),
+        object_translation: Moments::shift(3, 0.0),
+    }
+}
+
+fn model(system: CoordinateSystem, silent: bool, body: BodyModel) -> Model {
+    let device = Device::flex();
+    let config = H2ocaConfig {
+        d_model: 16,
+        heads: 2,
+        feed_forward: 32,
+        residual: !silent,
+        ..H2ocaConfig::default()
+    };
+    let mut network = Network::new(Architecture::H2oca, &config, &device);
+    if silent && let Network::H2oca(h) = &mut network {
+        for head in [&mut h.mlp_output_pose, &mut h.mlp_output_trans] {
+            head.weight = Param::from_tensor(Tensor::zeros([16, 3], &device));
+            head.bias = Some(Param::from_tensor(Tensor::zeros([3], &device)));
+        }
+    }
+    let inputs = Inputs {
+        encoding: Encoding {
+            system,
+            ..Encoding::default()
+        },
+        normaliser: identity(),
+    };
+    Model::new(Tracker::new(network, inputs).unwrap(), body)
+}
+
+fn human(track: &Track, t: usize) -> HumanFrame {
+    HumanFrame {
+        pose: track.pose[t],
+        betas: track.betas[t],
+        trans: track.trans[t],
+    }
+}
+
+fn start(track: &Track, from: usize) -> Vec<StartFrame> {
+    (from..from + 8)
+        .map(|t| StartFrame {
+            human: human(track, t),
+            object: ObjectPose {
+                rotation: track.object_pose[t].axis_angle(),
+                translation: track.object_pose[t].translation,
+            },
+        })
+        .collect()
+}
+
+fn push(model: &Model, stream: &mut Stream, frame: &HumanFrame) -> Result<ObjectPose, StreamError> {
+    let windows = stream.prepare(model, frame)?;
+    let (r, t) = model.predict(&windows);
+    stream.complete(&r, &t)
+}
+
+#[test]
+fn committed_frames_are_the_recursive_trackers_predictions() {
+    let (track, body) = track_and_body();
+    for system in [
+        CoordinateSystem::Offsets,
+        CoordinateSystem::CrossOffsets,
+        CoordinateSystem::Absolute,
+    ] {
+        let model = model(system, false, body.clone());
+        let offline = &model
+            .network
+            .track(std::slice::from_ref(&track), Mode::Recursive)[0];
+        let mut stream = Stream::new(&model, &start(&track, 0)).unwrap();
+        let mut compared = 0;
+        for t in 8..track.len() {
+            push(&model, &mut stream, &human(&track, t)).unwrap();
+            assert_eq!(stream.frame(), t as u64);
+            let (frame, pose) = stream.committed();
+            // The first commit is frame 8, once frame 11's person has arrived.
+            assert_eq!(frame, (t as u64).saturating_sub(3).max(7), "{system:?}");
+            if frame >= 8 {
+                let f = frame as usize;
+                let gap_r = coords::rotation_gap(&pose.rotation, &offline.rotation[f]);
+                let gap_t = (pose.translation - offline.translation[f]).norm();
+                assert!(
+                    gap_r < 1e-4 && gap_t < 1e-4,
+                    "{system:?} frame {f}: {gap_r} {gap_t}"
+                );
+                compared += 1;
+            }
+        }
+        assert_eq!(compared, track.len() - 11);
+        // The network moves the object: the comparison is not of two held poses.
+        let moved = (offline.translation[track.len() - 4] - offline.translation[7]).norm();
+        assert!(moved > 1e-3, "{system:?}: {moved}");
+    }
+}
+
+#[test]
+fn an_observation_re_anchors_the_stream() {
+    let (track, body) = track_and_body();
+    // Zero offsets: every frame holds the pose it integrates from.
+    let model = model(CoordinateSystem::Offsets, true, body);
+    let mut stream = Stream::new(&model, &start(&track, 0)).unwrap();
+    let given = track.object_pose[7];
+    for t in 8..20 {
+        let pose = push(&model, &mut stream, &human(&track, t)).unwrap();
+        assert!((pose.translation - given.translation).norm() < 1e-9);
+    }
+    let seen = ObjectPose {
+        rotation: Vec3::new(0.1, -0.2, 0.3),
+        translation: Vec3::new(0.5, 0.25, 2.0),
+    };
+    stream.observe(&seen).unwrap();
+    let (frame, pose) = stream.committed();
+    assert_eq!(frame, 19);
+    assert!((pose.translation - seen.translation).norm() < 1e-12);
+    assert!((pose.rotation - seen.rotation).norm() < 1e-12);
+    for t in 20..30 {
+        let pose = push(&model, &mut stream, &human(&track, t)).unwrap();
+        assert!(
+            (pose.translation - seen.translation).norm() < 1e-9,
+            "frame {t}"
+        );
+        assert!(coords::rotation_gap(&pose.rotation, &seen.rotation) < 1e-6, "frame {t}");
+    }
+}
+
+#[test]
+fn a_long_stream_holds_one_window() {
+    let (track, body) = track_and_body();
+    let model = model(CoordinateSystem::Offsets, false, body);
+    let mut stream = Stream::new(&model, &start(&track, 0)).unwrap();
+    // Back and forth through the track, 600 frames.
+    for k in 0..600 {
+        let t = 8 + (k % 50);
+        push(&model, &mut stream, &human(&track, t)).unwrap();
+        assert!(stream.held() <= 12);
+    }
+    assert_eq!(stream.frame(), 607);
+    stream.reset(&model, &start(&track, 10)).unwrap();
+    assert_eq!(stream.frame(), 7);
+}
+
+#[test]
+fn bad_input_is_refused_and_the_stream_goes_on() {
+    let (track, body) = track_and_body();
+    let model = model(CoordinateSystem::Offsets, false, body);
+    let seven = &start(&track, 0)[..7];
+    let err = Stream::new(&model, seven).err().unwrap();
+    assert_eq!(
+        err.to_string(),
+        "a stream starts from 8 frames with the object's pose, not 7"
+    );
+    let mut stream = Stream::new(&model, &start(&track, 0)).unwrap();
+    let mut bad = human(&track, 8);
+    bad.pose[5] = f64::NAN;
+    let err = push(&model, &mut stream, &bad).unwrap_err();
+    assert_eq!(err.to_string(), "pose holds a NaN or infinite value");
+    bad = human(&track, 8);
+    bad.trans.x = f64::INFINITY;
+    assert!(matches!(
+        push(&model, &mut stream, &bad),
+        Err(StreamError::NonFinite { what: "trans" })
+    ));
+    assert_eq!(stream.frame(), 7, "a refused frame is not counted");
+    assert!(matches!(
+        stream.complete(&[0.0; 36], &[0.0; 36]),
+        Err(StreamError::NothingPending)
+    ));
+    stream.prepare(&model, &human(&track, 8)).unwrap();
+    assert!(matches!(
+        stream.prepare(&model, &human(&track, 9)),
+        Err(StreamError::Pending)
+    ));
+    assert!(matches!(
+        stream.complete(&[0.0; 6], &[0.0; 36]),
+        Err(StreamError::Prediction {
+            expected: 36,
+            got: 6
+        })
+    ));
+    push(&model, &mut stream, &human(&track, 8)).ok();
+    let pose = push(&model, &mut stream, &human(&track, 9)).unwrap();
+    assert!(pose.translation.iter().all(|x| x.is_finite()));
+}

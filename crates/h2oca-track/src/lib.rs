@@ -18,6 +18,7 @@
 
 pub mod baselines;
 pub mod neighbour;
+pub mod server;
 pub mod stream;
 
 use std::fmt;

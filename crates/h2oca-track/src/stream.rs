@@ -129,6 +129,9 @@ impl Shape {
     }
 }
 
+/// The person's rows (pose, joints) of a window.
+type HumanRowsOwned = (Vec<[f64; 72]>, Vec<[f64; 72]>);
+
 /// A person's frame as the network reads it.
 #[derive(Debug, Clone, Copy)]
 struct Posed {
@@ -149,8 +152,8 @@ pub struct Stream {
     /// Frames received since the start, the start's included (the newest frame's index + 1).
     frames: u64,
     shaped: Option<Shaped>,
-    /// The person's rows (pose, joints) of the window awaiting its prediction.
-    pending: Option<(Vec<[f64; 72]>, Vec<[f64; 72]>)>,
+    /// The person's rows of the window awaiting its prediction.
+    pending: Option<HumanRowsOwned>,
 }
 
 impl Stream {
@@ -358,12 +361,13 @@ impl Stream {
         let rotations: Vec<Vec3> = held.iter().map(|p| p.rotation).collect();
         let pose: Vec<[f64; 72]> = human.iter().map(|h| h.pose).collect();
         let joints: Vec<[Vec3; JOINTS]> = human.iter().map(|h| h.joints).collect();
-        let segments = [0..width];
+        let whole = 0..width;
+        let segments = std::slice::from_ref(&whole);
         let motion = Motion {
             pose: &pose,
             joints: &joints,
             object: &object,
-            segments: &segments,
+            segments,
         };
         let encoding = self.shape.encoding;
         let spec = WindowSpec {
@@ -380,7 +384,7 @@ impl Stream {
     /// Absolute poses of the masked frames `visible..visible + rows.len()` from their rows.
     fn integrate(
         &self,
-        human: &(Vec<[f64; 72]>, Vec<[f64; 72]>),
+        human: &HumanRowsOwned,
         rotation: &[Vec3],
         translation: &[Vec3],
     ) -> Vec<ObjectPose> {

@@ -159,7 +159,10 @@ fn an_observation_re_anchors_the_stream() {
             (pose.translation - seen.translation).norm() < 1e-9,
             "frame {t}"
         );
-        assert!(coords::rotation_gap(&pose.rotation, &seen.rotation) < 1e-6, "frame {t}");
+        assert!(
+            coords::rotation_gap(&pose.rotation, &seen.rotation) < 1e-6,
+            "frame {t}"
+        );
     }
 }
 

@@ -9,6 +9,7 @@ mod infer;
 mod inspect;
 mod metrics;
 mod render;
+mod serve;
 mod split_choice;
 mod stats;
 mod study;
@@ -39,6 +40,7 @@ pub(crate) struct Cli {
 pub(crate) enum Command {
     Ablate(ablate::AblateArgs),
     Bench(bench::BenchArgs),
+    BenchServe(serve::BenchServeArgs),
     Body(body::BodyArgs),
     Demo(demo::DemoArgs),
     Eval(eval::EvalArgs),
@@ -46,6 +48,7 @@ pub(crate) enum Command {
     Inspect(inspect::InspectArgs),
     Metrics(metrics::MetricsArgs),
     Render(render::RenderArgs),
+    Serve(serve::ServeArgs),
     Stats(stats::StatsArgs),
     Study(study::StudyArgs),
     Synth(synth::SynthArgs),
@@ -76,6 +79,7 @@ pub(crate) fn dispatch(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Ablate(args) => ablate::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::BenchServe(args) => serve::run_bench(args),
         Command::Body(args) => body::run(args),
         Command::Demo(args) => demo::run(args),
         Command::Eval(args) => eval::run(args),
@@ -83,6 +87,7 @@ pub(crate) fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Inspect(args) => inspect::run(args),
         Command::Metrics(args) => metrics::run(args),
         Command::Render(args) => render::run(args),
+        Command::Serve(args) => serve::run(args),
         Command::Stats(args) => stats::run(args),
         Command::Study(args) => study::run(args),
         Command::Synth(args) => synth::run(args),

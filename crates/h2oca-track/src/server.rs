@@ -1,0 +1,568 @@
+//! The streaming tracker over WebSocket: a session per connection, JSON messages, one network
+//! shared by all sessions through a batching inference thread.
+//!
+//! Client messages (text frames):
+//! - `{"type":"init","object":NAME,"frames":[8 x {"pose":[72],"betas":[10],"trans":[3],
+//!   "obj_angle":[3],"obj_trans":[3]}]}` starts (or restarts) the session's stream, answered by
+//!   `{"type":"ready","session":ID}`;
+//! - `{"type":"frame","pose":[72],"betas":[10],"trans":[3]}`, answered by
+//!   `{"type":"pose","frame":N,"angle":[3],"trans":[3],"latency_us":L}`;
+//! - `{"type":"observe","obj_angle":[3],"obj_trans":[3]}` re-anchors the stream at its newest
+//!   frame, answered by `{"type":"observed","frame":N}`.
+//!
+//! A message the server cannot take is answered by `{"type":"error","message":...}` naming the
+//! problem, and the session goes on. Over the message size limit the connection is closed with
+//! code 1009 and a reason; a connection over the session limit is told so and closed with 1013.
+
+use std::io;
+use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, mpsc};
+use std::time::{Duration, Instant};
+
+use h2oca_data::windows::Windows;
+use h2oca_geometry::Vec3;
+use serde::Deserialize;
+use serde_json::json;
+use tungstenite::protocol::WebSocketConfig;
+use tungstenite::protocol::frame::CloseFrame;
+use tungstenite::protocol::frame::coding::CloseCode;
+use tungstenite::{Message, WebSocket};
+
+use crate::stream::{HumanFrame, Model, ObjectPose, StartFrame, Stream};
+
+/// What one server allows.
+#[derive(Debug, Clone, Copy)]
+pub struct Limits {
+    /// Connections served at once.
+    pub max_sessions: usize,
+    /// The largest message taken, in bytes.
+    pub max_message_bytes: usize,
+    /// Frames per second a session may send (a burst of one second's worth is allowed).
+    pub max_fps: f64,
+    /// Windows per forward pass of the network.
+    pub max_batch: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_sessions: 64,
+            max_message_bytes: 64 * 1024,
+            max_fps: 120.0,
+            max_batch: 256,
+        }
+    }
+}
+
+/// Which object names a session may track (`Err` says why not).
+pub type ObjectCheck = Arc<dyn Fn(&str) -> Result<(), String> + Send + Sync>;
+/// Where the server's lines go.
+pub type Log = Arc<dyn Fn(&str) + Send + Sync>;
+
+/// Asks a running server to stop: it stops accepting, closes every session (code 1001) and
+/// returns.
+#[derive(Debug, Clone, Default)]
+pub struct Shutdown(Arc<AtomicBool>);
+
+impl Shutdown {
+    pub fn trigger(&self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+
+    pub fn is_triggered(&self) -> bool {
+        self.0.load(Ordering::SeqCst)
+    }
+}
+
+/// What a server did, when it returns.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Summary {
+    pub sessions: u64,
+    pub refused: u64,
+    pub frames: u64,
+}
+
+/// How often blocked reads and the accept loop look at the shutdown flag.
+const POLL: Duration = Duration::from_millis(50);
+
+/// Serves `listener` until `shutdown` is triggered; every session has ended when it returns.
+pub fn serve(
+    listener: TcpListener,
+    model: Arc<Model>,
+    limits: Limits,
+    objects: ObjectCheck,
+    log: Log,
+    shutdown: Shutdown,
+) -> io::Result<Summary> {
+    listener.set_nonblocking(true)?;
+    let (jobs, queue) = mpsc::channel::<Job>();
+    let worker = {
+        let model = Arc::clone(&model);
+        std::thread::Builder::new()
+            .name("h2oca-inference".into())
+            .spawn(move || inference(&model, &queue, limits.max_batch.max(1)))?
+    };
+    let active = Arc::new(AtomicUsize::new(0));
+    let ids = AtomicU64::new(0);
+    let frames = Arc::new(AtomicU64::new(0));
+    let mut summary = Summary::default();
+    let mut sessions = Vec::new();
+    while !shutdown.is_triggered() {
+        let (stream, peer) = match listener.accept() {
+            Ok(accepted) => accepted,
+            Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
+                std::thread::sleep(POLL);
+                continue;
+            }
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+            Err(e) => {
+                log(&format!("accept failed: {e}"));
+                std::thread::sleep(POLL);
+                continue;
+            }
+        };
+        sessions.retain(|s: &std::thread::JoinHandle<()>| !s.is_finished());
+        let full = active.load(Ordering::SeqCst) >= limits.max_sessions;
+        let id = ids.fetch_add(1, Ordering::SeqCst) + 1;
+        if full {
+            summary.refused += 1;
+        } else {
+            summary.sessions += 1;
+            active.fetch_add(1, Ordering::SeqCst);
+        }
+        let session = Session {
+            id,
+            peer,
+            model: Arc::clone(&model),
+            limits,
+            objects: Arc::clone(&objects),
+            log: Arc::clone(&log),
+            shutdown: shutdown.clone(),
+            jobs: jobs.clone(),
+            frames: Arc::clone(&frames),
+        };
+        let active = Arc::clone(&active);
+        sessions.push(
+            std::thread::Builder::new()
+                .name(format!("h2oca-session-{id}"))
+                .spawn(move || {
+                    if full {
+                        session.refuse(stream);
+                    } else {
+                        session.run(stream);
+                        active.fetch_sub(1, Ordering::SeqCst);
+                    }
+                })?,
+        );
+    }
+    for s in sessions {
+        let _ = s.join();
+    }
+    drop(jobs);
+    let _ = worker.join();
+    summary.frames = frames.load(Ordering::SeqCst);
+    Ok(summary)
+}
+
+/// The network's rotation and translation rows for one window.
+type Rows = (Vec<f32>, Vec<f32>);
+
+/// One window to predict, and where its rows go.
+struct Job {
+    windows: Windows,
+    reply: mpsc::Sender<Rows>,
+}
+
+/// Runs the network on whatever windows are waiting, up to `max_batch` at a time, until every
+/// sender is gone.
+fn inference(model: &Model, queue: &mpsc::Receiver<Job>, max_batch: usize) {
+    while let Ok(first) = queue.recv() {
+        let mut jobs = vec![first];
+        while jobs.len() < max_batch {
+            match queue.try_recv() {
+                Ok(job) => jobs.push(job),
+                Err(_) => break,
+            }
+        }
+        let mut batch = Windows {
+            width: jobs[0].windows.width,
+            ..Windows::default()
+        };
+        for job in &jobs {
+            let w = &job.windows;
+            batch.pose.extend_from_slice(&w.pose);
+            batch.joints.extend_from_slice(&w.joints);
+            batch.object_rotation.extend_from_slice(&w.object_rotation);
+            batch
+                .object_translation
+                .extend_from_slice(&w.object_translation);
+            batch.origin.extend_from_slice(&w.origin);
+        }
+        let (rotation, translation) = model.predict(&batch);
+        let per = batch.width * 3;
+        for (k, job) in jobs.into_iter().enumerate() {
+            let rows = |all: &[f32]| all[k * per..(k + 1) * per].to_vec();
+            // A session that has gone away no longer listens.
+            let _ = job.reply.send((rows(&rotation), rows(&translation)));
+        }
+    }
+}
+
+/// One connection.
+struct Session {
+    id: u64,
+    peer: SocketAddr,
+    model: Arc<Model>,
+    limits: Limits,
+    objects: ObjectCheck,
+    log: Log,
+    shutdown: Shutdown,
+    jobs: mpsc::Sender<Job>,
+    frames: Arc<AtomicU64>,
+}
+
+/// A session's tracker and what it has done.
+struct State {
+    stream: Option<Stream>,
+    object: String,
+    frames: u64,
+    errors: u64,
+    bucket: TokenBucket,
+    reply: (mpsc::Sender<Rows>, mpsc::Receiver<Rows>),
+}
+
+impl Session {
+    fn handshake(&self, stream: TcpStream) -> Option<WebSocket<TcpStream>> {
+        stream.set_nonblocking(false).ok()?;
+        stream
+            .set_write_timeout(Some(Duration::from_secs(5)))
+            .ok()?;
+        stream.set_read_timeout(Some(Duration::from_secs(5))).ok()?;
+        let _ = stream.set_nodelay(true);
+        let config = WebSocketConfig::default()
+            .max_message_size(Some(self.limits.max_message_bytes))
+            .max_frame_size(Some(self.limits.max_message_bytes));
+        match tungstenite::accept_with_config(stream, Some(config)) {
+            Ok(ws) => {
+                ws.get_ref().set_read_timeout(Some(POLL)).ok()?;
+                Some(ws)
+            }
+            Err(e) => {
+                (self.log)(&format!(
+                    "connection {} from {}: handshake failed: {e}",
+                    self.id, self.peer
+                ));
+                None
+            }
+        }
+    }
+
+    /// Tells a connection over the limit so, and closes it.
+    fn refuse(self, stream: TcpStream) {
+        let Some(mut ws) = self.handshake(stream) else {
+            return;
+        };
+        let message = format!(
+            "server full: {} sessions at once (its --max-sessions); try again later",
+            self.limits.max_sessions
+        );
+        let _ = ws.send(error(&message));
+        close(&mut ws, CloseCode::Again, "server full");
+        (self.log)(&format!(
+            "connection {} from {}: refused, server full",
+            self.id, self.peer
+        ));
+    }
+
+    fn run(self, stream: TcpStream) {
+        let Some(mut ws) = self.handshake(stream) else {
+            return;
+        };
+        let started = Instant::now();
+        let mut state = State {
+            stream: None,
+            object: String::new(),
+            frames: 0,
+            errors: 0,
+            bucket: TokenBucket::new(self.limits.max_fps),
+            reply: mpsc::channel(),
+        };
+        let ended = loop {
+            if self.shutdown.is_triggered() {
+                close(&mut ws, CloseCode::Away, "server shutting down");
+                break "server shut down".to_string();
+            }
+            let message = match ws.read() {
+                Ok(m) => m,
+                Err(tungstenite::Error::Io(e))
+                    if matches!(
+                        e.kind(),
+                        io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                    ) =>
+                {
+                    continue;
+                }
+                Err(tungstenite::Error::Capacity(e)) => {
+                    let reason = format!("message over {} bytes", self.limits.max_message_bytes);
+                    let _ = ws.send(error(&format!("{reason} ({e}); closing")));
+                    close(&mut ws, CloseCode::Size, &reason);
+                    break format!("closed: {reason}");
+                }
+                Err(tungstenite::Error::Protocol(
+                    tungstenite::error::ProtocolError::ResetWithoutClosingHandshake,
+                )) => break "connection lost (no closing handshake)".to_string(),
+                Err(tungstenite::Error::Protocol(e)) => {
+                    close(&mut ws, CloseCode::Protocol, "WebSocket protocol error");
+                    break format!("closed: protocol error ({e})");
+                }
+                Err(tungstenite::Error::ConnectionClosed | tungstenite::Error::AlreadyClosed) => {
+                    break "closed by the client".to_string();
+                }
+                Err(e) => break format!("connection lost ({e})"),
+            };
+            let received = Instant::now();
+            let answer = match message {
+                Message::Text(text) => self.handle(&mut state, text.as_str(), received),
+                Message::Binary(_) => {
+                    Err("binary messages are not part of the protocol: send JSON text".into())
+                }
+                Message::Close(_) => break "closed by the client".to_string(),
+                _ => continue,
+            };
+            let reply = answer.unwrap_or_else(|message| {
+                state.errors += 1;
+                error(&message)
+            });
+            if let Err(e) = ws.send(reply) {
+                break format!("connection lost ({e})");
+            }
+        };
+        let object = if state.object.is_empty() {
+            "none".to_string()
+        } else {
+            state.object.clone()
+        };
+        (self.log)(&format!(
+            "session {} from {}: object {object}, {} frames, {} errors, {:.1} s, {ended}",
+            self.id,
+            self.peer,
+            state.frames,
+            state.errors,
+            started.elapsed().as_secs_f64()
+        ));
+    }
+
+    /// The answer to one text message.
+    fn handle(&self, state: &mut State, text: &str, received: Instant) -> Result<Message, String> {
+        let incoming: Incoming =
+            serde_json::from_str(text).map_err(|e| format!("malformed message: {e}"))?;
+        match incoming {
+            Incoming::Init { object, frames } => {
+                (self.objects)(&object).map_err(|why| format!("init: {why}"))?;
+                let start = frames
+                    .iter()
+                    .enumerate()
+                    .map(|(k, f)| f.parse().map_err(|why| format!("init: frames[{k}]: {why}")))
+                    .collect::<Result<Vec<_>, _>>()?;
+                let stream = Stream::new(&self.model, &start).map_err(|e| format!("init: {e}"))?;
+                state.stream = Some(stream);
+                state.object = object;
+                Ok(text_message(json!({"type": "ready", "session": self.id})))
+            }
+            Incoming::Frame(frame) => {
+                let Some(stream) = state.stream.as_mut() else {
+                    return Err("frame before init: send an init message first".into());
+                };
+                let human = frame.parse().map_err(|why| format!("frame: {why}"))?;
+                if !state.bucket.take() {
+                    return Err(format!(
+                        "frame rate over {} frames per second: frame dropped",
+                        self.limits.max_fps
+                    ));
+                }
+                let windows = stream
+                    .prepare(&self.model, &human)
+                    .map_err(|e| format!("frame: {e}"))?;
+                let rows = self.predict(state, windows);
+                let stream = state.stream.as_mut().expect("checked above");
+                let pose = match rows {
+                    Some((r, t)) => stream.complete(&r, &t).map_err(|e| format!("frame: {e}"))?,
+                    None => return Err("the server is shutting down".into()),
+                };
+                state.frames += 1;
+                self.frames.fetch_add(1, Ordering::Relaxed);
+                Ok(text_message(json!({
+                    "type": "pose",
+                    "frame": stream.frame(),
+                    "angle": pose.rotation.as_slice(),
+                    "trans": pose.translation.as_slice(),
+                    "latency_us": received.elapsed().as_micros() as u64,
+                })))
+            }
+            Incoming::Observe {
+                obj_angle,
+                obj_trans,
+            } => {
+                let Some(stream) = state.stream.as_mut() else {
+                    return Err("observe before init: send an init message first".into());
+                };
+                let pose = ObjectPose {
+                    rotation: vec3(&obj_angle, "obj_angle").map_err(|w| format!("observe: {w}"))?,
+                    translation: vec3(&obj_trans, "obj_trans")
+                        .map_err(|w| format!("observe: {w}"))?,
+                };
+                stream.observe(&pose).map_err(|e| format!("observe: {e}"))?;
+                Ok(text_message(
+                    json!({"type": "observed", "frame": stream.frame()}),
+                ))
+            }
+        }
+    }
+
+    /// The network's rows for one window, through the inference thread.
+    fn predict(&self, state: &State, windows: Windows) -> Option<Rows> {
+        let job = Job {
+            windows,
+            reply: state.reply.0.clone(),
+        };
+        self.jobs.send(job).ok()?;
+        state.reply.1.recv().ok()
+    }
+}
+
+/// Frames per second with a burst of one second.
+struct TokenBucket {
+    rate: f64,
+    tokens: f64,
+    at: Instant,
+}
+
+impl TokenBucket {
+    fn new(rate: f64) -> Self {
+        Self {
+            rate,
+            tokens: rate,
+            at: Instant::now(),
+        }
+    }
+
+    fn take(&mut self) -> bool {
+        let now = Instant::now();
+        self.tokens =
+            (self.tokens + now.duration_since(self.at).as_secs_f64() * self.rate).min(self.rate);
+        self.at = now;
+        if self.tokens >= 1.0 {
+            self.tokens -= 1.0;
+            true
+        } else {
+            false
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase")]
+enum Incoming {
+    Init {
+        object: String,
+        frames: Vec<InitFrame>,
+    },
+    Frame(FrameMessage),
+    Observe {
+        obj_angle: Vec<f64>,
+        obj_trans: Vec<f64>,
+    },
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FrameMessage {
+    pose: Vec<f64>,
+    betas: Vec<f64>,
+    trans: Vec<f64>,
+}
+
+impl FrameMessage {
+    fn parse(&self) -> Result<HumanFrame, String> {
+        let frame = HumanFrame {
+            pose: fixed(&self.pose, "pose")?,
+            betas: fixed(&self.betas, "betas")?,
+            trans: vec3(&self.trans, "trans")?,
+        };
+        Ok(frame)
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InitFrame {
+    pose: Vec<f64>,
+    betas: Vec<f64>,
+    trans: Vec<f64>,
+    obj_angle: Vec<f64>,
+    obj_trans: Vec<f64>,
+}
+
+impl InitFrame {
+    fn parse(&self) -> Result<StartFrame, String> {
+        let human = FrameMessage {
+            pose: self.pose.clone(),
+            betas: self.betas.clone(),
+            trans: self.trans.clone(),
+        }
+        .parse()?;
+        Ok(StartFrame {
+            human,
+            object: ObjectPose {
+                rotation: vec3(&self.obj_angle, "obj_angle")?,
+                translation: vec3(&self.obj_trans, "obj_trans")?,
+            },
+        })
+    }
+}
+
+fn fixed<const N: usize>(values: &[f64], what: &str) -> Result<[f64; N], String> {
+    let array: [f64; N] = values
+        .try_into()
+        .map_err(|_| format!("`{what}` has {} values, expected {N}", values.len()))?;
+    if let Some(k) = array.iter().position(|x| !x.is_finite()) {
+        return Err(format!("`{what}`[{k}] is not a finite number"));
+    }
+    Ok(array)
+}
+
+fn vec3(values: &[f64], what: &str) -> Result<Vec3, String> {
+    fixed::<3>(values, what).map(Vec3::from)
+}
+
+fn text_message(value: serde_json::Value) -> Message {
+    Message::text(value.to_string())
+}
+
+fn error(message: &str) -> Message {
+    text_message(json!({"type": "error", "message": message}))
+}
+
+/// Closes with `code` and `reason`, and waits briefly for the client's answer.
+fn close(ws: &mut WebSocket<TcpStream>, code: CloseCode, reason: &str) {
+    let frame = CloseFrame {
+        code,
+        reason: reason.to_string().into(),
+    };
+    if ws.close(Some(frame)).is_err() {
+        return;
+    }
+    let until = Instant::now() + Duration::from_secs(1);
+    while Instant::now() < until {
+        match ws.read() {
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e))
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                ) => {}
+            Err(_) => break,
+        }
+    }
+}

@@ -1,0 +1,366 @@
+//! The WebSocket server on an ephemeral loopback port: the protocol, its limits, malformed
+//! messages (answered, the session surviving), vanished clients and shutdown.
+
+use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use h2oca_body::builtin;
+use h2oca_data::coords::Encoding;
+use h2oca_data::normalise::{Moments, Normaliser};
+use h2oca_model::burn::prelude::*;
+use h2oca_model::weights::Inputs;
+use h2oca_model::{Architecture, H2ocaConfig, Network};
+use h2oca_track::Tracker;
+use h2oca_track::server::{self, Limits, Shutdown, Summary};
+use h2oca_track::stream::Model;
+use serde_json::{Value, json};
+use tungstenite::protocol::frame::coding::CloseCode;
+use tungstenite::stream::MaybeTlsStream;
+use tungstenite::{Message, WebSocket};
+
+type Client = WebSocket<MaybeTlsStream<TcpStream>>;
+
+struct Running {
+    address: SocketAddr,
+    shutdown: Shutdown,
+    log: Arc<Mutex<Vec<String>>>,
+    thread: JoinHandle<Summary>,
+}
+
+impl Running {
+    fn stop(self) -> (Summary, Vec<String>) {
+        self.shutdown.trigger();
+        let summary = self.thread.join().unwrap();
+        let log = self.log.lock().unwrap().clone();
+        (summary, log)
+    }
+}
+
+fn model() -> Model {
+    let device = Device::flex();
+    let config = H2ocaConfig {
+        d_model: 16,
+        heads: 2,
+        feed_forward: 32,
+        ..H2ocaConfig::default()
+    };
+    let network = Network::new(Architecture::H2oca, &config, &device);
+    let moments = |c| Moments::shift(c, 0.0);
+    let inputs = Inputs {
+        encoding: Encoding::default(),
+        normaliser: Normaliser {
+            pose: moments(72),
+            joints: moments(72),
+            object_rotation: moments(3),
+            object_translation: moments(3),
+        },
+    };
+    Model::new(Tracker::new(network, inputs).unwrap(), builtin::model())
+}
+
+fn start(limits: Limits) -> Running {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let address = listener.local_addr().unwrap();
+    let shutdown = Shutdown::default();
+    let log = Arc::new(Mutex::new(Vec::new()));
+    let lines = Arc::clone(&log);
+    let objects: server::ObjectCheck = Arc::new(|name: &str| {
+        if name == "backpack" {
+            Ok(())
+        } else {
+            Err(format!("unknown object `{name}`"))
+        }
+    });
+    let sink: server::Log = Arc::new(move |line: &str| lines.lock().unwrap().push(line.into()));
+    let stop = shutdown.clone();
+    let thread = std::thread::spawn(move || {
+        server::serve(listener, Arc::new(model()), limits, objects, sink, stop).unwrap()
+    });
+    Running {
+        address,
+        shutdown,
+        log,
+        thread,
+    }
+}
+
+fn connect(address: SocketAddr) -> Client {
+    let (ws, _) = tungstenite::connect(format!("ws://{address}")).unwrap();
+    ws
+}
+
+fn send(ws: &mut Client, message: &Value) -> Value {
+    ws.send(Message::text(message.to_string())).unwrap();
+    read(ws)
+}
+
+fn read(ws: &mut Client) -> Value {
+    loop {
+        match ws.read().unwrap() {
+            Message::Text(t) => return serde_json::from_str(t.as_str()).unwrap(),
+            Message::Close(frame) => panic!("closed: {frame:?}"),
+            _ => {}
+        }
+    }
+}
+
+fn human(t: usize) -> Value {
+    let pose: Vec<f64> = (0..72)
+        .map(|i| 0.1 * ((t + i) as f64 * 0.3).sin())
+        .collect();
+    json!({"pose": pose, "betas": vec![0.0; 10], "trans": [0.0, 0.1 * t as f64 / 30.0, 2.5]})
+}
+
+fn init(object: &str) -> Value {
+    let frames: Vec<Value> = (0..8)
+        .map(|t| {
+            let mut f = human(t);
+            f["obj_angle"] = json!([0.1, 0.2, 0.3]);
+            f["obj_trans"] = json!([0.3, 0.1 * t as f64 / 30.0, 2.4]);
+            f
+        })
+        .collect();
+    json!({"type": "init", "object": object, "frames": frames})
+}
+
+fn frame(t: usize) -> Value {
+    let mut f = human(t);
+    f["type"] = json!("frame");
+    f
+}
+
+fn error_of(reply: &Value) -> String {
+    assert_eq!(reply["type"], "error", "{reply}");
+    reply["message"].as_str().unwrap().to_string()
+}
+
+/// The close frame the server ends with.
+fn close_code(ws: &mut Client) -> (CloseCode, String) {
+    loop {
+        match ws.read() {
+            Ok(Message::Close(Some(frame))) => return (frame.code, frame.reason.to_string()),
+            Ok(Message::Close(None)) => panic!("closed without a code"),
+            Ok(_) => {}
+            Err(e) => panic!("no close frame: {e}"),
+        }
+    }
+}
+
+#[test]
+fn a_session_starts_tracks_and_re_anchors() {
+    let server = start(Limits::default());
+    let mut ws = connect(server.address);
+    let ready = send(&mut ws, &init("backpack"));
+    assert_eq!(ready["type"], "ready");
+    let session = ready["session"].as_u64().unwrap();
+    for t in 8..30 {
+        let pose = send(&mut ws, &frame(t));
+        assert_eq!(pose["type"], "pose", "{pose}");
+        assert_eq!(pose["frame"], t);
+        for key in ["angle", "trans"] {
+            let v = pose[key].as_array().unwrap();
+            assert_eq!(v.len(), 3);
+            assert!(v.iter().all(|x| x.as_f64().unwrap().is_finite()));
+        }
+        assert!(pose["latency_us"].as_u64().is_some());
+    }
+    let seen = send(
+        &mut ws,
+        &json!({"type": "observe", "obj_angle": [0.0, 0.0, 0.5], "obj_trans": [1.0, 0.0, 3.0]}),
+    );
+    assert_eq!(seen, json!({"type": "observed", "frame": 29}));
+    assert_eq!(send(&mut ws, &frame(30))["frame"], 30);
+    // A second init restarts the stream.
+    assert_eq!(send(&mut ws, &init("backpack"))["session"], session);
+    assert_eq!(send(&mut ws, &frame(8))["frame"], 8);
+    // Another connection is another session.
+    let mut other = connect(server.address);
+    assert_ne!(send(&mut other, &init("backpack"))["session"], session);
+    drop((ws, other));
+    let (summary, log) = server.stop();
+    assert_eq!(summary.sessions, 2);
+    assert_eq!(summary.frames, 24);
+    assert_eq!(log.len(), 2, "{log:?}");
+    assert!(
+        log.iter()
+            .any(|l| l.contains(&format!("session {session} "))
+                && l.contains("object backpack, 24 frames, 0 errors")),
+        "{log:?}"
+    );
+}
+
+#[test]
+fn malformed_messages_are_answered_and_the_session_survives() {
+    let server = start(Limits::default());
+    let mut ws = connect(server.address);
+    assert!(error_of(&send(&mut ws, &frame(8))).contains("frame before init"));
+    assert!(
+        error_of(&send(
+            &mut ws,
+            &json!({"type": "observe", "obj_angle": [0, 0, 0], "obj_trans": [0, 0, 0]})
+        ))
+        .contains("observe before init")
+    );
+    assert!(error_of(&send(&mut ws, &init("piano"))).contains("unknown object `piano`"));
+    let mut seven = init("backpack");
+    seven["frames"].as_array_mut().unwrap().pop();
+    assert_eq!(
+        error_of(&send(&mut ws, &seven)),
+        "init: a stream starts from 8 frames with the object's pose, not 7"
+    );
+    assert_eq!(send(&mut ws, &init("backpack"))["type"], "ready");
+    let cases: Vec<(String, &str)> = vec![
+        ("{\"type\": \"frame\", ".into(), "malformed message: EOF"),
+        ("[1, 2]".into(), "malformed message"),
+        ("{\"type\": \"dance\"}".into(), "unknown variant `dance`"),
+        (
+            "{\"type\": \"frame\", \"pose\": [NaN]}".into(),
+            "malformed message",
+        ),
+        (
+            {
+                let mut f = frame(8);
+                f["pose"].as_array_mut().unwrap().pop();
+                f.to_string()
+            },
+            "frame: `pose` has 71 values, expected 72",
+        ),
+        (
+            {
+                // Too large for f64: serde_json refuses it.
+                let f = frame(8).to_string();
+                assert!(f.contains("\"trans\":[0.0,"));
+                f.replace("\"trans\":[0.0,", "\"trans\":[1e400,")
+            },
+            "malformed message",
+        ),
+        (
+            {
+                let mut f = frame(8);
+                f["betas"] = json!(vec![0.0; 9]);
+                f.to_string()
+            },
+            "`betas` has 9 values, expected 10",
+        ),
+        (
+            {
+                let mut f = frame(8);
+                f["extra"] = json!(1);
+                f.to_string()
+            },
+            "unknown field `extra`",
+        ),
+        (
+            "{\"type\": \"observe\", \"obj_angle\": [0, 0], \"obj_trans\": [0, 0, 0]}".into(),
+            "observe: `obj_angle` has 2 values, expected 3",
+        ),
+    ];
+    for (text, expected) in &cases {
+        ws.send(Message::text(text.clone())).unwrap();
+        let message = error_of(&read(&mut ws));
+        assert!(message.contains(expected), "{text}: {message}");
+    }
+    ws.send(Message::binary(vec![1u8, 2, 3])).unwrap();
+    assert!(error_of(&read(&mut ws)).contains("binary messages are not part of the protocol"));
+    // After all that, the stream goes on from where it was.
+    assert_eq!(send(&mut ws, &frame(8))["frame"], 8);
+    assert_eq!(send(&mut ws, &frame(9))["frame"], 9);
+    drop(ws);
+    let (_, log) = server.stop();
+    assert!(log[0].contains("2 frames, 14 errors"), "{log:?}");
+}
+
+#[test]
+fn limits_are_told_and_the_server_stays_up() {
+    let server = start(Limits {
+        max_sessions: 1,
+        max_message_bytes: 16 * 1024,
+        max_fps: 5.0,
+        ..Limits::default()
+    });
+    let mut first = connect(server.address);
+    assert_eq!(send(&mut first, &init("backpack"))["type"], "ready");
+    // A second connection is told the server is full and closed with 1013.
+    let mut second = connect(server.address);
+    assert!(error_of(&read(&mut second)).contains("server full: 1 sessions at once"));
+    assert_eq!(close_code(&mut second).0, CloseCode::Again);
+    // Frames beyond the rate are refused; the connection stays usable.
+    let replies: Vec<Value> = (8..20).map(|t| send(&mut first, &frame(t))).collect();
+    let poses = replies.iter().filter(|r| r["type"] == "pose").count();
+    assert!((5..=7).contains(&poses), "{poses} of 12 answered at 5 fps");
+    assert!(replies.iter().any(|r| {
+        r["type"] == "error"
+            && r["message"]
+                .as_str()
+                .unwrap()
+                .contains("frame rate over 5 frames per second")
+    }));
+    std::thread::sleep(Duration::from_millis(450));
+    assert_eq!(send(&mut first, &frame(20))["type"], "pose");
+    // A message over the size limit: an error, then close code 1009.
+    first
+        .send(Message::text(format!(
+            "{{\"pad\": \"{}\"}}",
+            "x".repeat(20_000)
+        )))
+        .unwrap();
+    assert!(error_of(&read(&mut first)).contains("message over 16384 bytes"));
+    let (code, reason) = close_code(&mut first);
+    assert_eq!(
+        (code, reason.as_str()),
+        (CloseCode::Size, "message over 16384 bytes")
+    );
+    drop(first);
+    // The closed session's place is free again.
+    std::thread::sleep(Duration::from_millis(200));
+    let mut third = connect(server.address);
+    assert_eq!(send(&mut third, &init("backpack"))["type"], "ready");
+    drop(third);
+    let (summary, _) = server.stop();
+    assert_eq!((summary.sessions, summary.refused), (2, 1));
+}
+
+#[test]
+fn a_vanished_client_frees_its_session_and_shutdown_closes_the_rest() {
+    let server = start(Limits {
+        max_sessions: 1,
+        ..Limits::default()
+    });
+    let mut gone = connect(server.address);
+    assert_eq!(send(&mut gone, &init("backpack"))["type"], "ready");
+    // No close handshake: the TCP connection just ends.
+    if let MaybeTlsStream::Plain(tcp) = gone.get_ref() {
+        tcp.shutdown(std::net::Shutdown::Both).unwrap();
+    }
+    drop(gone);
+    let mut next = None;
+    for _ in 0..50 {
+        std::thread::sleep(Duration::from_millis(20));
+        let mut ws = connect(server.address);
+        let reply = send(&mut ws, &init("backpack"));
+        if reply["type"] == "ready" {
+            next = Some(ws);
+            break;
+        }
+    }
+    let mut ws = next.expect("the vanished client's session was never freed");
+    server.shutdown.trigger();
+    assert_eq!(
+        close_code(&mut ws),
+        (CloseCode::Away, "server shutting down".into())
+    );
+    let summary = server.thread.join().unwrap();
+    assert_eq!(summary.sessions, 2);
+    let log = server.log.lock().unwrap().clone();
+    assert!(
+        log.iter()
+            .any(|l| l.contains("connection lost") || l.contains("closed by the client")),
+        "{log:?}"
+    );
+    assert!(
+        log.iter().any(|l| l.ends_with("server shut down")),
+        "{log:?}"
+    );
+}

@@ -30,7 +30,7 @@
 use std::collections::VecDeque;
 
 use h2oca_body::{BodyError, BodyModel, Shaped};
-use h2oca_data::coords::{self, CoordinateSystem, Encoding, HumanRows, Motion};
+use h2oca_data::coords::{self, CoordinateSystem, Encoding, HumanRows, Motion, RotationOffsetKind};
 use h2oca_data::template::Template;
 use h2oca_data::view::JOINTS;
 use h2oca_data::windows::{WindowSet, WindowSpec, Windows};
@@ -152,6 +152,9 @@ pub struct Stream {
     /// Frames received since the start, the start's included (the newest frame's index + 1).
     frames: u64,
     shaped: Option<Shaped>,
+    /// The last pose known rather than predicted (the start's last frame, or the last
+    /// observation), and its frame.
+    anchor: (u64, ObjectPose),
     /// The person's rows of the window awaiting its prediction.
     pending: Option<HumanRowsOwned>,
 }
@@ -173,6 +176,7 @@ impl Stream {
             ahead: 0,
             frames: 0,
             shaped: None,
+            anchor: (shape.visible as u64 - 1, start[shape.visible - 1].object),
             pending: None,
         };
         for f in start {
@@ -269,33 +273,50 @@ impl Stream {
         Ok(integrated.last().expect("at least one frame").principal())
     }
 
-    /// The object seen at the newest frame by another sensor: it becomes the newest committed
-    /// frame, the frames between the last committed one and it interpolated (SLERP and
-    /// straight line).
+    /// The object seen at the newest frame by another sensor. The tracker's own poses are
+    /// dropped: the frames it sees become the constant-velocity path through the last two known
+    /// poses (this observation and the one before it, or the start's last frame), so that what
+    /// drifted, position and velocity alike, does not carry on.
     pub fn observe(&mut self, object: &ObjectPose) -> Result<(), StreamError> {
         check_object(object)?;
-        self.pending = None;
-        let last = *self.committed.back().expect("never empty");
-        let (from, to) = (last.transform(), object.transform());
-        let steps = self.ahead;
-        if steps == 0 {
-            // The newest frame is committed already: the observation replaces it.
-            self.committed.pop_back();
+        if self.pending.is_some() {
+            return Err(StreamError::Pending);
         }
-        let mut previous = self.committed.back().map_or(last.rotation, |p| p.rotation);
-        for k in 1..=steps.max(1) {
-            let t = k as f64 / steps.max(1) as f64;
-            let rotation = rotation::slerp(&from.rotation, &to.rotation, t);
-            let between = ObjectPose {
-                rotation: rotation::nearest_equivalent(&rotation::log(&rotation), &previous),
-                translation: last.translation + (object.translation - last.translation) * t,
+        let newest = self.frame();
+        let (at, known) = self.anchor;
+        let span = newest.saturating_sub(at).max(1) as f64;
+        // The path is straight in the coordinates the network reads rotations in: rotation
+        // vectors (component-wise offsets), or the rotation group (geodesic offsets).
+        let seen = rotation::nearest_equivalent(&object.rotation, &known.rotation);
+        let from = rotation::exp(&known.rotation);
+        let turn = rotation::log(&(from.transpose() * rotation::exp(&seen)));
+        let geodesic = self.shape.encoding.rotation == RotationOffsetKind::Geodesic;
+        let visible = self.shape.visible;
+        let mut previous = known.rotation;
+        self.committed.clear();
+        for k in 0..visible {
+            let frame = newest as f64 - (visible - 1 - k) as f64;
+            let s = (frame - at as f64) / span;
+            let r = if geodesic {
+                rotation::log(&(from * rotation::exp(&(turn * s))))
+            } else {
+                known.rotation + (seen - known.rotation) * s
             };
-            previous = between.rotation;
-            if steps > 0 {
-                self.committed.pop_front();
-                self.human.pop_front();
-            }
-            self.committed.push_back(between);
+            previous = rotation::nearest_equivalent(&r, &previous);
+            self.committed.push_back(ObjectPose {
+                rotation: previous,
+                translation: known.translation + (object.translation - known.translation) * s,
+            });
+        }
+        // The newest is the observation itself, not its round trip through the path.
+        let last = self.committed.back_mut().expect("never empty");
+        *last = ObjectPose {
+            rotation: rotation::nearest_equivalent(&object.rotation, &last.rotation),
+            translation: object.translation,
+        };
+        self.anchor = (newest, *last);
+        for _ in 0..self.ahead {
+            self.human.pop_front();
         }
         self.ahead = 0;
         Ok(())

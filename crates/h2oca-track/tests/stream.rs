@@ -43,13 +43,15 @@ fn identity() -> Normaliser {
     }
 }
 
-fn model(system: CoordinateSystem, silent: bool, body: BodyModel) -> Model {
+/// A small network; `silent` zeroes its heads, so that it predicts zero offsets, or with
+/// `residual` the last visible ones again (constant velocity).
+fn model(system: CoordinateSystem, residual: bool, silent: bool, body: BodyModel) -> Model {
     let device = Device::flex();
     let config = H2ocaConfig {
         d_model: 16,
         heads: 2,
         feed_forward: 32,
-        residual: !silent,
+        residual,
         ..H2ocaConfig::default()
     };
     let mut network = Network::new(Architecture::H2oca, &config, &device);
@@ -103,7 +105,7 @@ fn committed_frames_are_the_recursive_trackers_predictions() {
         CoordinateSystem::CrossOffsets,
         CoordinateSystem::Absolute,
     ] {
-        let model = model(system, false, body.clone());
+        let model = model(system, true, false, body.clone());
         let offline = &model
             .network
             .track(std::slice::from_ref(&track), Mode::Recursive)[0];
@@ -137,7 +139,7 @@ fn committed_frames_are_the_recursive_trackers_predictions() {
 fn an_observation_re_anchors_the_stream() {
     let (track, body) = track_and_body();
     // Zero offsets: every frame holds the pose it integrates from.
-    let model = model(CoordinateSystem::Offsets, true, body);
+    let model = model(CoordinateSystem::Offsets, false, true, body);
     let mut stream = Stream::new(&model, &start(&track, 0)).unwrap();
     let given = track.object_pose[7];
     for t in 8..20 {
@@ -167,9 +169,55 @@ fn an_observation_re_anchors_the_stream() {
 }
 
 #[test]
+fn an_observation_restarts_from_the_path_between_known_poses() {
+    let (track, body) = track_and_body();
+    // A residual network with silent heads continues at constant velocity.
+    let model = model(CoordinateSystem::Offsets, true, true, body);
+    let velocity = Vec3::new(0.01, -0.02, 0.005);
+    let spin = Vec3::new(0.0, 0.0, 0.02);
+    let start: Vec<StartFrame> = (0..8)
+        .map(|t| StartFrame {
+            human: human(&track, t),
+            object: ObjectPose {
+                rotation: Vec3::new(0.3, 0.0, 0.0) + spin * t as f64,
+                translation: Vec3::new(0.1, 0.2, 2.0) + velocity * t as f64,
+            },
+        })
+        .collect();
+    let mut stream = Stream::new(&model, &start).unwrap();
+    let at = |t: usize| Vec3::new(0.1, 0.2, 2.0) + velocity * t as f64;
+    for t in 8..20 {
+        let pose = push(&model, &mut stream, &human(&track, t)).unwrap();
+        assert!((pose.translation - at(t)).norm() < 1e-5, "frame {t}");
+    }
+    // Seen 6 cm off the prediction: the motion goes on from there at the velocity that joins
+    // the two known poses (frame 7's and this one, 12 frames on).
+    let offset = Vec3::new(0.06, 0.0, 0.0);
+    let seen = ObjectPose {
+        rotation: Vec3::new(0.3, 0.0, 0.0) + spin * 19.0,
+        translation: at(19) + offset,
+    };
+    stream.observe(&seen).unwrap();
+    assert_eq!(stream.committed(), (19, seen));
+    for t in 20..40 {
+        let pose = push(&model, &mut stream, &human(&track, t)).unwrap();
+        let expected = at(19) + offset + (velocity + offset / 12.0) * (t - 19) as f64;
+        assert!(
+            (pose.translation - expected).norm() < 1e-5,
+            "frame {t}: {pose:?} {expected:?}"
+        );
+        let turned = Vec3::new(0.3, 0.0, 0.0) + spin * t as f64;
+        assert!(
+            coords::rotation_gap(&pose.rotation, &turned) < 1e-5,
+            "frame {t}"
+        );
+    }
+}
+
+#[test]
 fn a_long_stream_holds_one_window() {
     let (track, body) = track_and_body();
-    let model = model(CoordinateSystem::Offsets, false, body);
+    let model = model(CoordinateSystem::Offsets, true, false, body);
     let mut stream = Stream::new(&model, &start(&track, 0)).unwrap();
     // Back and forth through the track, 600 frames.
     for k in 0..600 {
@@ -185,7 +233,7 @@ fn a_long_stream_holds_one_window() {
 #[test]
 fn bad_input_is_refused_and_the_stream_goes_on() {
     let (track, body) = track_and_body();
-    let model = model(CoordinateSystem::Offsets, false, body);
+    let model = model(CoordinateSystem::Offsets, true, false, body);
     let seven = &start(&track, 0)[..7];
     let err = Stream::new(&model, seven).err().unwrap();
     assert_eq!(

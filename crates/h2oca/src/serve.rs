@@ -113,7 +113,9 @@ pub fn run(args: ServeArgs) -> Result<()> {
                   sending a synthetic person's frames at --fps for --seconds, and report the \
                   per-frame latency seen by the clients (send to answer; median, p99, max), the \
                   server's own latency, frames sent and answered, and errors.",
-    after_help = "Example:\n  h2oca bench-serve --url ws://127.0.0.1:8765 --streams 50 --fps 30 --seconds 20 --json"
+    after_help = "Examples:\n  \
+        h2oca bench-serve --url ws://127.0.0.1:8765 --streams 50 --fps 30 --seconds 20 --json\n  \
+        h2oca bench-serve --url ws://localhost:8765 --streams 4 --fps 60 --seconds 5"
 )]
 pub struct BenchServeArgs {
     #[arg(long)]

@@ -484,3 +484,82 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");
 }
+
+#[test]
+fn serve_answers_a_bounded_load_and_stops_on_sigterm() {
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+
+    let err = failure(h2oca(&["bench-serve", "--url", "ws://10.1.2.3:8765"]));
+    assert!(err.contains("loads only a server on this machine"), "{err}");
+
+    let dir = tempfile::tempdir().unwrap();
+    let (data, config) = tiny_setup(dir.path());
+    std::fs::write(&config, TINY).unwrap();
+    let run = dir.path().join("run");
+    ok(h2oca(&[
+        "train",
+        "--data",
+        s(&data),
+        "--out",
+        s(&run),
+        "--config",
+        s(&config),
+        "--epochs",
+        "1",
+    ]));
+    let err = failure(h2oca(&[
+        "serve",
+        "--model",
+        s(&run),
+        "--listen",
+        "127.0.0.1:99999",
+    ]));
+    assert!(err.contains("--listen 127.0.0.1:99999"), "{err}");
+
+    let mut server = Command::new(env!("CARGO_BIN_EXE_h2oca"))
+        .args(["serve", "--model", s(&run), "--listen", "127.0.0.1:0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(server.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let url = line
+        .trim()
+        .strip_prefix("listening on ")
+        .unwrap()
+        .to_string();
+    assert!(url.starts_with("ws://127.0.0.1:"), "{line}");
+    let load = ok(h2oca(&[
+        "bench-serve",
+        "--url",
+        &url,
+        "--streams",
+        "3",
+        "--fps",
+        "30",
+        "--seconds",
+        "1",
+        "--json",
+    ]));
+    let report: serde_json::Value = serde_json::from_slice(&load.stdout).unwrap();
+    assert_eq!(report["errors"], 0, "{report}");
+    let answered = report["frames_answered"].as_u64().unwrap();
+    assert!((80..=95).contains(&answered), "{report}");
+    assert_eq!(report["frames_sent"], answered);
+    assert!(report["latency_ms"]["p99"].as_f64().unwrap() > 0.0);
+
+    let killed = Command::new("kill")
+        .args(["-TERM", &server.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = server.wait_with_output().unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{log}");
+    assert_eq!(log.matches("closed by the client").count(), 3, "{log}");
+    assert!(log.contains("stopped: 3 sessions, 0 refused"), "{log}");
+}

@@ -1,5 +1,5 @@
 //! The streaming tracker over WebSocket: a session per connection, JSON messages, one network
-//! shared by all sessions through a batching inference thread.
+//! shared by all sessions through batching inference threads.
 //!
 //! Client messages (text frames):
 //! - `{"type":"init","object":NAME,"frames":[8 x {"pose":[72],"betas":[10],"trans":[3],
@@ -17,7 +17,7 @@
 use std::io;
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
-use std::sync::{Arc, mpsc};
+use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
 
 use h2oca_data::windows::Windows;
@@ -42,6 +42,9 @@ pub struct Limits {
     pub max_fps: f64,
     /// Windows per forward pass of the network.
     pub max_batch: usize,
+    /// Forward passes run side by side (the CPU backend runs one pass on one core at these
+    /// sizes).
+    pub workers: usize,
 }
 
 impl Default for Limits {
@@ -51,6 +54,7 @@ impl Default for Limits {
             max_message_bytes: 64 * 1024,
             max_fps: 120.0,
             max_batch: 256,
+            workers: std::thread::available_parallelism().map_or(1, |n| n.get()),
         }
     }
 }
@@ -97,12 +101,15 @@ pub fn serve(
 ) -> io::Result<Summary> {
     listener.set_nonblocking(true)?;
     let (jobs, queue) = mpsc::channel::<Job>();
-    let worker = {
-        let model = Arc::clone(&model);
-        std::thread::Builder::new()
-            .name("h2oca-inference".into())
-            .spawn(move || inference(&model, &queue, limits.max_batch.max(1)))?
-    };
+    let queue = Arc::new(Mutex::new(queue));
+    let workers = (0..limits.workers.max(1))
+        .map(|k| {
+            let (model, queue) = (Arc::clone(&model), Arc::clone(&queue));
+            std::thread::Builder::new()
+                .name(format!("h2oca-inference-{k}"))
+                .spawn(move || inference(&model, &queue, limits.max_batch.max(1)))
+        })
+        .collect::<io::Result<Vec<_>>>()?;
     let active = Arc::new(AtomicUsize::new(0));
     let ids = AtomicU64::new(0);
     let frames = Arc::new(AtomicU64::new(0));
@@ -160,7 +167,9 @@ pub fn serve(
         let _ = s.join();
     }
     drop(jobs);
-    let _ = worker.join();
+    for worker in workers {
+        let _ = worker.join();
+    }
     summary.frames = frames.load(Ordering::SeqCst);
     Ok(summary)
 }
@@ -175,16 +184,22 @@ struct Job {
 }
 
 /// Runs the network on whatever windows are waiting, up to `max_batch` at a time, until every
-/// sender is gone.
-fn inference(model: &Model, queue: &mpsc::Receiver<Job>, max_batch: usize) {
-    while let Ok(first) = queue.recv() {
-        let mut jobs = vec![first];
-        while jobs.len() < max_batch {
-            match queue.try_recv() {
-                Ok(job) => jobs.push(job),
-                Err(_) => break,
+/// sender is gone. Workers take turns at the queue: one collects a batch while the others
+/// compute theirs.
+fn inference(model: &Model, queue: &Mutex<mpsc::Receiver<Job>>, max_batch: usize) {
+    loop {
+        let jobs = {
+            let Ok(queue) = queue.lock() else { return };
+            let Ok(first) = queue.recv() else { return };
+            let mut jobs = vec![first];
+            while jobs.len() < max_batch {
+                match queue.try_recv() {
+                    Ok(job) => jobs.push(job),
+                    Err(_) => break,
+                }
             }
-        }
+            jobs
+        };
         let mut batch = Windows {
             width: jobs[0].windows.width,
             ..Windows::default()

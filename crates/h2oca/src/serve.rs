@@ -51,6 +51,9 @@ pub struct ServeArgs {
     /// `builtin`, or an SMPL / SMPL-H .npz, for the joints.
     #[arg(long, default_value = "builtin")]
     body: String,
+    /// Forward passes run side by side (default: one per core).
+    #[arg(long)]
+    workers: Option<usize>,
     /// An objects folder (BEHAVE's layout): sessions may track the objects with a template
     /// there. Without it, BEHAVE's 20 objects.
     #[arg(long)]
@@ -95,6 +98,10 @@ pub fn run(args: ServeArgs) -> Result<()> {
         max_message_bytes: args.max_message_bytes,
         max_fps: args.max_fps,
         ..Limits::default()
+    };
+    let limits = Limits {
+        workers: args.workers.unwrap_or(limits.workers).max(1),
+        ..limits
     };
     crate::emit(&format!("listening on ws://{address}"))?;
     let log: server::Log = Arc::new(|line: &str| eprintln!("{line}"));

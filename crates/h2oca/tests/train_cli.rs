@@ -563,3 +563,77 @@ fn serve_answers_a_bounded_load_and_stops_on_sigterm() {
     assert_eq!(log.matches("closed by the client").count(), 3, "{log}");
     assert!(log.contains("stopped: 3 sessions, 0 refused"), "{log}");
 }
+
+#[test]
+fn a_run_killed_mid_epoch_resumes_to_the_uninterrupted_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, config) = tiny_setup(dir.path());
+    std::fs::write(&config, TINY).unwrap();
+    let (whole, killed) = (dir.path().join("whole"), dir.path().join("killed"));
+    let args = |out: &Path| {
+        vec![
+            "train".to_string(),
+            "--data".into(),
+            s(&data).into(),
+            "--out".into(),
+            s(out).into(),
+            "--config".into(),
+            s(&config).into(),
+            "--epochs".into(),
+            "4".into(),
+            "--seed".into(),
+            "7".into(),
+        ]
+    };
+    ok(h2oca(
+        &args(&whole).iter().map(String::as_str).collect::<Vec<_>>(),
+    ));
+
+    let mut child = Command::new(env!("CARGO_BIN_EXE_h2oca"))
+        .args(args(&killed))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let first = killed.join("checkpoints/epoch-0001/state.json");
+    let started = std::time::Instant::now();
+    while !first.is_file() {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before its first checkpoint"
+        );
+        assert!(
+            started.elapsed().as_secs() < 300,
+            "no checkpoint after 5 minutes"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    // Into the second epoch, then SIGKILL: no chance to tidy up.
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the run ended before it could be killed"
+    );
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!killed.join("checkpoints/epoch-0004").exists());
+
+    let resumed = ok(h2oca(&[
+        "train",
+        "--data",
+        s(&data),
+        "--out",
+        s(&killed),
+        "--resume",
+    ]));
+    assert!(String::from_utf8_lossy(&resumed.stderr).contains("resuming"));
+    assert_eq!(losses(&killed), losses(&whole));
+    let (a, b) = (
+        std::fs::read(whole.join("model.safetensors")).unwrap(),
+        std::fs::read(killed.join("model.safetensors")).unwrap(),
+    );
+    assert!(
+        a == b,
+        "the resumed run's weights differ from the uninterrupted run's"
+    );
+}

@@ -94,6 +94,16 @@ impl Normaliser {
         }
     }
 
+    /// No normalisation: every channel as it is.
+    pub fn identity() -> Self {
+        Self {
+            pose: Moments::shift(72, 0.0),
+            joints: Moments::shift(72, 0.0),
+            object_rotation: Moments::shift(3, 0.0),
+            object_translation: Moments::shift(3, 0.0),
+        }
+    }
+
     /// The original's: subtract 0.01 from joints and object translation, nothing else.
     pub fn original() -> Self {
         Self {

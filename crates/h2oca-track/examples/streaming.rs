@@ -4,7 +4,7 @@
 //! network shows the calls; its poses mean nothing).
 
 use h2oca_data::Dataset;
-use h2oca_data::normalise::{Moments, Normaliser};
+use h2oca_data::normalise::Normaliser;
 use h2oca_data::synth::{SynthConfig, generate};
 use h2oca_data::view::views;
 use h2oca_model::weights::{self, Inputs};
@@ -25,16 +25,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => {
             eprintln!("no model given: an untrained network (its poses mean nothing)");
             let network = Network::new(Architecture::H2oca, &H2ocaConfig::default(), &device);
-            let unit = |c| Moments::shift(c, 0.0);
-            let normaliser = Normaliser {
-                pose: unit(72),
-                joints: unit(72),
-                object_rotation: unit(3),
-                object_translation: unit(3),
-            };
             let inputs = Inputs {
                 encoding: Default::default(),
-                normaliser,
+                normaliser: Normaliser::identity(),
             };
             Network2::new(network, inputs)?
         }

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use h2oca_body::builtin;
 use h2oca_data::coords::Encoding;
-use h2oca_data::normalise::{Moments, Normaliser};
+use h2oca_data::normalise::Normaliser;
 use h2oca_model::burn::prelude::*;
 use h2oca_model::weights::Inputs;
 use h2oca_model::{Architecture, H2ocaConfig, Network};
@@ -47,15 +47,9 @@ fn model() -> Model {
         ..H2ocaConfig::default()
     };
     let network = Network::new(Architecture::H2oca, &config, &device);
-    let moments = |c| Moments::shift(c, 0.0);
     let inputs = Inputs {
         encoding: Encoding::default(),
-        normaliser: Normaliser {
-            pose: moments(72),
-            joints: moments(72),
-            object_rotation: moments(3),
-            object_translation: moments(3),
-        },
+        normaliser: Normaliser::identity(),
     };
     Model::new(Tracker::new(network, inputs).unwrap(), builtin::model())
 }

@@ -3,11 +3,9 @@
 //! without ending the stream.
 
 use h2oca_body::BodyModel;
-use h2oca_data::Dataset;
 use h2oca_data::coords::{self, CoordinateSystem, Encoding};
-use h2oca_data::normalise::{Moments, Normaliser};
-use h2oca_data::synth::{BODY_MODEL_FILE, SynthConfig, generate};
-use h2oca_data::view::{Track, views};
+use h2oca_data::normalise::Normaliser;
+use h2oca_data::view::Track;
 use h2oca_geometry::Vec3;
 use h2oca_model::burn::module::Param;
 use h2oca_model::burn::prelude::*;
@@ -16,31 +14,11 @@ use h2oca_model::{Architecture, H2ocaConfig, Network};
 use h2oca_track::stream::{HumanFrame, Model, ObjectPose, StartFrame, Stream, StreamError};
 use h2oca_track::{Mode, Tracker};
 
-fn track_and_body() -> (Track, BodyModel) {
-    let dir = tempfile::tempdir().unwrap();
-    let synth = SynthConfig {
-        sequences: 1,
-        frames: 60,
-        seed: 5,
-        ..SynthConfig::default()
-    };
-    generate(&synth, dir.path(), false, &|| {}).unwrap();
-    let data = Dataset::open(dir.path()).unwrap();
-    let body = BodyModel::from_npz(dir.path().join(BODY_MODEL_FILE)).unwrap();
-    let name = &data.sequence_names()[0];
-    let seq = data.read_sequence(name, &mut Vec::new()).unwrap();
-    let rig = data.rig(&seq.date, &mut Vec::new()).unwrap();
-    let track = views(&seq, &rig.cameras[1..2], &body).unwrap().remove(0);
-    (track, body)
-}
+mod common;
 
-fn identity() -> Normaliser {
-    Normaliser {
-        pose: Moments::shift(72, 0.0),
-        joints: Moments::shift(72, 0.0),
-        object_rotation: Moments::shift(3, 0.0),
-        object_translation: Moments::shift(3, 0.0),
-    }
+fn track_and_body() -> (Track, BodyModel) {
+    let (mut tracks, body) = common::synthetic_tracks(1, 60, 5, 1..2);
+    (tracks.remove(0), body)
 }
 
 /// A small network; `silent` zeroes its heads, so that it predicts zero offsets, or with
@@ -66,7 +44,7 @@ fn model(system: CoordinateSystem, residual: bool, silent: bool, body: BodyModel
             system,
             ..Encoding::default()
         },
-        normaliser: identity(),
+        normaliser: Normaliser::identity(),
     };
     Model::new(Tracker::new(network, inputs).unwrap(), body)
 }

@@ -2,12 +2,9 @@
 //! and an identity normalisation predict zero offsets, so every predicted frame must hold the
 //! pose it integrates from.
 
-use h2oca_body::BodyModel;
-use h2oca_data::Dataset;
 use h2oca_data::coords::{CoordinateSystem, Encoding};
-use h2oca_data::normalise::{Moments, Normaliser};
-use h2oca_data::synth::{BODY_MODEL_FILE, SynthConfig, generate};
-use h2oca_data::view::{Track, views};
+use h2oca_data::normalise::Normaliser;
+use h2oca_data::view::Track;
 use h2oca_geometry::{RigidTransform, Vec3, rotation};
 use h2oca_model::burn::module::Param;
 use h2oca_model::burn::prelude::*;
@@ -16,33 +13,10 @@ use h2oca_model::{Architecture, H2ocaConfig, Network};
 use h2oca_track::baselines::{self, Baseline};
 use h2oca_track::{Mode, Tracker};
 
-fn tracks() -> Vec<Track> {
-    let dir = tempfile::tempdir().unwrap();
-    let synth = SynthConfig {
-        sequences: 2,
-        frames: 40,
-        seed: 3,
-        ..SynthConfig::default()
-    };
-    generate(&synth, dir.path(), false, &|| {}).unwrap();
-    let data = Dataset::open(dir.path()).unwrap();
-    let body = BodyModel::from_npz(dir.path().join(BODY_MODEL_FILE)).unwrap();
-    let mut out = Vec::new();
-    for name in data.sequence_names() {
-        let seq = data.read_sequence(&name, &mut Vec::new()).unwrap();
-        let rig = data.rig(&seq.date, &mut Vec::new()).unwrap();
-        out.extend(views(&seq, &rig.cameras[..2], &body).unwrap());
-    }
-    out
-}
+mod common;
 
-fn identity() -> Normaliser {
-    Normaliser {
-        pose: Moments::shift(72, 0.0),
-        joints: Moments::shift(72, 0.0),
-        object_rotation: Moments::shift(3, 0.0),
-        object_translation: Moments::shift(3, 0.0),
-    }
+fn tracks() -> Vec<Track> {
+    common::synthetic_tracks(2, 40, 3, 0..2).0
 }
 
 fn small() -> H2ocaConfig {
@@ -78,7 +52,7 @@ fn tracker(network: Network, system: CoordinateSystem) -> Tracker {
             system,
             ..Encoding::default()
         },
-        normaliser: identity(),
+        normaliser: Normaliser::identity(),
     };
     Tracker::new(network, inputs).unwrap()
 }
@@ -326,7 +300,7 @@ fn the_nearest_neighbour_of_a_training_window_is_itself() {
     let tracks = tracks();
     let inputs = Inputs {
         encoding: Encoding::default(),
-        normaliser: identity(),
+        normaliser: Normaliser::identity(),
     };
     let features: Vec<_> = tracks
         .iter()

@@ -39,7 +39,9 @@ fn sequence_dirs_in(dir: &Path) -> Vec<PathBuf> {
         .into_iter()
         .flatten()
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join(SMPL_FILE).is_file())
+        // Either file makes a sequence folder, whatever it is: a missing or unreadable one is
+        // an error when the sequence is read, never a sequence silently left out.
+        .filter(|p| p.join(SMPL_FILE).exists() || p.join(OBJECT_FILE).exists())
         .collect();
     dirs.sort();
     dirs

@@ -7,10 +7,11 @@ pub type Result<T, E = IoError> = std::result::Result<T, E>;
 /// A file that could not be read or written, with what was wrong in it.
 #[derive(Debug, Error)]
 pub enum IoError {
-    #[error("{}: {source}", path.display())]
+    // The reason is in the message and not a `source`: an error chain would say it twice.
+    #[error("{}: {reason}", path.display())]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        reason: std::io::Error,
     },
     #[error("{}: not a readable {format} file: {why}", path.display())]
     Format {
@@ -50,7 +51,7 @@ impl IoError {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Self::Io {
             path: path.into(),
-            source,
+            reason: source,
         }
     }
 }

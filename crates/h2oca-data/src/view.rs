@@ -98,6 +98,19 @@ pub fn view(seq: &Sequence, camera: &Camera, body: &BodyModel) -> Result<Track> 
     Ok(views(seq, std::slice::from_ref(camera), body)?.remove(0))
 }
 
+/// Where SMPL's 24 joints are among `body`'s: all of a 24-joint model's, SMPL-H's selection
+/// of 52.
+pub fn smpl_joints(body: &BodyModel) -> Result<[usize; JOINTS]> {
+    match body.num_joints() {
+        24 => Ok(std::array::from_fn(|k| k)),
+        52 => Ok(SMPLH_TO_SMPL),
+        n => Err(DataError::dataset(
+            &body.source,
+            format!("a body model of {n} joints cannot give SMPL's 24 (expected 24 or 52)"),
+        )),
+    }
+}
+
 /// A sequence posed once in the world, from which each camera's [`Track`] is a rigid move
 /// (forward kinematics of the camera-frame parameters gives the same joints: the `J0`
 /// correction makes the two agree exactly).
@@ -116,16 +129,7 @@ impl<'a> WorldMotion<'a> {
     /// Poses every frame of `seq` with `body` (an SMPL-H model takes the 156-value poses as
     /// they are; a 24-joint model, such as the built-in one, their SMPL selection).
     pub fn new(seq: &'a Sequence, body: &BodyModel) -> Result<Self> {
-        let joints_24 = match body.num_joints() {
-            24 => None,
-            52 => Some(SMPLH_TO_SMPL),
-            n => {
-                return Err(DataError::dataset(
-                    &body.source,
-                    format!("a body model of {n} joints cannot give SMPL's 24 (expected 24 or 52)"),
-                ));
-            }
-        };
+        let joints_24 = smpl_joints(body)?;
         let n = seq.len();
         let mut motion = Self {
             seq,
@@ -162,9 +166,7 @@ impl<'a> WorldMotion<'a> {
                 .roots
                 .push(rotation::exp(&Vec3::new(stored[0], stored[1], stored[2])));
             motion.j0.push(shaped.joints[0]);
-            motion.joints.push(std::array::from_fn(|k| {
-                all[joints_24.map_or(k, |map| map[k])]
-            }));
+            motion.joints.push(joints_24.map(|k| all[k]));
             motion.object.push(RigidTransform::from_axis_angle(
                 &seq.object_angles[t],
                 &seq.object_trans[t],

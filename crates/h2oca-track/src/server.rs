@@ -422,11 +422,8 @@ impl Session {
                 let Some(stream) = state.stream.as_mut() else {
                     return Err("observe before init: send an init message first".into());
                 };
-                let pose = ObjectPose {
-                    rotation: vec3(&obj_angle, "obj_angle").map_err(|w| format!("observe: {w}"))?,
-                    translation: vec3(&obj_trans, "obj_trans")
-                        .map_err(|w| format!("observe: {w}"))?,
-                };
+                let pose =
+                    object_pose(&obj_angle, &obj_trans).map_err(|w| format!("observe: {w}"))?;
                 stream.observe(&pose).map_err(|e| format!("observe: {e}"))?;
                 Ok(text_message(
                     json!({"type": "observed", "frame": stream.frame()}),
@@ -500,12 +497,7 @@ struct FrameMessage {
 
 impl FrameMessage {
     fn parse(&self) -> Result<HumanFrame, String> {
-        let frame = HumanFrame {
-            pose: fixed(&self.pose, "pose")?,
-            betas: fixed(&self.betas, "betas")?,
-            trans: vec3(&self.trans, "trans")?,
-        };
-        Ok(frame)
+        human_frame(&self.pose, &self.betas, &self.trans)
     }
 }
 
@@ -521,20 +513,26 @@ struct InitFrame {
 
 impl InitFrame {
     fn parse(&self) -> Result<StartFrame, String> {
-        let human = FrameMessage {
-            pose: self.pose.clone(),
-            betas: self.betas.clone(),
-            trans: self.trans.clone(),
-        }
-        .parse()?;
         Ok(StartFrame {
-            human,
-            object: ObjectPose {
-                rotation: vec3(&self.obj_angle, "obj_angle")?,
-                translation: vec3(&self.obj_trans, "obj_trans")?,
-            },
+            human: human_frame(&self.pose, &self.betas, &self.trans)?,
+            object: object_pose(&self.obj_angle, &self.obj_trans)?,
         })
     }
+}
+
+fn human_frame(pose: &[f64], betas: &[f64], trans: &[f64]) -> Result<HumanFrame, String> {
+    Ok(HumanFrame {
+        pose: fixed(pose, "pose")?,
+        betas: fixed(betas, "betas")?,
+        trans: vec3(trans, "trans")?,
+    })
+}
+
+fn object_pose(angle: &[f64], trans: &[f64]) -> Result<ObjectPose, String> {
+    Ok(ObjectPose {
+        rotation: vec3(angle, "obj_angle")?,
+        translation: vec3(trans, "obj_trans")?,
+    })
 }
 
 fn fixed<const N: usize>(values: &[f64], what: &str) -> Result<[f64; N], String> {

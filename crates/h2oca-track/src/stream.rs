@@ -30,9 +30,10 @@
 use std::collections::VecDeque;
 
 use h2oca_body::{BodyError, BodyModel, Shaped};
+use h2oca_data::DataError;
 use h2oca_data::coords::{self, CoordinateSystem, Encoding, HumanRows, Motion, RotationOffsetKind};
 use h2oca_data::template::Template;
-use h2oca_data::view::JOINTS;
+use h2oca_data::view::{JOINTS, smpl_joints};
 use h2oca_data::windows::{WindowSet, WindowSpec, Windows};
 use h2oca_geometry::{RigidTransform, Vec3, rotation};
 
@@ -88,6 +89,8 @@ pub enum StreamError {
     Prediction { expected: usize, got: usize },
     #[error(transparent)]
     Body(#[from] BodyError),
+    #[error(transparent)]
+    Data(#[from] DataError),
 }
 
 /// What a stream needs besides its own state: the network and the body model for the joints.
@@ -347,13 +350,9 @@ impl Stream {
         }
         let shaped = self.shaped.as_ref().expect("just set");
         let all = model.body.posed_joints(shaped, &frame.pose, &frame.trans)?;
-        let joints_24 = match model.body.num_joints() {
-            52 => Some(h2oca_body::skeleton::SMPLH_TO_SMPL),
-            _ => None,
-        };
         Ok(Posed {
             pose: frame.pose,
-            joints: std::array::from_fn(|k| all[joints_24.map_or(k, |map| map[k])]),
+            joints: smpl_joints(&model.body)?.map(|k| all[k]),
         })
     }
 

@@ -4,6 +4,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+use crate::metrics::{score_track, scoring_points};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use h2oca_data::Dataset;
@@ -11,8 +12,6 @@ use h2oca_data::split::SplitPart;
 use h2oca_data::view::{Track, views};
 use h2oca_data::windows::WindowSpec;
 use h2oca_eval::evaluation::{VideoScore, write_per_video, write_plots, write_summary};
-use h2oca_eval::score::{Poses, VERTEX_BUDGET, score};
-use h2oca_eval::simplify::simplify_to;
 use h2oca_geometry::Vec3;
 use h2oca_track::baselines::{self, Baseline};
 use h2oca_track::neighbour::NearestNeighbour;
@@ -24,9 +23,6 @@ use crate::metrics::Prediction;
 use crate::render::{RenderOptions, render_sequence};
 use crate::split_choice::SplitChoice;
 use crate::track::load_tracker;
-
-/// BEHAVE's frame rate (the 30 fps release).
-const FPS: f64 = 30.0;
 
 #[derive(Args)]
 #[command(
@@ -342,24 +338,15 @@ pub fn run(args: EvalArgs) -> Result<()> {
             bar.set_message(format!("scoring {method} {mode}"));
             for (track, traj) in tracks.iter().zip(&trajectories) {
                 if !templates.contains_key(&track.object) {
-                    let t = data.template(&track.object)?;
-                    let (points, _) = simplify_to(&t.centred(), &t.mesh.faces, VERTEX_BUDGET);
+                    let points = scoring_points(&data.template(&track.object)?);
                     templates.insert(track.object.clone(), points);
                 }
-                let points = &templates[&track.object];
-                let (truth_r, truth_t) = (track.object_axis_angles(), track.object_translations());
-                let (scores, per_frame) = score(
-                    points,
-                    Poses {
-                        rotation: &truth_r,
-                        translation: &truth_t,
-                    },
-                    Poses {
-                        rotation: &traj.rotation,
-                        translation: &traj.translation,
-                    },
+                let (scores, per_frame) = score_track(
+                    &templates[&track.object],
+                    track,
+                    &traj.rotation,
+                    &traj.translation,
                     &traj.predicted,
-                    FPS,
                 );
                 rows.push(VideoScore {
                     video: format!("{}.{}", track.sequence, track.camera),

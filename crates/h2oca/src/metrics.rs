@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
 use clap::Args;
-use h2oca_data::Dataset;
+use h2oca_data::template::Template;
 use h2oca_data::view::Track;
 use h2oca_eval::score::{FrameErrors, Poses, Scores, VERTEX_BUDGET, score};
 use h2oca_eval::simplify::simplify_to;
@@ -138,37 +138,49 @@ pub fn read_prediction(path: &Path, track: &Track) -> Result<Prediction> {
     })
 }
 
-/// `prediction` scored against `track` on its template (simplified to the metrics' budget):
-/// the scores, each frame's errors (`None` where the frame does not count) and the number of
-/// template points scored on.
-pub fn score_prediction(
-    data: &Dataset,
+/// The template's points the metrics are computed on: centred by its vertex mean and
+/// simplified to [`VERTEX_BUDGET`] vertices.
+pub fn scoring_points(template: &Template) -> Vec<Vec3> {
+    simplify_to(&template.centred(), &template.mesh.faces, VERTEX_BUDGET).0
+}
+
+/// Scores an object trajectory (`rotation`, `translation`, the frames `counted`) against
+/// `track`'s ground truth on `points`.
+pub fn score_track(
+    points: &[Vec3],
     track: &Track,
-    prediction: &Prediction,
-) -> Result<(Scores, Vec<Option<FrameErrors>>, usize)> {
+    rotation: &[Vec3],
+    translation: &[Vec3],
+    counted: &[bool],
+) -> (Scores, Vec<Option<FrameErrors>>) {
     let (true_r, true_t) = (track.object_axis_angles(), track.object_translations());
-    let template = data.template(&track.object)?;
-    let (points, _) = simplify_to(&template.centred(), &template.mesh.faces, VERTEX_BUDGET);
-    let (scores, per_frame) = score(
-        &points,
+    score(
+        points,
         Poses {
             rotation: &true_r,
             translation: &true_t,
         },
         Poses {
-            rotation: &prediction.rotation,
-            translation: &prediction.translation,
+            rotation,
+            translation,
         },
-        &prediction.counted,
+        counted,
         FPS,
-    );
-    Ok((scores, per_frame, points.len()))
+    )
 }
 
 pub fn run(args: MetricsArgs) -> Result<()> {
     let (data, track) = args.video.open()?;
     let prediction = read_prediction(&args.pred, &track)?;
-    let (scores, _, points) = score_prediction(&data, &track, &prediction)?;
+    let points = scoring_points(&data.template(&track.object)?);
+    let (scores, _) = score_track(
+        &points,
+        &track,
+        &prediction.rotation,
+        &prediction.translation,
+        &prediction.counted,
+    );
+    let points = points.len();
     if scores.frames == 0 {
         bail!(
             "{}: no frame to score (no predicted frame matches the sequence's frame times)",

@@ -14,7 +14,7 @@ use h2oca_eval::render::{self as raster, Canvas, Pinhole};
 use h2oca_geometry::{RigidTransform, Vec3};
 
 use crate::body::load_model;
-use crate::metrics::{Prediction, read_prediction, score_prediction};
+use crate::metrics::{Prediction, read_prediction, score_track, scoring_points};
 use crate::track::VideoArgs;
 
 #[derive(Args)]
@@ -158,10 +158,10 @@ pub fn render_sequence(
     let model = load_model(body)?;
     let template = data.template(&track.object)?;
     let object = template.centred();
-    let errors = match prediction {
-        Some(p) => Some(score_prediction(data, track, p)?.1),
-        None => None,
-    };
+    let errors = prediction.map(|p| {
+        let points = scoring_points(&template);
+        score_track(&points, track, &p.rotation, &p.translation, &p.counted).1
+    });
     let grid = floor(track, recorded);
     let mut shaped: Option<h2oca_body::Shaped> = None;
     let mut drawing = 0.0;

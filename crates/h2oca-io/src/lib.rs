@@ -10,6 +10,6 @@ mod error;
 pub mod npz;
 pub mod ply;
 
-pub use atomic::write_atomic;
+pub use atomic::{check_writable, write_atomic};
 pub use error::{IoError, Result, format_shape};
 pub use npz::{Array, NpzFile, NpzWriter};

@@ -24,6 +24,9 @@ impl<T> Array<T> {
     }
 }
 
+/// Bytes reserved for an array before its data is read (larger arrays grow as they arrive).
+const INITIAL_CAPACITY: usize = 64 << 20;
+
 /// An `.npz` archive open for reading.
 pub struct NpzFile {
     path: PathBuf,
@@ -192,15 +195,26 @@ impl NpzFile {
             }
         };
         let order = npy.order();
-        let mut raw = Raw {
+        // The member's size is the zip header's word: memory grows with the data that
+        // actually arrives, so a forged size cannot allocate more than the archive holds.
+        let mut data = Vec::with_capacity(bytes.min(INITIAL_CAPACITY));
+        npy.into_inner()
+            .take(bytes as u64)
+            .read_to_end(&mut data)
+            .map_err(|e| value_error(format!("unreadable data: {e}")))?;
+        if data.len() < bytes {
+            return Err(value_error(format!(
+                "truncated data: {} of the {bytes} bytes of shape {} of {type_str}",
+                data.len(),
+                format_shape(&shape)
+            )));
+        }
+        let raw = Raw {
             kind: type_str.type_char(),
             size: type_str.size_field(),
             big_endian: type_str.endianness() == npyz::Endianness::Big,
-            bytes: vec![0; bytes],
+            bytes: data,
         };
-        npy.into_inner()
-            .read_exact(&mut raw.bytes)
-            .map_err(|e| value_error(format!("truncated or unreadable data: {e}")))?;
         let data = decode(&raw).ok_or_else(|| IoError::DType {
             path: path.clone(),
             key: key.into(),
@@ -508,6 +522,29 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("needs more bytes"), "{e}");
+    }
+
+    #[test]
+    fn forged_zip_sizes_allocate_only_what_arrives() {
+        // The .npy header asks for 4 GiB and the zip headers back it; the member holds 48 bytes.
+        let (_dir, path) = handmade("x", "<f8", "(536870910,)", false, &[0u8; 48]);
+        let mut bytes = std::fs::read(&path).unwrap();
+        let forged = 0xFFFF_FFF0u32.to_le_bytes();
+        let at = |sig: &[u8]| bytes.windows(4).position(|w| w == sig).unwrap();
+        let (local, central) = (at(b"PK\x03\x04"), at(b"PK\x01\x02"));
+        bytes[local + 22..local + 26].copy_from_slice(&forged);
+        bytes[central + 24..central + 28].copy_from_slice(&forged);
+        std::fs::write(&path, &bytes).unwrap();
+        let e = NpzFile::open(&path)
+            .unwrap()
+            .f64("x")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("hand.npz") && e.contains("`x`"), "{e}");
+        assert!(
+            e.contains("truncated data: 48 of the 4294967280 bytes"),
+            "{e}"
+        );
     }
 
     #[test]

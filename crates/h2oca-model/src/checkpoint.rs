@@ -85,11 +85,28 @@ impl Trainer {
         let saved: Saved = serde_json::from_slice(&read(&state_path)?)
             .map_err(|e| content(&state_path, format!("not a checkpoint state: {e}")))?;
         let normaliser = Normaliser::load(&dir.join(NORMALISER_FILE))?;
-        let device = device.clone().autodiff();
-        let mut model = Network::new(saved.config.architecture, &saved.config.model, &device);
         let model_path = dir.join(MODEL_FILE);
+        let model_bytes = read(&model_path)?;
+        // Checked before the network is built: a forged configuration must not allocate.
+        let config = &saved.config.model;
+        config
+            .validate()
+            .map_err(|why| content(&state_path, format!("`config.model`: {why}")))?;
+        if config.min_parameters() > model_bytes.len() as u128 {
+            return Err(content(
+                &model_path,
+                format!(
+                    "{} bytes cannot hold the {} or more parameters of the network {} describes",
+                    model_bytes.len(),
+                    config.min_parameters(),
+                    state_path.display()
+                ),
+            ));
+        }
+        let device = device.clone().autodiff();
+        let mut model = Network::new(saved.config.architecture, config, &device);
         let mut store = BurnpackStore::from_bytes(Some(
-            burn::store::burn_pack::Bytes::from_bytes_vec(read(&model_path)?),
+            burn::store::burn_pack::Bytes::from_bytes_vec(model_bytes),
         ));
         let result = model
             .load_from(&mut store)

@@ -73,7 +73,64 @@ impl Default for H2ocaConfig {
     }
 }
 
+/// Frames per window a configuration may have: far above any use (the thesis's is 12), low
+/// enough that a forged value cannot make the network's buffers exhaust memory.
+pub const MAX_WINDOW: usize = 4096;
+/// Layers per transformer stack a configuration may have.
+pub const MAX_LAYERS: usize = 256;
+
 impl H2ocaConfig {
+    /// Refuses what no network can be built from, before one is: zero sizes, heads that do not
+    /// divide `d_model`, masked frames outside the window, windows or stacks beyond
+    /// [`MAX_WINDOW`] and [`MAX_LAYERS`].
+    pub fn validate(&self) -> Result<(), String> {
+        let sizes = [
+            ("d_model", self.d_model),
+            ("heads", self.heads),
+            ("feed_forward", self.feed_forward),
+            ("pose_dim", self.pose_dim),
+            ("joint_dim", self.joint_dim),
+            ("encoder_layers", self.encoder_layers),
+        ];
+        if let Some((name, _)) = sizes.iter().find(|(_, v)| *v == 0) {
+            return Err(format!("{name} must be at least 1"));
+        }
+        if self.d_model % self.heads != 0 {
+            return Err(format!(
+                "{} heads do not divide d_model {}",
+                self.heads, self.d_model
+            ));
+        }
+        if self.window > MAX_WINDOW || self.masked == 0 || self.masked >= self.window {
+            return Err(format!(
+                "window {} with {} masked frames (expected 0 < masked < window <= {MAX_WINDOW})",
+                self.window, self.masked
+            ));
+        }
+        if self.encoder_layers.max(self.decoder_layers) > MAX_LAYERS {
+            return Err(format!(
+                "{} encoder and {} decoder layers (at most {MAX_LAYERS} each)",
+                self.encoder_layers, self.decoder_layers
+            ));
+        }
+        if !(0.0..1.0).contains(&self.dropout) {
+            return Err(format!(
+                "dropout {} (expected 0 <= dropout < 1)",
+                self.dropout
+            ));
+        }
+        Ok(())
+    }
+
+    /// At least this many parameters (the two branches' attention and feed-forward
+    /// projections alone), computed without building the network: a file that declares this
+    /// configuration and holds fewer numbers is refused before anything is allocated.
+    pub fn min_parameters(&self) -> u128 {
+        let (d, ff) = (self.d_model as u128, self.feed_forward as u128);
+        let layers = (self.encoder_layers + self.decoder_layers) as u128;
+        2 * layers * (4 * d * d + 2 * d * ff)
+    }
+
     /// The original's network exactly (what its PyTorch state dicts hold).
     pub fn original() -> Self {
         Self {

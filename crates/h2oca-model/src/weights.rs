@@ -180,16 +180,78 @@ fn describe_bytes(path: &Path, bytes: &[u8]) -> Result<Description, WeightsError
         ),
         None => None,
     };
-    if let Some(json) = metadata.and_then(|m| m.get(CONFIG_KEY)) {
-        let config = serde_json::from_str(json)
-            .map_err(|e| content(path, format!("metadata `{CONFIG_KEY}`: {e}")))?;
+    let from_shapes = config_from_shapes(path, architecture, &shapes)?;
+    let Some(json) = metadata.and_then(|m| m.get(CONFIG_KEY)) else {
         return Ok(Description {
             architecture,
-            config,
-            from_metadata: true,
+            config: from_shapes,
+            from_metadata: false,
             inputs,
         });
+    };
+    let config: H2ocaConfig = serde_json::from_str(json)
+        .map_err(|e| content(path, format!("metadata `{CONFIG_KEY}`: {e}")))?;
+    check_sizes(
+        path,
+        &format!("metadata `{CONFIG_KEY}`"),
+        architecture,
+        &config,
+        &from_shapes,
+    )?;
+    Ok(Description {
+        architecture,
+        config,
+        from_metadata: true,
+        inputs,
+    })
+}
+
+/// The metadata's sizes must be those of the tensors in the file, so that a forged
+/// configuration cannot make us build (allocate) a network the file does not hold.
+fn check_sizes(
+    path: &Path,
+    source: &str,
+    architecture: Architecture,
+    config: &H2ocaConfig,
+    tensors: &H2ocaConfig,
+) -> Result<(), WeightsError> {
+    let sizes = |c: &H2ocaConfig| {
+        let mut sizes = vec![
+            ("d_model", c.d_model),
+            ("feed_forward", c.feed_forward),
+            ("pose_dim", c.pose_dim),
+            ("joint_dim", c.joint_dim),
+        ];
+        // The encoder-only network has one layer per branch whatever its layer counts say.
+        if architecture == Architecture::H2oca {
+            sizes.extend([
+                ("encoder_layers", c.encoder_layers),
+                ("decoder_layers", c.decoder_layers),
+            ]);
+        }
+        sizes
+    };
+    for ((name, declared), (_, held)) in sizes(config).into_iter().zip(sizes(tensors)) {
+        if declared != held {
+            return Err(content(
+                path,
+                format!("{source} says {name} {declared}, the tensors {held}"),
+            ));
+        }
     }
+    config
+        .validate()
+        .map_err(|why| content(path, format!("{source}: {why}")))?;
+    Ok(())
+}
+
+/// The sizes a `state_dict`'s tensors imply (heads, window and mask keep their defaults:
+/// a `state_dict` does not record them).
+fn config_from_shapes(
+    path: &Path,
+    architecture: Architecture,
+    shapes: &HashMap<String, Vec<usize>>,
+) -> Result<H2ocaConfig, WeightsError> {
     let shape = |key: &str, rank: usize| -> Result<&[usize], WeightsError> {
         match shapes.get(key) {
             Some(s) if s.len() == rank => Ok(s),
@@ -238,12 +300,7 @@ fn describe_bytes(path: &Path, bytes: &[u8]) -> Result<Description, WeightsError
     if config.d_model % config.heads != 0 {
         config.heads = 1;
     }
-    Ok(Description {
-        architecture,
-        config,
-        from_metadata: false,
-        inputs,
-    })
+    Ok(config)
 }
 
 /// Loads a weights file (ours or a PyTorch `state_dict`) onto `device`. Every tensor of the
@@ -264,15 +321,14 @@ pub fn load_with(
     device: &Device,
 ) -> Result<(Network, Description), WeightsError> {
     let bytes = std::fs::read(path).map_err(|e| h2oca_io::IoError::io(path, e))?;
-    if config.d_model % config.heads.max(1) != 0 {
-        return Err(content(
-            path,
-            format!(
-                "{} heads do not divide d_model {}",
-                config.heads, config.d_model
-            ),
-        ));
-    }
+    let held = describe_bytes(path, &bytes)?;
+    check_sizes(
+        path,
+        "the configuration given",
+        architecture,
+        config,
+        &held.config,
+    )?;
     let description = Description {
         architecture,
         config: config.clone(),

@@ -177,3 +177,73 @@ fn a_tensor_of_the_wrong_shape_or_a_missing_one_is_named() {
     assert!(matches!(err, WeightsError::Format { .. }), "{err}");
     assert!(err.to_string().contains("junk.safetensors"), "{err}");
 }
+
+#[test]
+fn a_configuration_the_tensors_do_not_hold_is_refused_before_the_network_is_built() {
+    let device = Device::flex();
+    let dir = tempfile::tempdir().unwrap();
+    let source = std::fs::read(fixture("combined_trans_small.safetensors")).unwrap();
+    let file = SafeTensors::deserialize(&source).unwrap();
+    let config = H2ocaConfig {
+        d_model: 16,
+        feed_forward: 24,
+        ..H2ocaConfig::original()
+    };
+    let write = |name: &str, config: &H2ocaConfig| {
+        let metadata = [(
+            weights::CONFIG_KEY.to_string(),
+            serde_json::to_string(config).unwrap(),
+        )];
+        let path = dir.path().join(name);
+        let bytes = safetensors::serialize(file.tensors(), Some(metadata.into())).unwrap();
+        std::fs::write(&path, bytes).unwrap();
+        path
+    };
+    // The honest metadata loads.
+    let (_, description) = weights::load(&write("honest.safetensors", &config), &device).unwrap();
+    assert!(description.from_metadata);
+    // Sizes that would need terabytes, or a window no network has: named, nothing allocated.
+    let forged = [
+        (
+            H2ocaConfig {
+                d_model: 1 << 40,
+                ..config.clone()
+            },
+            "says d_model 1099511627776, the tensors 16",
+        ),
+        (
+            H2ocaConfig {
+                heads: 3,
+                ..config.clone()
+            },
+            "3 heads do not divide d_model 16",
+        ),
+        (
+            H2ocaConfig {
+                feed_forward: 1 << 40,
+                ..config.clone()
+            },
+            "says feed_forward 1099511627776, the tensors 24",
+        ),
+        (
+            H2ocaConfig {
+                window: 1 << 40,
+                ..config.clone()
+            },
+            "window 1099511627776 with 4 masked frames",
+        ),
+        (
+            H2ocaConfig {
+                heads: 0,
+                ..config.clone()
+            },
+            "heads must be at least 1",
+        ),
+    ];
+    for (k, (config, expected)) in forged.iter().enumerate() {
+        let path = write(&format!("forged{k}.safetensors"), config);
+        let err = weights::load(&path, &device).unwrap_err().to_string();
+        assert!(err.contains(&format!("forged{k}.safetensors")), "{err}");
+        assert!(err.contains(expected), "{err}");
+    }
+}

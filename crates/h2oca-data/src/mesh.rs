@@ -153,7 +153,10 @@ pub fn read_obj(path: &Path) -> Result<Mesh> {
         triangulate: true,
         ..Default::default()
     };
-    let (models, _) = tobj::load_obj(path, &options)
+    let file = File::open(path).map_err(|e| DataError::dataset(path, e.to_string()))?;
+    // Materials are not read: only geometry is used, and an `mtllib` line may name any file.
+    let no_materials = |_: &Path| Err(tobj::LoadError::OpenFileFailed);
+    let (models, _) = tobj::load_obj_buf(&mut BufReader::new(file), &options, no_materials)
         .map_err(|e| DataError::field(path, "OBJ", format!("not a readable OBJ file: {e}")))?;
     let mut mesh = Mesh {
         vertices: Vec::new(),

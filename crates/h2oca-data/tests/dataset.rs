@@ -465,6 +465,15 @@ fn sequences_may_sit_one_level_down_and_templates_may_be_obj() {
     assert_eq!(mesh.vertices.len(), 5);
     assert_eq!(mesh.vertices[4], Vec3::new(0.0, 0.0, 1.0));
     assert_eq!(mesh.faces.len(), 3);
+    // Materials are never opened: an `mtllib` naming an endless file is no hang.
+    let with_materials = dir.path().join("materials.obj");
+    std::fs::write(
+        &with_materials,
+        "mtllib /dev/zero\nusemtl skin\nv 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    let mesh = h2oca_data::mesh::read_mesh(&with_materials).unwrap();
+    assert_eq!((mesh.vertices.len(), mesh.faces.len()), (3, 1));
     let bad = dir.path().join("bad.obj");
     std::fs::write(&bad, "v 0 0 0\nf 1 2 3\n").unwrap();
     let e = h2oca_data::mesh::read_mesh(&bad).unwrap_err().to_string();

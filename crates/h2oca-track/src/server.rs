@@ -370,26 +370,18 @@ impl Session {
 
     /// The answer to one text message.
     fn handle(&self, state: &mut State, text: &str, received: Instant) -> Result<Message, String> {
-        let incoming: Incoming =
-            serde_json::from_str(text).map_err(|e| format!("malformed message: {e}"))?;
-        match incoming {
-            Incoming::Init { object, frames } => {
+        match Request::parse(text)? {
+            Request::Init { object, frames } => {
                 (self.objects)(&object).map_err(|why| format!("init: {why}"))?;
-                let start = frames
-                    .iter()
-                    .enumerate()
-                    .map(|(k, f)| f.parse().map_err(|why| format!("init: frames[{k}]: {why}")))
-                    .collect::<Result<Vec<_>, _>>()?;
-                let stream = Stream::new(&self.model, &start).map_err(|e| format!("init: {e}"))?;
+                let stream = Stream::new(&self.model, &frames).map_err(|e| format!("init: {e}"))?;
                 state.stream = Some(stream);
                 state.object = object;
                 Ok(text_message(json!({"type": "ready", "session": self.id})))
             }
-            Incoming::Frame(frame) => {
+            Request::Frame(human) => {
                 let Some(stream) = state.stream.as_mut() else {
                     return Err("frame before init: send an init message first".into());
                 };
-                let human = frame.parse().map_err(|why| format!("frame: {why}"))?;
                 if !state.bucket.take() {
                     return Err(format!(
                         "frame rate over {} frames per second: frame dropped",
@@ -415,15 +407,10 @@ impl Session {
                     "latency_us": received.elapsed().as_micros() as u64,
                 })))
             }
-            Incoming::Observe {
-                obj_angle,
-                obj_trans,
-            } => {
+            Request::Observe(pose) => {
                 let Some(stream) = state.stream.as_mut() else {
                     return Err("observe before init: send an init message first".into());
                 };
-                let pose =
-                    object_pose(&obj_angle, &obj_trans).map_err(|w| format!("observe: {w}"))?;
                 stream.observe(&pose).map_err(|e| format!("observe: {e}"))?;
                 Ok(text_message(
                     json!({"type": "observed", "frame": stream.frame()}),
@@ -470,6 +457,47 @@ impl TokenBucket {
         } else {
             false
         }
+    }
+}
+
+/// A client's message, parsed and checked (lengths, finite numbers); what it asks of a
+/// session (an object that exists, a stream started) is the session's to check.
+// A request is matched as soon as it is parsed, never stored: a frame stays unboxed.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, PartialEq)]
+pub enum Request {
+    Init {
+        object: String,
+        frames: Vec<StartFrame>,
+    },
+    Frame(HumanFrame),
+    Observe(ObjectPose),
+}
+
+impl Request {
+    /// Parses one text message; the error is the message to send back.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let incoming: Incoming =
+            serde_json::from_str(text).map_err(|e| format!("malformed message: {e}"))?;
+        Ok(match incoming {
+            Incoming::Init { object, frames } => Request::Init {
+                object,
+                frames: frames
+                    .iter()
+                    .enumerate()
+                    .map(|(k, f)| f.parse().map_err(|why| format!("init: frames[{k}]: {why}")))
+                    .collect::<Result<_, _>>()?,
+            },
+            Incoming::Frame(frame) => {
+                Request::Frame(frame.parse().map_err(|why| format!("frame: {why}"))?)
+            }
+            Incoming::Observe {
+                obj_angle,
+                obj_trans,
+            } => Request::Observe(
+                object_pose(&obj_angle, &obj_trans).map_err(|w| format!("observe: {w}"))?,
+            ),
+        })
     }
 }
 

@@ -61,8 +61,7 @@ const METRICS: [(&str, &str); 5] = [
 ];
 
 pub fn run(args: AblateArgs) -> Result<()> {
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
+    crate::output_folder(&args.out)?;
     let config = match &args.config {
         Some(c) => c.clone(),
         None => {

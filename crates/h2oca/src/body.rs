@@ -173,6 +173,9 @@ fn vec3(values: &[f64], what: &str) -> Result<Vec3> {
 }
 
 pub fn run(args: BodyArgs) -> Result<()> {
+    if let Some(path) = &args.mesh_out {
+        h2oca_io::check_writable(path)?;
+    }
     let model = load_model(&args.model)?;
     let file = match &args.pose_npz {
         Some(path) => read_params(path, args.frame)?,

@@ -217,8 +217,7 @@ fn comparison(summary: &serde_json::Value, other: &str, mode: &str) -> Option<St
 
 pub fn run(args: DemoArgs) -> Result<()> {
     let started = Instant::now();
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
+    crate::output_folder(&args.out)?;
     let data = args.out.join("data");
     let runs = args.out.join("runs");
     let eval = args.out.join("eval");

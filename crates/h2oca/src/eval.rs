@@ -272,6 +272,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     if args.modes.is_empty() {
         bail!("--modes needs at least one mode");
     }
+    crate::output_folder(&args.out)?;
     let trackers = args
         .model
         .iter()
@@ -288,8 +289,6 @@ pub fn run(args: EvalArgs) -> Result<()> {
             args.split.name()
         );
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
     let body = load_model(&args.body)?;
     let (visible, masked) = trackers
         .first()

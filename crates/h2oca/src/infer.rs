@@ -96,6 +96,7 @@ fn input(
 }
 
 pub fn run(args: InferArgs) -> Result<()> {
+    h2oca_io::check_writable(&args.out)?;
     let device = backend::device(&args.device).map_err(anyhow::Error::msg)?;
     let network = load_network(&args.model, args.heads, &device)
         .with_context(|| format!("loading the model {}", args.model.display()))?;

@@ -57,6 +57,14 @@ pub(crate) enum Command {
     Windows(windows::WindowsArgs),
 }
 
+/// Makes a command's output folder, before the command does any work: an output that cannot
+/// be written is refused first, not after hours of training.
+fn output_folder(path: &std::path::Path) -> anyhow::Result<()> {
+    use anyhow::Context;
+    std::fs::create_dir_all(path)
+        .with_context(|| format!("creating the output folder {}", path.display()))
+}
+
 /// Writes a result to stdout; a reader that went away (`| head`) is not an error.
 fn emit(text: &str) -> anyhow::Result<()> {
     use std::io::Write;

@@ -246,6 +246,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if args.every == 0 {
         bail!("--every must be at least 1");
     }
+    crate::output_folder(&args.out)?;
     let (data, track) = args.video.open()?;
     let prediction = match &args.pred {
         Some(p) => Some(read_prediction(p, &track)?),

@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Args;
 
 use crate::split_choice::SplitChoice;
@@ -51,8 +51,7 @@ pub fn run(args: StatsArgs) -> Result<()> {
     if args.bins == 0 || args.bins > 10_000 {
         bail!("--bins must be between 1 and 10000");
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating the output folder {}", args.out.display()))?;
+    crate::output_folder(&args.out)?;
     let data = Dataset::open(&args.data)?;
     let names: Vec<String> = data
         .sequence_names()

@@ -140,8 +140,7 @@ fn trilateration(args: TrilaterationArgs) -> Result<()> {
     if args.trials == 0 || args.steps < 2 || args.starts == 0 {
         bail!("--trials and --starts must be at least 1, --steps at least 2");
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
+    crate::output_folder(&args.out)?;
     let config = StudyConfig {
         seed: args.seed,
         trials: args.trials,

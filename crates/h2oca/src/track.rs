@@ -130,6 +130,7 @@ pub fn camera_track(data: &Dataset, sequence: &str, camera: usize, body: &str) -
 }
 
 pub fn run(args: TrackArgs) -> Result<()> {
+    h2oca_io::check_writable(&args.out)?;
     let tracker = load_tracker(&args.model, &args.device)?;
     let (_, track) = args.video.open()?;
     let trajectory = tracker

@@ -227,6 +227,13 @@ fn settings(args: &TrainArgs) -> Result<RunConfig> {
     if let Some(c) = &args.cameras {
         run.cameras = Some(c.clone());
     }
+    run.train.model.validate().map_err(|why| {
+        let source = args
+            .config
+            .as_ref()
+            .map_or("the defaults".into(), |p| p.display().to_string());
+        anyhow::anyhow!("{source}: [train.model]: {why}")
+    })?;
     Ok(run)
 }
 
@@ -284,8 +291,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         }
         (settings(&args)?, None)
     };
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
+    crate::output_folder(&args.out)?;
     let toml = toml::to_string(&run).context("writing the run configuration")?;
     h2oca_io::write_atomic(&config_path, |w| {
         std::io::Write::write_all(w, toml.as_bytes())

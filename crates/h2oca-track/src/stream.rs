@@ -238,15 +238,24 @@ impl Stream {
             return Err(StreamError::NothingPending);
         };
         let expected = self.shape.width() * 3;
-        for got in [rotation.len(), translation.len()] {
-            if got != expected {
-                return Err(StreamError::Prediction { expected, got });
-            }
-        }
-        if rotation.iter().chain(translation).any(|x| !x.is_finite()) {
-            return Err(StreamError::NonFinite {
+        let refused = if let Some(&got) = [rotation.len(), translation.len()]
+            .iter()
+            .find(|&&got| got != expected)
+        {
+            Some(StreamError::Prediction { expected, got })
+        } else if rotation.iter().chain(translation).any(|x| !x.is_finite()) {
+            Some(StreamError::NonFinite {
                 what: "the network's prediction",
-            });
+            })
+        } else {
+            None
+        };
+        if let Some(error) = refused {
+            // The frame is dropped: the stream is as it was before `prepare`.
+            self.human.pop_back();
+            self.ahead -= 1;
+            self.frames -= 1;
+            return Err(error);
         }
         let (visible, masked) = (self.shape.visible, self.shape.masked);
         let row = |rows: &[f32], p: usize| {

@@ -246,7 +246,21 @@ fn bad_input_is_refused_and_the_stream_goes_on() {
             got: 6
         })
     ));
-    push(&model, &mut stream, &human(&track, 8)).ok();
-    let pose = push(&model, &mut stream, &human(&track, 9)).unwrap();
-    assert!(pose.translation.iter().all(|x| x.is_finite()));
+    assert_eq!(stream.frame(), 7, "a frame whose prediction is refused is dropped");
+    stream.prepare(&model, &human(&track, 8)).unwrap();
+    let mut nan = [0.0f32; 36];
+    nan[35] = f32::NAN;
+    assert!(matches!(
+        stream.complete(&[0.0; 36], &nan),
+        Err(StreamError::NonFinite { .. })
+    ));
+    // Through the masked frames and past them, the stream goes on exactly as one that never
+    // saw the refused frames.
+    let mut clean = Stream::new(&model, &start(&track, 0)).unwrap();
+    for t in 8..16 {
+        let a = push(&model, &mut stream, &human(&track, t)).unwrap();
+        let b = push(&model, &mut clean, &human(&track, t)).unwrap();
+        assert_eq!(a, b, "frame {t}");
+        assert_eq!(stream.frame(), t as u64);
+    }
 }

@@ -1,7 +1,8 @@
-//! The bad-input matrix: every file a dataset is read from, corrupted in each way a file can
-//! be, read through the real command line. Each must fail (or, where the data can still be
-//! used, warn) with a message naming the file and the problem, never panic, and leave no
-//! output file behind.
+//! The bad-input matrix: every file a dataset is read from, and templates, body models and
+//! weights files, corrupted in each way a file can be, read through the real command line.
+//! Each must fail (or, where the data can still be used, warn) with a message naming the file
+//! and the problem, never panic, and leave no output file behind. And every command that
+//! writes refuses an unwritable output before its work.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -139,6 +140,7 @@ fn every_corrupted_input_is_named_and_nothing_is_written() {
     let object = format!("behave-30fps-params-v1/{seq}/object_fit_all.npz");
     let info = format!("behave-30fps-params-v1/{seq}/info.json");
     let config = format!("calibs/{date}/config/0/config.json");
+    let annotations = format!("behave-30fps-params-v1/{seq}/annotations.npz");
     let nan_poses = {
         let mut p = vec![0.1; frames * 156];
         p[5 * 156 + 3] = f64::NAN;
@@ -186,6 +188,38 @@ fn every_corrupted_input_is_named_and_nothing_is_written() {
             Expect::Fails(&["frame_times", "`soon` is not a frame name"]),
         ),
         (&object, Truncated, Expect::Fails(&["not a readable .npz"])),
+        (&object, WrongMagic, Expect::Fails(&["invalid Zip archive"])),
+        (
+            &object,
+            Array(
+                "angles",
+                Some(Array::Strings(vec![frames], vec!["x".into(); frames])),
+            ),
+            Expect::Fails(&["angles", "numeric"]),
+        ),
+        (
+            &annotations,
+            Truncated,
+            Expect::Fails(&["not a readable .npz"]),
+        ),
+        (
+            &annotations,
+            Array("contact", None),
+            Expect::Fails(&["contact"]),
+        ),
+        (
+            &annotations,
+            Array("contact", Some(Array::F64(vec![frames], vec![0.5; frames]))),
+            Expect::Fails(&["contact", "integer"]),
+        ),
+        (
+            &annotations,
+            Array(
+                "occlusion",
+                Some(Array::F64(vec![frames], vec![0.5; frames])),
+            ),
+            Expect::Fails(&["occlusion", "(40, cameras)"]),
+        ),
         (&object, Array("angles", None), Expect::Fails(&["angles"])),
         (
             &object,
@@ -408,6 +442,15 @@ fn bad_templates_body_models_and_weights_are_named_and_nothing_is_written() {
             Expect::Fails(&["indexes past the 3 vertices"]),
         ),
         (&body, Truncated, Expect::Fails(&["not a readable .npz"])),
+        (&body, WrongMagic, Expect::Fails(&["invalid Zip archive"])),
+        (
+            &body,
+            Array(
+                "v_template",
+                Some(Array::Strings(vec![3], vec!["x".into(); 3])),
+            ),
+            Expect::Fails(&["v_template", "numeric"]),
+        ),
         (&body, Empty, Expect::Fails(&["not a readable .npz"])),
         (&body, Directory, Expect::Fails(&["it is a directory"])),
         (&body, Removed, Expect::Fails(&["No such file"])),

@@ -246,7 +246,11 @@ fn bad_input_is_refused_and_the_stream_goes_on() {
             got: 6
         })
     ));
-    assert_eq!(stream.frame(), 7, "a frame whose prediction is refused is dropped");
+    assert_eq!(
+        stream.frame(),
+        7,
+        "a frame whose prediction is refused is dropped"
+    );
     stream.prepare(&model, &human(&track, 8)).unwrap();
     let mut nan = [0.0f32; 36];
     nan[35] = f32::NAN;

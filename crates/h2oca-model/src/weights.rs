@@ -182,6 +182,9 @@ fn describe_bytes(path: &Path, bytes: &[u8]) -> Result<Description, WeightsError
     };
     let from_shapes = config_from_shapes(path, architecture, &shapes)?;
     let Some(json) = metadata.and_then(|m| m.get(CONFIG_KEY)) else {
+        from_shapes
+            .validate()
+            .map_err(|why| content(path, format!("the tensors' sizes: {why}")))?;
         return Ok(Description {
             architecture,
             config: from_shapes,

@@ -86,11 +86,11 @@ pub fn smplh_joints_to_smpl<T: Copy>(joints: &[T]) -> Result<Vec<T>, BodyError> 
 
 /// The SMPL 72-value pose of a SMPL-H 156-value pose (axis-angle triples of joints `0..=22`
 /// and `37`). Not `pose[..72]`, which would take a left-hand finger for the right hand.
-pub fn smplh_pose_to_smpl(pose: &[f64]) -> Result<Vec<f64>, BodyError> {
+pub fn smplh_pose_to_smpl(pose: &[f64]) -> Result<[f64; 72], BodyError> {
     check_len("SMPL-H pose", pose.len(), 156)?;
-    let mut out = Vec::with_capacity(72);
-    for &j in &SMPLH_TO_SMPL {
-        out.extend_from_slice(&pose[3 * j..3 * j + 3]);
+    let mut out = [0.0; 72];
+    for (k, &j) in SMPLH_TO_SMPL.iter().enumerate() {
+        out[3 * k..3 * k + 3].copy_from_slice(&pose[3 * j..3 * j + 3]);
     }
     Ok(out)
 }
@@ -111,7 +111,7 @@ pub fn smpl_pose_to_smplh(pose: &[f64]) -> Result<Vec<f64>, BodyError> {
 pub fn pose_for_model(pose: &[f64], joints: usize) -> Result<Cow<'_, [f64]>, BodyError> {
     match (pose.len(), joints) {
         (n, j) if n == 3 * j => Ok(Cow::Borrowed(pose)),
-        (156, 24) => Ok(Cow::Owned(smplh_pose_to_smpl(pose)?)),
+        (156, 24) => Ok(Cow::Owned(smplh_pose_to_smpl(pose)?.to_vec())),
         (72, 52) => Ok(Cow::Owned(smpl_pose_to_smplh(pose)?)),
         (n, j) => Err(BodyError::Length {
             what: "pose",

@@ -148,7 +148,7 @@ impl<'a> WorldMotion<'a> {
             let shaped = shaped.as_ref().expect("just set");
             let stored = seq.pose(t);
             let p: [f64; 72] = if stored.len() == 156 {
-                smplh_pose_to_smpl(stored)?.try_into().expect("72 values")
+                smplh_pose_to_smpl(stored)?
             } else {
                 stored
                     .try_into()

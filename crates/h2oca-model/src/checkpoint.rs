@@ -92,13 +92,14 @@ impl Trainer {
         config
             .validate()
             .map_err(|why| content(&state_path, format!("`config.model`: {why}")))?;
-        if config.min_parameters() > model_bytes.len() as u128 {
+        let least = config.min_parameters(saved.config.architecture);
+        if least > model_bytes.len() as u128 {
             return Err(content(
                 &model_path,
                 format!(
-                    "{} bytes cannot hold the {} or more parameters of the network {} describes",
+                    "{} bytes cannot hold the {least} or more parameters of the network {} \
+                     describes",
                     model_bytes.len(),
-                    config.min_parameters(),
                     state_path.display()
                 ),
             ));

@@ -122,13 +122,22 @@ impl H2ocaConfig {
         Ok(())
     }
 
-    /// At least this many parameters (the two branches' attention and feed-forward
-    /// projections alone), computed without building the network: a file that declares this
-    /// configuration and holds fewer numbers is refused before anything is allocated.
-    pub fn min_parameters(&self) -> u128 {
+    /// At least this many parameters in `architecture`'s network (the two branches' attention
+    /// and feed-forward projections alone), computed without building it: a file that declares
+    /// this configuration and holds fewer numbers is refused before anything is allocated.
+    /// Saturates rather than overflows, whatever the sizes.
+    pub fn min_parameters(&self, architecture: Architecture) -> u128 {
         let (d, ff) = (self.d_model as u128, self.feed_forward as u128);
-        let layers = (self.encoder_layers + self.decoder_layers) as u128;
-        2 * layers * (4 * d * d + 2 * d * ff)
+        let layers = match architecture {
+            Architecture::H2oca => self.encoder_layers as u128 + self.decoder_layers as u128,
+            // One encoder layer per branch, whatever the layer counts say.
+            Architecture::EncoderOnly => 1,
+        };
+        let per_layer = d
+            .saturating_mul(d)
+            .saturating_mul(4)
+            .saturating_add(d.saturating_mul(ff).saturating_mul(2));
+        per_layer.saturating_mul(layers).saturating_mul(2)
     }
 
     /// The original's network exactly (what its PyTorch state dicts hold).

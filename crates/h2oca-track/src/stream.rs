@@ -237,20 +237,7 @@ impl Stream {
         let Some(human) = self.pending.take() else {
             return Err(StreamError::NothingPending);
         };
-        let expected = self.shape.width() * 3;
-        let refused = if let Some(&got) = [rotation.len(), translation.len()]
-            .iter()
-            .find(|&&got| got != expected)
-        {
-            Some(StreamError::Prediction { expected, got })
-        } else if rotation.iter().chain(translation).any(|x| !x.is_finite()) {
-            Some(StreamError::NonFinite {
-                what: "the network's prediction",
-            })
-        } else {
-            None
-        };
-        if let Some(error) = refused {
+        if let Err(error) = check_prediction(self.shape.width() * 3, rotation, translation) {
             // The frame is dropped: the stream is as it was before `prepare`.
             self.human.pop_back();
             self.ahead -= 1;
@@ -456,6 +443,25 @@ impl Stream {
             })
             .collect()
     }
+}
+
+/// A window's rows from the network: `expected` values each, all finite.
+fn check_prediction(
+    expected: usize,
+    rotation: &[f32],
+    translation: &[f32],
+) -> Result<(), StreamError> {
+    for got in [rotation.len(), translation.len()] {
+        if got != expected {
+            return Err(StreamError::Prediction { expected, got });
+        }
+    }
+    if rotation.iter().chain(translation).any(|x| !x.is_finite()) {
+        return Err(StreamError::NonFinite {
+            what: "the network's prediction",
+        });
+    }
+    Ok(())
 }
 
 fn check_object(object: &ObjectPose) -> Result<(), StreamError> {

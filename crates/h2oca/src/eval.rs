@@ -4,7 +4,6 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use crate::metrics::{score_track, scoring_points};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use h2oca_data::Dataset;
@@ -20,6 +19,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::body::load_model;
 use crate::metrics::Prediction;
+use crate::metrics::{score_track, scoring_points};
 use crate::render::{RenderOptions, render_sequence};
 use crate::split_choice::SplitChoice;
 use crate::track::load_tracker;

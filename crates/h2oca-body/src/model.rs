@@ -165,39 +165,55 @@ impl BodyModel {
         pose: &[f64],
         trans: &Vec3,
     ) -> Result<Vec<Vec3>, BodyError> {
+        let mut positions = Vec::with_capacity(self.num_joints());
+        self.posed_joints_into(shaped, pose, trans, &mut positions)?;
+        Ok(positions)
+    }
+
+    /// [`Self::posed_joints`] written into `positions` (whatever it held before), for callers
+    /// that pose many frames; returns the root's rotation.
+    pub fn posed_joints_into(
+        &self,
+        shaped: &Shaped,
+        pose: &[f64],
+        trans: &Vec3,
+        positions: &mut Vec<Vec3>,
+    ) -> Result<Mat3, BodyError> {
         // As `kinematics`, positions only: a joint's own rotation moves only its children, so
         // the leaves' (hands, feet, head) are not computed.
         let pose = pose_for_model(pose, self.num_joints())?;
         if pose.iter().any(|x| !x.is_finite()) {
             return Err(BodyError::NonFinite { what: "pose" });
         }
-        let mut is_parent = vec![false; self.num_joints()];
-        for p in self.parents.iter().flatten() {
-            is_parent[*p] = true;
+        // The parents' local rotations first: independent of each other, so their sines and
+        // divisions overlap, where the chain below waits on each parent.
+        let mut rotations: Vec<Option<Mat3>> = vec![None; self.num_joints()];
+        for &p in self.parents.iter().flatten() {
+            rotations[p].get_or_insert_with(|| {
+                rotation::exp(&Vec3::new(pose[3 * p], pose[3 * p + 1], pose[3 * p + 2]))
+            });
         }
+        let root = rotations
+            .first()
+            .copied()
+            .flatten()
+            .unwrap_or_else(|| rotation::exp(&Vec3::new(pose[0], pose[1], pose[2])));
         let rest = &shaped.joints;
-        let mut rotations: Vec<Mat3> = Vec::with_capacity(self.num_joints());
-        let mut positions: Vec<Vec3> = Vec::with_capacity(self.num_joints());
+        positions.clear();
         for (j, parent) in self.parents.iter().enumerate() {
-            let local = || {
-                let a = &pose[3 * j..3 * j + 3];
-                rotation::exp(&Vec3::new(a[0], a[1], a[2]))
+            let position = match *parent {
+                None => rest[j] + trans,
+                Some(p) => {
+                    let above = rotations[p].expect("a parent's rotation");
+                    if let Some(local) = &mut rotations[j] {
+                        *local = above * *local;
+                    }
+                    above * (rest[j] - rest[p]) + positions[p]
+                }
             };
-            let (r, p) = match parent {
-                None => (local(), rest[j] + trans),
-                Some(p) => (
-                    if is_parent[j] {
-                        rotations[*p] * local()
-                    } else {
-                        Mat3::identity()
-                    },
-                    rotations[*p] * (rest[j] - rest[*p]) + positions[*p],
-                ),
-            };
-            rotations.push(r);
-            positions.push(p);
+            positions.push(position);
         }
-        Ok(positions)
+        Ok(root)
     }
 
     /// Poses a shaped body: pose blend, forward kinematics, linear blend skinning, `+ trans`.

@@ -290,6 +290,107 @@ fn frame_times(npz: &mut NpzFile) -> Result<Vec<String>> {
     Ok(times.data)
 }
 
+/// A sequence's per-frame arrays: as read (the object's rows by the object file's frame
+/// times), or joined.
+struct Frames {
+    frame_times: Vec<String>,
+    /// `pose_width` values per frame.
+    poses: Vec<f64>,
+    betas: Vec<[f64; 10]>,
+    trans: Vec<Vec3>,
+    object_angles: Vec<Vec3>,
+    object_trans: Vec<Vec3>,
+}
+
+/// Joins the human frames of `read` with its object rows (at `object_times`) by frame name,
+/// keeping the frames that both files have and whose values are all finite, and reports what
+/// was dropped.
+fn join_frames(
+    read: Frames,
+    object_times: Vec<String>,
+    pose_width: usize,
+    smpl_path: &Path,
+    report: &mut impl FnMut(String),
+) -> Result<Frames> {
+    let finite = |values: &[f64]| values.iter().fold(true, |ok, x| ok & x.is_finite());
+    let finite3 = |rows: &[Vec3]| rows.iter().all(|v| finite(v.as_slice()));
+    let all_finite = finite(&read.poses)
+        && read.betas.iter().all(|b| finite(b))
+        && finite3(&read.trans)
+        && finite3(&read.object_angles)
+        && finite3(&read.object_trans);
+    let in_time_order = read
+        .frame_times
+        .windows(2)
+        .all(|w| frame_time_ms(&w[0]) < frame_time_ms(&w[1]));
+    if all_finite && in_time_order && read.frame_times == object_times {
+        // Both files hold the same frames, distinct and in time order (BEHAVE as released):
+        // nothing to join.
+        return Ok(read);
+    }
+    let object_index: HashMap<&str, usize> = object_times
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (s.as_str(), i))
+        .collect();
+    let mut joined: Vec<(usize, usize)> = Vec::with_capacity(read.frame_times.len());
+    let mut seen = std::collections::HashSet::new();
+    for (i, s) in read.frame_times.iter().enumerate() {
+        if !seen.insert(s.as_str()) {
+            return Err(DataError::field(
+                smpl_path,
+                "frame_times",
+                format!("`{s}` appears twice"),
+            ));
+        }
+        if let Some(&j) = object_index.get(s.as_str()) {
+            joined.push((i, j));
+        }
+    }
+    let only_human = read.frame_times.len() - joined.len();
+    let only_object = object_times.len() - joined.len();
+    if only_human + only_object > 0 {
+        report(format!(
+            "frame times differ: {only_human} human-only and {only_object} object-only frames dropped, {} kept",
+            joined.len()
+        ));
+    }
+    let n = joined.len();
+    let mut out = Frames {
+        frame_times: Vec::with_capacity(n),
+        poses: Vec::with_capacity(n * pose_width),
+        betas: Vec::with_capacity(n),
+        trans: Vec::with_capacity(n),
+        object_angles: Vec::with_capacity(n),
+        object_trans: Vec::with_capacity(n),
+    };
+    let mut non_finite = Vec::new();
+    for (i, j) in joined {
+        let pose = &read.poses[i * pose_width..(i + 1) * pose_width];
+        let frame_finite = finite(pose)
+            && finite(&read.betas[i])
+            && finite3(&[read.trans[i], read.object_angles[j], read.object_trans[j]]);
+        if !frame_finite {
+            non_finite.push(read.frame_times[i].clone());
+            continue;
+        }
+        out.frame_times.push(read.frame_times[i].clone());
+        out.poses.extend_from_slice(pose);
+        out.betas.push(read.betas[i]);
+        out.trans.push(read.trans[i]);
+        out.object_angles.push(read.object_angles[j]);
+        out.object_trans.push(read.object_trans[j]);
+    }
+    if !non_finite.is_empty() {
+        report(format!(
+            "{} frames hold NaN or infinite values and were dropped (first: {})",
+            non_finite.len(),
+            non_finite[0]
+        ));
+    }
+    Ok(out)
+}
+
 /// Splits frames into runs with no gap: a step over 1.5 times the median step starts a run.
 fn contiguous_runs(times_ms: &[u64]) -> Vec<Range<usize>> {
     if times_ms.is_empty() {
@@ -328,100 +429,34 @@ pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence
     let poses = rows(&mut smpl, "poses", t, &[156, 72], false)?;
     let pose_width = poses.shape[1];
     let betas = rows(&mut smpl, "betas", t, &(1..=16).collect::<Vec<_>>(), true)?;
-    let betas_width = betas.shape[1];
+    let betas = betas
+        .data
+        .chunks_exact(betas.shape[1])
+        .map(|row| {
+            let mut b = [0.0; 10];
+            let used = row.len().min(10);
+            b[..used].copy_from_slice(&row[..used]);
+            b
+        })
+        .collect();
     let trans = vec3_rows(&rows(&mut smpl, "trans", t, &[3], false)?);
 
     let mut object = NpzFile::open(dir.join(OBJECT_FILE))?;
     let object_times = frame_times(&mut object)?;
     let to = object_times.len();
     let angles = vec3_rows(&rows(&mut object, "angles", to, &[3], false)?);
-    let otrans = vec3_rows(&rows(&mut object, "trans", to, &[3], false)?);
+    let object_trans = vec3_rows(&rows(&mut object, "trans", to, &[3], false)?);
 
-    // Join by frame name.
-    let object_index: HashMap<&str, usize> = object_times
-        .iter()
-        .enumerate()
-        .map(|(i, s)| (s.as_str(), i))
-        .collect();
-    let mut joined: Vec<(usize, usize)> = Vec::with_capacity(t.min(to));
-    let mut seen = std::collections::HashSet::new();
-    for (i, s) in smpl_times.iter().enumerate() {
-        if !seen.insert(s.as_str()) {
-            return Err(DataError::field(
-                smpl.path(),
-                "frame_times",
-                format!("`{s}` appears twice"),
-            ));
-        }
-        if let Some(&j) = object_index.get(s.as_str()) {
-            joined.push((i, j));
-        }
-    }
-    let only_human = t - joined.len();
-    let only_object = to - joined.len();
-    if only_human + only_object > 0 {
-        report(format!(
-            "frame times differ: {only_human} human-only and {only_object} object-only frames dropped, {} kept",
-            joined.len()
-        ));
-    }
-
-    let mut seq = Sequence {
-        name: name.clone(),
-        dir: dir.to_path_buf(),
-        date: parsed.as_ref().map_or("", |p| p.date).to_string(),
-        object: String::new(),
-        gender: Gender::Neutral,
-        frame_times: Vec::with_capacity(joined.len()),
-        pose_width,
-        poses: Vec::with_capacity(joined.len() * pose_width),
-        betas: Vec::with_capacity(joined.len()),
-        trans: Vec::with_capacity(joined.len()),
-        object_angles: Vec::with_capacity(joined.len()),
-        object_trans: Vec::with_capacity(joined.len()),
-        segments: Vec::new(),
-        annotations: None,
+    let read = Frames {
+        frame_times: smpl_times,
+        poses: poses.data,
+        betas,
+        trans,
+        object_angles: angles,
+        object_trans,
     };
-    let mut non_finite = Vec::new();
-    // The frames are checked one by one only when some value is not finite.
-    let finite = |values: &[f64]| values.iter().fold(true, |ok, x| ok & x.is_finite());
-    let all_finite = finite(&poses.data)
-        && finite(&betas.data)
-        && [&trans, &angles, &otrans]
-            .iter()
-            .all(|rows| rows.iter().all(|v| finite(v.as_slice())));
-    for (i, j) in joined {
-        let pose = &poses.data[i * pose_width..(i + 1) * pose_width];
-        let mut b = [0.0; 10];
-        let used = betas_width.min(10);
-        b[..used].copy_from_slice(&betas.data[i * betas_width..i * betas_width + used]);
-        let finite = all_finite
-            || pose
-                .iter()
-                .chain(&b)
-                .chain(trans[i].iter())
-                .chain(angles[j].iter())
-                .chain(otrans[j].iter())
-                .all(|x| x.is_finite());
-        if !finite {
-            non_finite.push(smpl_times[i].clone());
-            continue;
-        }
-        seq.frame_times.push(smpl_times[i].clone());
-        seq.poses.extend_from_slice(pose);
-        seq.betas.push(b);
-        seq.trans.push(trans[i]);
-        seq.object_angles.push(angles[j]);
-        seq.object_trans.push(otrans[j]);
-    }
-    if !non_finite.is_empty() {
-        report(format!(
-            "{} frames hold NaN or infinite values and were dropped (first: {})",
-            non_finite.len(),
-            non_finite[0]
-        ));
-    }
-    let ms: Vec<u64> = seq
+    let frames = join_frames(read, object_times, pose_width, smpl.path(), &mut report)?;
+    let ms: Vec<u64> = frames
         .frame_times
         .iter()
         .filter_map(|s| frame_time_ms(s))
@@ -433,6 +468,22 @@ pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence
             "frames are not in increasing time order",
         ));
     }
+    let mut seq = Sequence {
+        name: name.clone(),
+        dir: dir.to_path_buf(),
+        date: parsed.as_ref().map_or("", |p| p.date).to_string(),
+        object: String::new(),
+        gender: Gender::Neutral,
+        frame_times: frames.frame_times,
+        pose_width,
+        poses: frames.poses,
+        betas: frames.betas,
+        trans: frames.trans,
+        object_angles: frames.object_angles,
+        object_trans: frames.object_trans,
+        segments: Vec::new(),
+        annotations: None,
+    };
     seq.segments = contiguous_runs(&ms);
     let annotations = dir.join(ANNOTATIONS_FILE);
     if annotations.is_file() {

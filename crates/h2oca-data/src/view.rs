@@ -9,7 +9,8 @@ use std::ops::Range;
 
 use h2oca_body::BodyModel;
 use h2oca_body::skeleton::{SMPLH_TO_SMPL, pose_for_model, smplh_pose_to_smpl};
-use h2oca_geometry::{Mat3, RigidTransform, Vec3, rotation};
+use h2oca_geometry::rotation::{self, Quat};
+use h2oca_geometry::{RigidTransform, Vec3};
 
 use crate::calib::Camera;
 use crate::coords::Motion;
@@ -118,7 +119,9 @@ pub struct WorldMotion<'a> {
     seq: &'a Sequence,
     /// The 72-value poses, root in the world.
     pose72: Vec<[f64; 72]>,
-    roots: Vec<Mat3>,
+    /// The root's and the object's rotations as quaternions: a camera's are one product away.
+    roots: Vec<Quat>,
+    object_rotations: Vec<Quat>,
     /// The rest pelvis of each frame's shape.
     j0: Vec<Vec3>,
     joints: Vec<[Vec3; JOINTS]>,
@@ -135,11 +138,13 @@ impl<'a> WorldMotion<'a> {
             seq,
             pose72: Vec::with_capacity(n),
             roots: Vec::with_capacity(n),
+            object_rotations: Vec::with_capacity(n),
             j0: Vec::with_capacity(n),
             joints: Vec::with_capacity(n),
             object: Vec::with_capacity(n),
         };
         let mut shaped: Option<h2oca_body::Shaped> = None;
+        let mut all = Vec::with_capacity(body.num_joints());
         for t in 0..n {
             let betas = &seq.betas[t];
             if shaped.as_ref().is_none_or(|s| s.betas != betas[..]) {
@@ -161,16 +166,20 @@ impl<'a> WorldMotion<'a> {
             } else {
                 &pose_for_model(stored, body.num_joints())?
             };
-            let all = body.posed_joints(shaped, model_pose, &seq.trans[t])?;
+            body.posed_joints_into(shaped, model_pose, &seq.trans[t], &mut all)?;
             motion
                 .roots
-                .push(rotation::exp(&Vec3::new(stored[0], stored[1], stored[2])));
+                .push(rotation::axis_angle_to_quaternion(&Vec3::new(
+                    stored[0], stored[1], stored[2],
+                )));
             motion.j0.push(shaped.joints[0]);
             motion.joints.push(joints_24.map(|k| all[k]));
-            motion.object.push(RigidTransform::from_axis_angle(
-                &seq.object_angles[t],
-                &seq.object_trans[t],
+            let object = rotation::axis_angle_to_quaternion(&seq.object_angles[t]);
+            motion.object.push(RigidTransform::new(
+                rotation::quaternion_to_matrix(&object),
+                seq.object_trans[t],
             ));
+            motion.object_rotations.push(object);
             motion.pose72.push(p);
         }
         Ok(motion)
@@ -190,13 +199,10 @@ impl<'a> WorldMotion<'a> {
     /// root and object rotation vectors in it (principal branch).
     pub fn camera_rotations(&self, camera: &Camera) -> (RigidTransform, Vec<Vec3>, Vec<Vec3>) {
         let camera_from_world = camera.world_from_camera.inverse();
-        let a = camera_from_world.rotation;
-        let roots = self.roots.iter().map(|r| rotation::log(&(a * r))).collect();
-        let objects = self
-            .object
-            .iter()
-            .map(|o| rotation::log(&(a * o.rotation)))
-            .collect();
+        let a = rotation::matrix_to_quaternion(&camera_from_world.rotation);
+        let seen = |q: &Quat| rotation::quaternion_to_axis_angle(&(a * q));
+        let roots = self.roots.iter().map(seen).collect();
+        let objects = self.object_rotations.iter().map(seen).collect();
         (camera_from_world, roots, objects)
     }
 

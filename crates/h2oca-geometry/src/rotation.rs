@@ -32,6 +32,7 @@ pub fn skew(v: &Vec3) -> Mat3 {
 /// form, `R = I + sin(theta)/theta [v]x + (1 - cos(theta))/theta^2 [v]x^2`).
 ///
 /// Near 0 the coefficients come from their Taylor series.
+#[inline]
 pub fn exp(aa: &Vec3) -> Mat3 {
     let theta2 = aa.norm_squared();
     let (a, b) = if theta2 < 1e-8 {
@@ -47,8 +48,22 @@ pub fn exp(aa: &Vec3) -> Mat3 {
         let (s, c) = theta.sin_cos();
         (s / theta, (1.0 - c) / theta2)
     };
-    let k = skew(aa);
-    Mat3::identity() + k * a + k * k * b
+    // `I + a K + b K^2` written out, with `K^2 = v v^T - theta^2 I` (the generic 3x3 products
+    // cost more than the sine and cosine).
+    let (x, y, z) = (aa.x, aa.y, aa.z);
+    let (bxy, bxz, byz) = (b * x * y, b * x * z, b * y * z);
+    let (ax, ay, az) = (a * x, a * y, a * z);
+    Mat3::new(
+        1.0 - b * (y * y + z * z),
+        bxy - az,
+        bxz + ay,
+        bxy + az,
+        1.0 - b * (x * x + z * z),
+        byz - ax,
+        bxz - ay,
+        byz + ax,
+        1.0 - b * (x * x + y * y),
+    )
 }
 
 /// The logarithm map on the principal branch: the rotation vector of `r` with angle in `[0, pi]`.

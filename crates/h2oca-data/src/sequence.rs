@@ -68,11 +68,18 @@ impl<'a> SequenceName<'a> {
 /// A frame name `t<seconds>.<milliseconds>` as whole milliseconds (exact: no float arithmetic).
 pub fn frame_time_ms(name: &str) -> Option<u64> {
     let (secs, millis) = name.strip_prefix('t')?.split_once('.')?;
-    let ok = |s: &str| !s.is_empty() && s.chars().all(|c| c.is_ascii_digit());
-    if !ok(secs) || !ok(millis) || millis.len() != 3 {
+    let number = |s: &str| {
+        s.bytes().try_fold(0u64, |n, c| {
+            c.is_ascii_digit()
+                .then(|| n.checked_mul(10)?.checked_add(u64::from(c - b'0')))?
+        })
+    };
+    if secs.is_empty() || millis.len() != 3 {
         return None;
     }
-    Some(secs.parse::<u64>().ok()? * 1000 + millis.parse::<u64>().ok()?)
+    number(secs)?
+        .checked_mul(1000)?
+        .checked_add(number(millis)?)
 }
 
 /// The joined frames of one sequence, in the world frame (BEHAVE's: the k1 colour camera).
@@ -118,7 +125,7 @@ fn read_annotations(
     name: &str,
 ) -> Result<Annotations> {
     let mut npz = NpzFile::open(path)?;
-    let times = frame_times(&mut npz)?;
+    let (times, _) = frame_times(&mut npz)?;
     let n = times.len();
     let occlusion = npz.f64("occlusion")?;
     let contact = npz.i64("contact")?;
@@ -269,7 +276,8 @@ fn rows(
     }
 }
 
-fn frame_times(npz: &mut NpzFile) -> Result<Vec<String>> {
+/// The frame names of `npz` and their times in milliseconds.
+fn frame_times(npz: &mut NpzFile) -> Result<(Vec<String>, Vec<u64>)> {
     let times = npz.strings("frame_times")?;
     if times.shape.len() != 1 {
         return Err(h2oca_io::IoError::Shape {
@@ -280,20 +288,27 @@ fn frame_times(npz: &mut NpzFile) -> Result<Vec<String>> {
         }
         .into());
     }
-    if let Some(bad) = times.data.iter().find(|t| frame_time_ms(t).is_none()) {
-        return Err(DataError::field(
-            npz.path(),
-            "frame_times",
-            format!("`{bad}` is not a frame name like t0003.033"),
-        ));
-    }
-    Ok(times.data)
+    let ms = times
+        .data
+        .iter()
+        .map(|t| {
+            frame_time_ms(t).ok_or_else(|| {
+                DataError::field(
+                    npz.path(),
+                    "frame_times",
+                    format!("`{t}` is not a frame name like t0003.033"),
+                )
+            })
+        })
+        .collect::<Result<_>>()?;
+    Ok((times.data, ms))
 }
 
 /// A sequence's per-frame arrays: as read (the object's rows by the object file's frame
 /// times), or joined.
 struct Frames {
     frame_times: Vec<String>,
+    times_ms: Vec<u64>,
     /// `pose_width` values per frame.
     poses: Vec<f64>,
     betas: Vec<[f64; 10]>,
@@ -319,10 +334,7 @@ fn join_frames(
         && finite3(&read.trans)
         && finite3(&read.object_angles)
         && finite3(&read.object_trans);
-    let in_time_order = read
-        .frame_times
-        .windows(2)
-        .all(|w| frame_time_ms(&w[0]) < frame_time_ms(&w[1]));
+    let in_time_order = read.times_ms.windows(2).all(|w| w[0] < w[1]);
     if all_finite && in_time_order && read.frame_times == object_times {
         // Both files hold the same frames, distinct and in time order (BEHAVE as released):
         // nothing to join.
@@ -358,6 +370,7 @@ fn join_frames(
     let n = joined.len();
     let mut out = Frames {
         frame_times: Vec::with_capacity(n),
+        times_ms: Vec::with_capacity(n),
         poses: Vec::with_capacity(n * pose_width),
         betas: Vec::with_capacity(n),
         trans: Vec::with_capacity(n),
@@ -375,6 +388,7 @@ fn join_frames(
             continue;
         }
         out.frame_times.push(read.frame_times[i].clone());
+        out.times_ms.push(read.times_ms[i]);
         out.poses.extend_from_slice(pose);
         out.betas.push(read.betas[i]);
         out.trans.push(read.trans[i]);
@@ -424,7 +438,7 @@ pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence
     let mut report = |msg: String| problems.push(Problem::new(Some(&name), msg));
 
     let mut smpl = NpzFile::open(dir.join(SMPL_FILE))?;
-    let smpl_times = frame_times(&mut smpl)?;
+    let (smpl_times, smpl_ms) = frame_times(&mut smpl)?;
     let t = smpl_times.len();
     let poses = rows(&mut smpl, "poses", t, &[156, 72], false)?;
     let pose_width = poses.shape[1];
@@ -442,13 +456,14 @@ pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence
     let trans = vec3_rows(&rows(&mut smpl, "trans", t, &[3], false)?);
 
     let mut object = NpzFile::open(dir.join(OBJECT_FILE))?;
-    let object_times = frame_times(&mut object)?;
+    let (object_times, _) = frame_times(&mut object)?;
     let to = object_times.len();
     let angles = vec3_rows(&rows(&mut object, "angles", to, &[3], false)?);
     let object_trans = vec3_rows(&rows(&mut object, "trans", to, &[3], false)?);
 
     let read = Frames {
         frame_times: smpl_times,
+        times_ms: smpl_ms,
         poses: poses.data,
         betas,
         trans,
@@ -456,11 +471,7 @@ pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence
         object_trans,
     };
     let frames = join_frames(read, object_times, pose_width, smpl.path(), &mut report)?;
-    let ms: Vec<u64> = frames
-        .frame_times
-        .iter()
-        .filter_map(|s| frame_time_ms(s))
-        .collect();
+    let ms = &frames.times_ms;
     if ms.windows(2).any(|w| w[1] <= w[0]) {
         return Err(DataError::field(
             smpl.path(),
@@ -484,7 +495,7 @@ pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence
         segments: Vec::new(),
         annotations: None,
     };
-    seq.segments = contiguous_runs(&ms);
+    seq.segments = contiguous_runs(ms);
     let annotations = dir.join(ANNOTATIONS_FILE);
     if annotations.is_file() {
         seq.annotations = Some(read_annotations(

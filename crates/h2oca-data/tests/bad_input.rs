@@ -284,3 +284,42 @@ fn ply_flavours_read_alike() {
     let e = read_ply(&bad_index).unwrap_err().to_string();
     assert_mentions(&e, &["index.ply", "face", "past the 3 vertices"]);
 }
+
+/// Rewrites both files' `frame_times` with `edit` applied to the same names.
+fn edit_frame_times(seq: &Path, edit: impl Fn(&mut Vec<String>)) {
+    for file in ["smpl_fit_all.npz", "object_fit_all.npz"] {
+        let path = seq.join(file);
+        let mut npz = h2oca_io::NpzFile::open(&path).unwrap();
+        let mut w = NpzWriter::new(false);
+        for key in npz.keys().to_vec() {
+            if key == "frame_times" {
+                let mut times = npz.strings(&key).unwrap();
+                edit(&mut times.data);
+                w.add_strings(&key, &times.shape, &times.data);
+            } else if let Ok(a) = npz.f64(&key) {
+                w.add(&key, &a.shape, &a.data);
+            }
+        }
+        w.write(&path).unwrap();
+    }
+}
+
+#[test]
+fn repeated_and_unordered_frame_names_in_both_files() {
+    // The two files agree, so nothing needs joining, and still such frames are refused.
+    let e = error_after(|seq| edit_frame_times(seq, |t| t[5] = t[4].clone()));
+    assert_mentions(&e, &["smpl_fit_all.npz", "frame_times", "appears twice"]);
+    let e = error_after(|seq| edit_frame_times(seq, |t| t.swap(3, 9)));
+    assert_mentions(
+        &e,
+        &[
+            "smpl_fit_all.npz",
+            "frame_times",
+            "not in increasing time order",
+        ],
+    );
+    // Seconds that fit u64 but whose milliseconds do not.
+    let e =
+        error_after(|seq| edit_frame_times(seq, |t| t[0] = "t9999999999999999999.000".to_string()));
+    assert_mentions(&e, &["frame_times", "is not a frame name"]);
+}

@@ -27,6 +27,13 @@ impl<T> Array<T> {
 /// Bytes reserved for an array before its data is read (larger arrays grow as they arrive).
 const INITIAL_CAPACITY: usize = 64 << 20;
 
+/// The largest raw buffer a thread keeps between reads.
+const KEPT_BUFFER: usize = 16 << 20;
+
+thread_local! {
+    static RAW_BUFFER: std::cell::Cell<Vec<u8>> = const { std::cell::Cell::new(Vec::new()) };
+}
+
 /// An `.npz` archive open for reading.
 pub struct NpzFile {
     path: PathBuf,
@@ -126,18 +133,18 @@ impl NpzFile {
                     u32::from_le_bytes(b)
                 }
             };
-            Some(
-                raw.bytes
-                    .chunks_exact(width.max(1))
-                    .map(|item| {
-                        item.chunks_exact(4)
-                            .map(unit)
-                            .take_while(|&u| u != 0)
-                            .map(|u| char::from_u32(u).unwrap_or(char::REPLACEMENT_CHARACTER))
-                            .collect()
-                    })
-                    .collect(),
-            )
+            let decode = |item: &[u8]| -> String {
+                let units = item.chunks_exact(4).map(unit).take_while(|&u| u != 0);
+                if units.clone().all(|u| u < 0x80) {
+                    // ASCII (frame names, object names): one byte per unit, no char decoding.
+                    String::from_utf8(units.map(|u| u as u8).collect()).expect("ASCII")
+                } else {
+                    units
+                        .map(|u| char::from_u32(u).unwrap_or(char::REPLACEMENT_CHARACTER))
+                        .collect()
+                }
+            };
+            Some(raw.bytes.chunks_exact(width.max(1)).map(decode).collect())
         })
     }
 
@@ -197,30 +204,39 @@ impl NpzFile {
         let order = npy.order();
         // The member's size is the zip header's word: memory grows with the data that
         // actually arrives, so a forged size cannot allocate more than the archive holds.
-        let mut data = Vec::with_capacity(bytes.min(INITIAL_CAPACITY));
-        npy.into_inner()
+        // The raw bytes go to this thread's reused buffer (a dataset's arrays are decoded one
+        // after another: no fresh pages to fault in for each).
+        let mut data = RAW_BUFFER.take();
+        data.clear();
+        data.reserve(bytes.min(INITIAL_CAPACITY));
+        let arrived = npy
+            .into_inner()
             .take(bytes as u64)
             .read_to_end(&mut data)
-            .map_err(|e| value_error(format!("unreadable data: {e}")))?;
-        if data.len() < bytes {
-            return Err(value_error(format!(
-                "truncated data: {} of the {bytes} bytes of shape {} of {type_str}",
-                data.len(),
-                format_shape(&shape)
-            )));
-        }
-        let raw = Raw {
+            .map_err(|e| value_error(format!("unreadable data: {e}")));
+        let mut raw = Raw {
             kind: type_str.type_char(),
             size: type_str.size_field(),
             big_endian: type_str.endianness() == npyz::Endianness::Big,
             bytes: data,
         };
-        let data = decode(&raw).ok_or_else(|| IoError::DType {
-            path: path.clone(),
-            key: key.into(),
-            found: type_str.to_string(),
-            expected,
-        })?;
+        let decoded = match arrived {
+            Ok(n) if n < bytes => Err(value_error(format!(
+                "truncated data: {n} of the {bytes} bytes of shape {} of {type_str}",
+                format_shape(&shape)
+            ))),
+            Ok(_) => decode(&raw).ok_or_else(|| IoError::DType {
+                path: path.clone(),
+                key: key.into(),
+                found: type_str.to_string(),
+                expected,
+            }),
+            Err(e) => Err(e),
+        };
+        if raw.bytes.capacity() <= KEPT_BUFFER {
+            RAW_BUFFER.set(std::mem::take(&mut raw.bytes));
+        }
+        let data = decoded?;
         let data = match order {
             Order::C => data,
             Order::Fortran => fortran_to_c(data, &shape),

@@ -40,6 +40,15 @@ pub struct Shaped {
     pub joints: Vec<Vec3>,
 }
 
+/// Buffers that [`BodyModel::posed_joints_into`] reuses from frame to frame.
+#[derive(Debug, Clone, Default)]
+pub struct JointBuffers {
+    /// Each joint's rotation in the world; `None` for leaves (they move nothing).
+    rotations: Vec<Option<Mat3>>,
+    /// The posed joints of the last frame.
+    pub positions: Vec<Vec3>,
+}
+
 /// A posed body: vertices and joints in the model's world, `trans` included.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Posed {
@@ -165,39 +174,39 @@ impl BodyModel {
         pose: &[f64],
         trans: &Vec3,
     ) -> Result<Vec<Vec3>, BodyError> {
-        let mut positions = Vec::with_capacity(self.num_joints());
-        self.posed_joints_into(shaped, pose, trans, &mut positions)?;
-        Ok(positions)
+        let mut buffers = JointBuffers::default();
+        self.posed_joints_into(shaped, pose, trans, &mut buffers)?;
+        Ok(buffers.positions)
     }
 
-    /// [`Self::posed_joints`] written into `positions` (whatever it held before), for callers
-    /// that pose many frames; returns the root's rotation.
+    /// [`Self::posed_joints`] into `buffers.positions`, for callers that pose many frames
+    /// (nothing is allocated once the buffers have grown).
     pub fn posed_joints_into(
         &self,
         shaped: &Shaped,
         pose: &[f64],
         trans: &Vec3,
-        positions: &mut Vec<Vec3>,
-    ) -> Result<Mat3, BodyError> {
+        buffers: &mut JointBuffers,
+    ) -> Result<(), BodyError> {
         // As `kinematics`, positions only: a joint's own rotation moves only its children, so
         // the leaves' (hands, feet, head) are not computed.
         let pose = pose_for_model(pose, self.num_joints())?;
         if pose.iter().any(|x| !x.is_finite()) {
             return Err(BodyError::NonFinite { what: "pose" });
         }
+        let JointBuffers {
+            rotations,
+            positions,
+        } = buffers;
         // The parents' local rotations first: independent of each other, so their sines and
         // divisions overlap, where the chain below waits on each parent.
-        let mut rotations: Vec<Option<Mat3>> = vec![None; self.num_joints()];
+        rotations.clear();
+        rotations.resize(self.num_joints(), None);
         for &p in self.parents.iter().flatten() {
             rotations[p].get_or_insert_with(|| {
                 rotation::exp(&Vec3::new(pose[3 * p], pose[3 * p + 1], pose[3 * p + 2]))
             });
         }
-        let root = rotations
-            .first()
-            .copied()
-            .flatten()
-            .unwrap_or_else(|| rotation::exp(&Vec3::new(pose[0], pose[1], pose[2])));
         let rest = &shaped.joints;
         positions.clear();
         for (j, parent) in self.parents.iter().enumerate() {
@@ -213,7 +222,7 @@ impl BodyModel {
             };
             positions.push(position);
         }
-        Ok(root)
+        Ok(())
     }
 
     /// Poses a shaped body: pose blend, forward kinematics, linear blend skinning, `+ trans`.

@@ -144,7 +144,7 @@ impl<'a> WorldMotion<'a> {
             object: Vec::with_capacity(n),
         };
         let mut shaped: Option<h2oca_body::Shaped> = None;
-        let mut all = Vec::with_capacity(body.num_joints());
+        let mut posed = h2oca_body::JointBuffers::default();
         for t in 0..n {
             let betas = &seq.betas[t];
             if shaped.as_ref().is_none_or(|s| s.betas != betas[..]) {
@@ -166,14 +166,14 @@ impl<'a> WorldMotion<'a> {
             } else {
                 &pose_for_model(stored, body.num_joints())?
             };
-            body.posed_joints_into(shaped, model_pose, &seq.trans[t], &mut all)?;
+            body.posed_joints_into(shaped, model_pose, &seq.trans[t], &mut posed)?;
             motion
                 .roots
                 .push(rotation::axis_angle_to_quaternion(&Vec3::new(
                     stored[0], stored[1], stored[2],
                 )));
             motion.j0.push(shaped.joints[0]);
-            motion.joints.push(joints_24.map(|k| all[k]));
+            motion.joints.push(joints_24.map(|k| posed.positions[k]));
             let object = rotation::axis_angle_to_quaternion(&seq.object_angles[t]);
             motion.object.push(RigidTransform::new(
                 rotation::quaternion_to_matrix(&object),

@@ -1,6 +1,7 @@
 //! `h2oca`: human-guided 6-DoF object tracking, one subcommand per job.
 
 mod ablate;
+mod allocator;
 mod bench;
 mod body;
 mod demo;
@@ -106,6 +107,7 @@ pub(crate) fn dispatch(command: Command) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
+    allocator::keep_freed_memory();
     let result = dispatch(Cli::parse().command);
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -4,6 +4,7 @@
 
 pub mod backend;
 pub mod checkpoint;
+pub mod dropout;
 pub mod encoding;
 pub mod h2oca;
 pub mod loss;

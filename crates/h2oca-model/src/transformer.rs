@@ -11,6 +11,8 @@ use burn::prelude::*;
 use burn::tensor::activation::softmax;
 use burn::tensor::module::linear;
 
+use crate::dropout;
+
 /// Sizes of one Transformer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TransformerSizes {
@@ -78,7 +80,7 @@ impl MultiHeadAttention {
             let mask: Tensor<4, Bool> = mask.unsqueeze::<4>().expand([b, h, tq, tk]);
             scores = scores.mask_fill(mask, f32::NEG_INFINITY);
         }
-        let weights = self.dropout.forward(softmax(scores, 3));
+        let weights = dropout::apply(&self.dropout, softmax(scores, 3));
         let out = weights.matmul(v).swap_dims(1, 2).reshape([b, tq, d]);
         self.out_proj.forward(out)
     }
@@ -141,12 +143,12 @@ impl EncoderLayer {
 
     pub fn forward(&self, x: Tensor<3>, mask: Option<Tensor<2, Bool>>) -> Tensor<3> {
         let a = self.self_attn.forward(x.clone(), x.clone(), mask);
-        let x = self.norm1.forward(x + self.dropout.forward(a));
-        let f = self.linear2.forward(
-            self.dropout
-                .forward(self.gelu.forward(self.linear1.forward(x.clone()))),
-        );
-        self.norm2.forward(x + self.dropout.forward(f))
+        let x = self.norm1.forward(x + dropout::apply(&self.dropout, a));
+        let f = self.linear2.forward(dropout::apply(
+            &self.dropout,
+            self.gelu.forward(self.linear1.forward(x.clone())),
+        ));
+        self.norm2.forward(x + dropout::apply(&self.dropout, f))
     }
 }
 
@@ -186,14 +188,14 @@ impl DecoderLayer {
         mask: Option<Tensor<2, Bool>>,
     ) -> Tensor<3> {
         let a = self.self_attn.forward(y.clone(), y.clone(), mask);
-        let y = self.norm1.forward(y + self.dropout.forward(a));
+        let y = self.norm1.forward(y + dropout::apply(&self.dropout, a));
         let c = self.multihead_attn.forward(y.clone(), memory, None);
-        let y = self.norm2.forward(y + self.dropout.forward(c));
-        let f = self.linear2.forward(
-            self.dropout
-                .forward(self.gelu.forward(self.linear1.forward(y.clone()))),
-        );
-        self.norm3.forward(y + self.dropout.forward(f))
+        let y = self.norm2.forward(y + dropout::apply(&self.dropout, c));
+        let f = self.linear2.forward(dropout::apply(
+            &self.dropout,
+            self.gelu.forward(self.linear1.forward(y.clone())),
+        ));
+        self.norm3.forward(y + dropout::apply(&self.dropout, f))
     }
 }
 

@@ -218,7 +218,7 @@ impl H2ocaConfig {
             device,
         )
         .reshape([1, self.window, self.d_model]);
-        let visible = self.window - self.masked.min(self.window);
+        let visible = self.visible();
         let keep: Vec<f32> = (0..self.window)
             .map(|t| if t < visible { 1.0 } else { 0.0 })
             .collect();
@@ -226,30 +226,42 @@ impl H2ocaConfig {
         (pe, keep)
     }
 
-    /// The heads' outputs as offsets: with [`Self::residual`], plus the last visible row of
-    /// the (normalised) object context, repeated over the window.
+    /// Frames of object context before the masked ones.
+    pub fn visible(&self) -> usize {
+        self.window - self.masked.min(self.window)
+    }
+
+    /// The heads' outputs, for the masked rows alone, as offsets of the whole window: with
+    /// [`Self::residual`] plus the last visible row of the (normalised) object context; the
+    /// visible rows zero. Nothing reads a prediction of a frame it was given, so the last
+    /// layer computes none (a third of its work).
     fn prediction(
         &self,
         rotation: Tensor<3>,
         translation: Tensor<3>,
         context: [&Tensor<3>; 2],
     ) -> Prediction {
-        if !self.residual {
-            return Prediction {
-                rotation,
-                translation,
+        let visible = self.visible();
+        let whole = |x: Tensor<3>, context: &Tensor<3>| {
+            let [b, rows, c] = x.dims();
+            let x = if self.residual {
+                let last =
+                    context
+                        .clone()
+                        .slice(s![.., visible.saturating_sub(1)..visible.max(1), ..]);
+                x + last.expand([b, rows, c])
+            } else {
+                x
             };
-        }
-        let last = self.window - self.masked.min(self.window);
-        let prior = |x: &Tensor<3>| {
-            let [b, w, c] = x.dims();
-            x.clone()
-                .slice(s![.., last.saturating_sub(1)..last.max(1), ..])
-                .expand([b, w, c])
+            if visible == 0 {
+                return x;
+            }
+            let device = x.device();
+            Tensor::cat(vec![Tensor::zeros([b, visible, c], &device), x], 1)
         };
         Prediction {
-            rotation: rotation + prior(context[0]),
-            translation: translation + prior(context[1]),
+            rotation: whole(rotation, context[0]),
+            translation: whole(translation, context[1]),
         }
     }
 
@@ -323,12 +335,13 @@ impl H2oca {
         let src_joints = self.mlp_smpl_joints.forward(joints) + pe;
         let tgt_rot = c.object_tokens(self.mlp_obj_pose.forward(object_rotation.clone()));
         let tgt_trans = c.object_tokens(self.mlp_obj_trans.forward(object_translation.clone()));
-        let rot = self
-            .transformer_model_pose
-            .forward(src_pose, tgt_rot, Some(mask.clone()));
-        let trans = self
-            .transformer_model_trans
-            .forward(src_joints, tgt_trans, Some(mask));
+        let from = c.visible();
+        let rot =
+            self.transformer_model_pose
+                .forward_from(src_pose, tgt_rot, Some(mask.clone()), from);
+        let trans =
+            self.transformer_model_trans
+                .forward_from(src_joints, tgt_trans, Some(mask), from);
         c.prediction(
             self.mlp_output_pose.forward(rot),
             self.mlp_output_trans.forward(trans),
@@ -358,11 +371,12 @@ impl EncoderOnly {
         let c = &self.config;
         let rot = c.object_tokens(self.mlp_obj_pose.forward(object_rotation.clone()));
         let trans = c.object_tokens(self.mlp_obj_trans.forward(object_translation.clone()));
+        let from = c.visible();
         c.prediction(
             self.mlp_output_pose
-                .forward(self.transformer_model_pose.forward(rot, None)),
+                .forward(self.transformer_model_pose.forward_from(rot, None, from)),
             self.mlp_output_trans
-                .forward(self.transformer_model_trans.forward(trans, None)),
+                .forward(self.transformer_model_trans.forward_from(trans, None, from)),
             [&object_rotation, &object_translation],
         )
     }

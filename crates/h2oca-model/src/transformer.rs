@@ -101,6 +101,21 @@ impl ZeroBias for Linear {
     }
 }
 
+/// Rows `from..` of `x` `[B, T, d]` and of the mask's query rows `[T, Tk]`.
+fn rows_from(
+    x: &Tensor<3>,
+    mask: Option<Tensor<2, Bool>>,
+    from: usize,
+) -> (Tensor<3>, Option<Tensor<2, Bool>>) {
+    if from == 0 {
+        return (x.clone(), mask);
+    }
+    (
+        x.clone().slice(s![.., from.., ..]),
+        mask.map(|m| m.slice(s![from.., ..])),
+    )
+}
+
 /// PyTorch's feed-forward: `linear2(dropout(gelu(linear1(x))))`, Xavier weights.
 fn feed_forward(d: usize, ff: usize, device: &Device) -> (Linear, Linear) {
     let xavier = Initializer::XavierUniform { gain: 1.0 };
@@ -142,8 +157,20 @@ impl EncoderLayer {
     }
 
     pub fn forward(&self, x: Tensor<3>, mask: Option<Tensor<2, Bool>>) -> Tensor<3> {
-        let a = self.self_attn.forward(x.clone(), x.clone(), mask);
-        let x = self.norm1.forward(x + dropout::apply(&self.dropout, a));
+        self.forward_from(x, mask, 0)
+    }
+
+    /// Rows `from..` of [`Self::forward`]: the queries, norms and feed-forward of those rows
+    /// alone (the keys and values still come from every row).
+    pub fn forward_from(
+        &self,
+        x: Tensor<3>,
+        mask: Option<Tensor<2, Bool>>,
+        from: usize,
+    ) -> Tensor<3> {
+        let (rows, mask) = rows_from(&x, mask, from);
+        let a = self.self_attn.forward(rows.clone(), x, mask);
+        let x = self.norm1.forward(rows + dropout::apply(&self.dropout, a));
         let f = self.linear2.forward(dropout::apply(
             &self.dropout,
             self.gelu.forward(self.linear1.forward(x.clone())),
@@ -187,8 +214,20 @@ impl DecoderLayer {
         memory: Tensor<3>,
         mask: Option<Tensor<2, Bool>>,
     ) -> Tensor<3> {
-        let a = self.self_attn.forward(y.clone(), y.clone(), mask);
-        let y = self.norm1.forward(y + dropout::apply(&self.dropout, a));
+        self.forward_from(y, memory, mask, 0)
+    }
+
+    /// Rows `from..` of [`Self::forward`], as [`EncoderLayer::forward_from`].
+    pub fn forward_from(
+        &self,
+        y: Tensor<3>,
+        memory: Tensor<3>,
+        mask: Option<Tensor<2, Bool>>,
+        from: usize,
+    ) -> Tensor<3> {
+        let (rows, mask) = rows_from(&y, mask, from);
+        let a = self.self_attn.forward(rows.clone(), y, mask);
+        let y = self.norm1.forward(rows + dropout::apply(&self.dropout, a));
         let c = self.multihead_attn.forward(y.clone(), memory, None);
         let y = self.norm2.forward(y + dropout::apply(&self.dropout, c));
         let f = self.linear2.forward(dropout::apply(
@@ -243,14 +282,30 @@ impl Transformer {
         tgt: Tensor<3>,
         tgt_mask: Option<Tensor<2, Bool>>,
     ) -> Tensor<3> {
+        self.forward_from(src, tgt, tgt_mask, 0)
+    }
+
+    /// Rows `from..` of [`Self::forward`]'s output: the last decoder layer computes only those.
+    pub fn forward_from(
+        &self,
+        src: Tensor<3>,
+        tgt: Tensor<3>,
+        tgt_mask: Option<Tensor<2, Bool>>,
+        from: usize,
+    ) -> Tensor<3> {
         let mut memory = src;
         for layer in &self.encoder.layers {
             memory = layer.forward(memory, None);
         }
         let memory = self.encoder.norm.forward(memory);
         let mut y = tgt;
-        for layer in &self.decoder.layers {
-            y = layer.forward(y, memory.clone(), tgt_mask.clone());
+        let last = self.decoder.layers.len().saturating_sub(1);
+        for (i, layer) in self.decoder.layers.iter().enumerate() {
+            let keep = if i == last { from } else { 0 };
+            y = layer.forward_from(y, memory.clone(), tgt_mask.clone(), keep);
+        }
+        if self.decoder.layers.is_empty() {
+            y = y.slice(s![.., from.., ..]);
         }
         self.decoder.norm.forward(y)
     }

@@ -140,10 +140,54 @@ fn a_residual_network_with_silent_heads_predicts_constant_velocity() {
     };
     let (rot, trans) = (ramp(3, 0.37), ramp(3, 0.71));
     let out = model.forward(ramp(72, 0.1), ramp(72, 0.2), rot.clone(), trans.clone());
-    // Every row is the last visible one (frame 7): the offset held, the velocity kept.
+    // Every masked row is the last visible one (frame 7): the offset held, the velocity kept;
+    // the visible rows are not predicted (zero).
     for (pred, ctx) in [(out.rotation, rot), (out.translation, trans)] {
-        let last = ctx.slice(s![.., 7..8, ..]).expand([2, 12, 3]);
-        let diff = (pred - last).abs().max().into_scalar::<f32>();
+        let last = ctx.slice(s![.., 7..8, ..]).expand([2, 4, 3]);
+        let masked = pred.clone().slice(s![.., 8..12, ..]);
+        let diff = (masked - last).abs().max().into_scalar::<f32>();
         assert!(diff < 1e-6, "{diff}");
+        let visible = pred
+            .slice(s![.., 0..8, ..])
+            .abs()
+            .max()
+            .into_scalar::<f32>();
+        assert_eq!(visible, 0.0);
     }
+}
+
+#[test]
+fn the_last_layers_computing_some_rows_give_those_rows_of_the_whole() {
+    let device = Device::flex();
+    let config = small();
+    let model = config.init(&device);
+    let input = |d: usize, k: f32| {
+        let v: Vec<f32> = (0..3 * 12 * d).map(|i| (i as f32 * k).sin()).collect();
+        Tensor::<1>::from_floats(v.as_slice(), &device).reshape([3, 12, d])
+    };
+    let (src, tgt) = (input(16, 0.13), input(16, 0.29));
+    let mask = Tensor::<1, Bool>::from_bool(
+        TensorData::new(config.decoder_mask.table(12, 4), [144]),
+        &device,
+    )
+    .reshape([12, 12]);
+    let t = &model.transformer_model_pose;
+    let whole = t.forward(src.clone(), tgt.clone(), Some(mask.clone()));
+    for from in [1, 8, 11] {
+        let part = t.forward_from(src.clone(), tgt.clone(), Some(mask.clone()), from);
+        assert_eq!(part.dims(), [3, 12 - from, 16]);
+        let diff = (whole.clone().slice(s![.., from.., ..]) - part)
+            .abs()
+            .max()
+            .into_scalar::<f32>();
+        assert!(diff < 1e-6, "from {from}: {diff}");
+    }
+    let layer = &model.transformer_model_trans.encoder.layers[0];
+    let whole = layer.forward(src.clone(), None);
+    let part = layer.forward_from(src, None, 8);
+    let diff = (whole.slice(s![.., 8.., ..]) - part)
+        .abs()
+        .max()
+        .into_scalar::<f32>();
+    assert!(diff < 1e-6, "encoder layer: {diff}");
 }

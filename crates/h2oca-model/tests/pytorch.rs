@@ -56,11 +56,24 @@ fn assert_matches_pytorch(network: &Network, device: &Device) {
     let bytes = std::fs::read(fixture("combined_trans_small_io.safetensors")).unwrap();
     let io = SafeTensors::deserialize(&bytes).unwrap();
     let [rotation, translation] = outputs(network, &io, device);
+    // The masked frames 8..12 of each window: the rows anything reads (ours computes no
+    // others, and gives them as zero).
+    let masked = |rows: &[f32]| -> Vec<f32> {
+        rows.chunks_exact(12 * 3)
+            .flat_map(|window| window[8 * 3..].to_vec())
+            .collect()
+    };
     for (ours, key) in [(rotation, "out_obj_pose"), (translation, "out_obj_trans")] {
         let (theirs, shape) = io_tensor(&io, key);
         assert_eq!(shape, vec![3, 12, 3]);
-        let err = relative_error(&ours, &theirs);
+        assert_eq!(ours.len(), theirs.len());
+        let err = relative_error(&masked(&ours), &masked(&theirs));
         assert!(err < 1e-5, "{key}: relative error {err:e}");
+        let visible = ours.chunks_exact(12 * 3).flat_map(|w| &w[..8 * 3]);
+        assert!(
+            visible.into_iter().all(|&x| x == 0.0),
+            "{key}: visible rows"
+        );
     }
 }
 

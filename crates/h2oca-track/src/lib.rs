@@ -143,7 +143,8 @@ impl Tracker {
     }
 
     /// The network's object rows for `windows`, each with its own object rows as context:
-    /// `[B, W, 3]` rotation and translation rows, in the encoding's units.
+    /// `[B, W, 3]` rotation and translation rows, in the encoding's units (the masked frames';
+    /// the visible frames' rows are zero).
     pub fn predict_windows(&self, windows: &Windows) -> (Vec<f32>, Vec<f32>) {
         let batch = Batch::new(
             windows,

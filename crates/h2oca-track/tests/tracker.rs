@@ -129,12 +129,15 @@ fn results_do_not_depend_on_the_batch_size_and_long_resets_are_recursive() {
     let one_by_one = t.track(&tracks, Mode::Recursive);
     let never = t.track(&tracks, Mode::Next(1000));
     let next_1 = t.track(&tracks, Mode::Next(1));
+    // Equal to float32 rounding, which other batch shapes round differently and 30 recursive
+    // steps of a random network compound (1e-5 here); windows leaking into each other would
+    // differ by far more.
     for ((a, b), c) in recursive.iter().zip(&one_by_one).zip(&never) {
         for f in 0..a.rotation.len() {
             for (x, y) in [(a, b), (a, c)] {
-                assert!((x.rotation[f] - y.rotation[f]).norm() < 1e-5, "frame {f}");
+                assert!((x.rotation[f] - y.rotation[f]).norm() < 1e-4, "frame {f}");
                 assert!(
-                    (x.translation[f] - y.translation[f]).norm() < 1e-5,
+                    (x.translation[f] - y.translation[f]).norm() < 1e-4,
                     "frame {f}"
                 );
             }

@@ -18,7 +18,9 @@ use h2oca_model::{Network, backend};
                   against another implementation of it.\n\nInput keys (any float type, read as \
                   f32): smpl_pose [B,12,72], smpl_joints [B,12,72], obj_pose [B,12,3], \
                   obj_trans [B,12,3] (the encoder-only network reads only the last two). Output \
-                  keys (f32): obj_pose [B,12,3], obj_trans [B,12,3].\n\nThe model is a run \
+                  keys (f32): obj_pose [B,12,3], obj_trans [B,12,3], of which the network \
+                  predicts the masked frames (the last 4): the rows of the frames it was given \
+                  are zero.\n\nThe model is a run \
                   folder (its model.safetensors), a checkpoint folder, or a safetensors file: \
                   ours, or a PyTorch state_dict of the original CombinedTrans under its own key \
                   names (its sizes read off the shapes; 4 heads unless --heads).",

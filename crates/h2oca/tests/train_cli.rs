@@ -353,12 +353,16 @@ fn infer_on_a_pytorch_state_dict_gives_pytorchs_outputs() {
         let got = result.f64(ours).unwrap();
         let (want, shape) = values(theirs);
         assert_eq!(got.shape, shape);
-        let scale = want.iter().fold(0.0f64, |m, &x| m.max((x as f64).abs()));
-        let err = got
-            .data
-            .iter()
-            .zip(&want)
-            .fold(0.0f64, |m, (&a, &b)| m.max((a - b as f64).abs()));
+        // The masked frames 8..12 of each window (the visible frames' rows are zero).
+        let rows = got.data.chunks_exact(36).zip(want.chunks_exact(36));
+        let (mut scale, mut err) = (0.0f64, 0.0f64);
+        for (got, want) in rows {
+            assert!(got[..24].iter().all(|&x| x == 0.0), "{ours}: visible rows");
+            for (&a, &b) in got[24..].iter().zip(&want[24..]) {
+                scale = scale.max(f64::from(b).abs());
+                err = err.max((a - f64::from(b)).abs());
+            }
+        }
         assert!(err / scale < 1e-5, "{ours}: {:e}", err / scale);
     }
 

@@ -6,6 +6,7 @@ pub mod backend;
 pub mod checkpoint;
 pub mod dropout;
 pub mod encoding;
+pub mod gelu;
 pub mod h2oca;
 pub mod loss;
 pub mod schedule;

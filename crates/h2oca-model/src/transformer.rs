@@ -11,7 +11,7 @@ use burn::prelude::*;
 use burn::tensor::activation::softmax;
 use burn::tensor::module::linear;
 
-use crate::dropout;
+use crate::{dropout, gelu};
 
 /// Sizes of one Transformer.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -139,6 +139,7 @@ pub struct EncoderLayer {
     pub norm1: LayerNorm,
     pub norm2: LayerNorm,
     pub dropout: Dropout,
+    /// PyTorch's layer has its activation as a member; ours is [`gelu::gelu`].
     pub gelu: Gelu,
 }
 
@@ -173,7 +174,7 @@ impl EncoderLayer {
         let x = self.norm1.forward(rows + dropout::apply(&self.dropout, a));
         let f = self.linear2.forward(dropout::apply(
             &self.dropout,
-            self.gelu.forward(self.linear1.forward(x.clone())),
+            gelu::gelu(self.linear1.forward(x.clone())),
         ));
         self.norm2.forward(x + dropout::apply(&self.dropout, f))
     }
@@ -189,6 +190,7 @@ pub struct DecoderLayer {
     pub norm2: LayerNorm,
     pub norm3: LayerNorm,
     pub dropout: Dropout,
+    /// PyTorch's layer has its activation as a member; ours is [`gelu::gelu`].
     pub gelu: Gelu,
 }
 
@@ -232,7 +234,7 @@ impl DecoderLayer {
         let y = self.norm2.forward(y + dropout::apply(&self.dropout, c));
         let f = self.linear2.forward(dropout::apply(
             &self.dropout,
-            self.gelu.forward(self.linear1.forward(y.clone())),
+            gelu::gelu(self.linear1.forward(y.clone())),
         ));
         self.norm3.forward(y + dropout::apply(&self.dropout, f))
     }

@@ -31,4 +31,11 @@ for key, name in [("train_b64_ms", "training step, batch 64"),
                   ("infer_b256_ms", "inference, batch 256")]:
     print(f"{name:<28}{torch[key]:>10.2f}ms{ours[key]:>10.2f}ms{torch[key] / ours[key]:>8.2f}")
 print(f"{'peak memory':<28}{torch['peak_memory_mb']:>10.0f}MB{ours['peak_memory_mb']:>10.0f}MB")
+# The same nominal work per window for both (h2oca bench's count of the original network).
+print(f"nominal GFLOP/s (matrix multiply on this machine: {ours['matmul_peak_gflops']:.0f})")
+for key, name, windows in [("train_b64", "training, batch 64", 64),
+                           ("train_b256", "training, batch 256", 256),
+                           ("infer_b256", "inference, batch 256", 256)]:
+    work = ours[key + "_gflops"] * ours[key + "_ms"]
+    print(f"{name:<28}{work / torch[key + '_ms']:>12.1f}{ours[key + '_gflops']:>12.1f}")
 PY

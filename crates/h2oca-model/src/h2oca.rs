@@ -141,6 +141,27 @@ impl H2ocaConfig {
     }
 
     /// The original's network exactly (what its PyTorch state dicts hold).
+    /// Floating-point operations of one window's forward pass through the H2O-CA network:
+    /// twice the multiply-adds of its matrix products (embeddings, attention, feed-forward,
+    /// heads), every row computed as the original does. A training step costs about three times
+    /// this (forward, and the gradients of inputs and weights).
+    pub fn forward_flops(&self) -> f64 {
+        let (t, d, ff) = (
+            self.window as f64,
+            self.d_model as f64,
+            self.feed_forward as f64,
+        );
+        let attention = 4.0 * t * d * d + 2.0 * t * t * d;
+        let feed_forward = 2.0 * t * d * ff;
+        let encoder = attention + feed_forward;
+        let decoder = 2.0 * attention + feed_forward;
+        let transformer =
+            self.encoder_layers as f64 * encoder + self.decoder_layers as f64 * decoder;
+        let embeddings = t * d * (self.pose_dim + self.joint_dim + 3 + 3) as f64;
+        let heads = 2.0 * t * d * 3.0;
+        2.0 * (2.0 * transformer + embeddings + heads)
+    }
+
     pub fn original() -> Self {
         Self {
             masked_tokens: MaskedTokens::Zero,

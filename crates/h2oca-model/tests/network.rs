@@ -39,6 +39,15 @@ fn the_original_has_3_712_262_parameters() {
 }
 
 #[test]
+fn a_window_costs_90_mflop_forward() {
+    // Per transformer and window of 12: 2 encoder layers of 4*12*128^2 + 2*12^2*128 (attention)
+    // and 2*12*128*2048 (feed-forward) multiply-adds, a decoder layer with twice the attention;
+    // the embeddings and heads; two flops a multiply-add.
+    let flops = H2ocaConfig::default().forward_flops();
+    assert_eq!(flops, 89_149_440.0);
+}
+
+#[test]
 fn encoder_only_baseline_sees_only_the_visible_object_frames() {
     let device = Device::flex();
     let model = small().init_encoder_only(&device);

@@ -8,6 +8,8 @@ use clap::Args;
 use h2oca_data::normalise::{Moments, Normaliser};
 use h2oca_data::windows::{WindowOrigin, Windows};
 use h2oca_model::burn::module::Module;
+use h2oca_model::burn::prelude::{Device, Tensor};
+use h2oca_model::burn::tensor::Distribution;
 use h2oca_model::train::{Batch, TrainConfig, Trainer};
 use h2oca_model::{Architecture, H2ocaConfig, Network, backend};
 use rand::{Rng, SeedableRng};
@@ -21,7 +23,10 @@ use serde::Serialize;
                   inputs of its shapes: a teacher-forced AdamW training step at batch 64 and \
                   256, inference (eval mode) at batch 1 (median and p99 latency) and at batch \
                   256, and the process's peak resident memory. Each figure is the median of \
-                  repeated runs after warm-up runs.",
+                  repeated runs after warm-up runs. Beside them, the network's nominal work \
+                  (89 MFLOP a window forward, three times that for a training step, every row \
+                  counted as the original computes them) per second, and the machine's own \
+                  matrix-multiply rate (a 1024^3 float32 product) to compare it with.",
     after_help = "Examples:\n  \
         h2oca bench\n  \
         h2oca bench --json --threads 1"
@@ -59,6 +64,13 @@ struct Report {
     infer_b1_p99_ms: f64,
     infer_b256_ms: f64,
     infer_b256_windows_per_s: f64,
+    /// The machine's matrix-multiply rate: a 1024^3 f32 product on the device, median.
+    matmul_peak_gflops: f64,
+    /// The network's nominal work (every row, as the original computes: 3x the forward pass
+    /// for a training step) over the time it took.
+    train_b64_gflops: f64,
+    train_b256_gflops: f64,
+    infer_b256_gflops: f64,
     peak_memory_mb: Option<f64>,
 }
 
@@ -92,6 +104,17 @@ fn time_ms(warm_up: usize, n: usize, mut f: impl FnMut()) -> Vec<f64> {
             t.elapsed().as_secs_f64() * 1e3
         })
         .collect()
+}
+
+/// GFLOP/s of a 1024 x 1024 by 1024 x 1024 product on `device`, median of 5 after 2.
+fn matmul_peak_gflops(device: &Device) -> f64 {
+    let n = 1024;
+    let a = Tensor::<2>::random([n, n], Distribution::Default, device);
+    let b = Tensor::<2>::random([n, n], Distribution::Default, device);
+    let samples = time_ms(2, 5, || {
+        let _ = a.clone().matmul(b.clone()).into_data();
+    });
+    2.0 * (n as f64).powi(3) / (quantile(&samples, 0.5) * 1e6)
 }
 
 /// The `q` quantile (nearest rank) of `samples`.
@@ -165,6 +188,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let many = random_windows(256, &config.model, &mut rng);
     let b256 = time_ms(args.warm_up, args.steps, || infer(&many));
     let infer_b256_ms = quantile(&b256, 0.5);
+    let forward = config.model.forward_flops();
+    // Windows times flops per window over milliseconds: GFLOP/s.
+    let gflops = |windows: f64, flops: f64, ms: f64| windows * flops / (ms * 1e6);
 
     let report = Report {
         params: network.num_params(),
@@ -178,6 +204,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
         infer_b1_p99_ms: quantile(&b1, 0.99),
         infer_b256_ms,
         infer_b256_windows_per_s: 256e3 / infer_b256_ms,
+        matmul_peak_gflops: matmul_peak_gflops(&device),
+        train_b64_gflops: gflops(64.0, 3.0 * forward, train_b64_ms),
+        train_b256_gflops: gflops(256.0, 3.0 * forward, train_b256_ms),
+        infer_b256_gflops: gflops(256.0, forward, infer_b256_ms),
         peak_memory_mb: peak_memory_mb(),
     };
     if args.json {
@@ -187,6 +217,8 @@ pub fn run(args: BenchArgs) -> Result<()> {
             "{} parameters on {} with {} threads\n\
              training step: batch 64 {:.1} ms ({:.0} windows/s), batch 256 {:.1} ms ({:.0} windows/s)\n\
              inference: batch 1 {:.2} ms (p99 {:.2} ms), batch 256 {:.1} ms ({:.0} windows/s)\n\
+             nominal work: training {:.0} and {:.0} GFLOP/s, inference {:.0} GFLOP/s \
+             (matrix multiply on this machine: {:.0} GFLOP/s)\n\
              peak memory {}",
             report.params,
             report.backend,
@@ -199,6 +231,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
             report.infer_b1_p99_ms,
             report.infer_b256_ms,
             report.infer_b256_windows_per_s,
+            report.train_b64_gflops,
+            report.train_b256_gflops,
+            report.infer_b256_gflops,
+            report.matmul_peak_gflops,
             report
                 .peak_memory_mb
                 .map_or("unknown".to_string(), |m| format!("{m:.0} MB"))

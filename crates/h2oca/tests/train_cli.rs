@@ -420,11 +420,22 @@ fn bench_reports_every_figure_as_json() {
         "infer_b1_ms",
         "infer_b1_p99_ms",
         "infer_b256_ms",
+        "matmul_peak_gflops",
+        "train_b64_gflops",
+        "train_b256_gflops",
+        "infer_b256_gflops",
     ] {
         let ms = v[key].as_f64().unwrap_or(-1.0);
         assert!(ms > 0.0, "{key}: {}", v[key]);
     }
     assert!(v["infer_b1_p99_ms"].as_f64() >= v["infer_b1_ms"].as_f64());
+    // The nominal work of a training window, 3 x 89.1 MFLOP, at the step's time.
+    let rate = 64.0 * 3.0 * 89_149_440.0 / (v["train_b64_ms"].as_f64().unwrap() * 1e6);
+    let reported = v["train_b64_gflops"].as_f64().unwrap();
+    assert!(
+        (reported - rate).abs() < 1e-9 * rate,
+        "{reported} vs {rate}"
+    );
 }
 
 #[test]

@@ -9,6 +9,7 @@ pub mod encoding;
 pub mod gelu;
 pub mod h2oca;
 pub mod loss;
+pub mod matmul;
 pub mod schedule;
 pub mod train;
 pub mod transformer;

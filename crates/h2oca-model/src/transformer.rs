@@ -9,9 +9,8 @@ use burn::nn::{
 };
 use burn::prelude::*;
 use burn::tensor::activation::softmax;
-use burn::tensor::module::linear;
 
-use crate::{dropout, gelu};
+use crate::{dropout, gelu, matmul};
 
 /// Sizes of one Transformer.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,7 +68,7 @@ impl MultiHeadAttention {
         let project = |x: Tensor<3>, k: usize| {
             let wk = w.clone().slice(s![k * d..(k + 1) * d, ..]).transpose();
             let bk = bias.clone().slice(s![k * d..(k + 1) * d]);
-            linear(x, wk, Some(bk))
+            matmul::linear(x, wk, Some(bk))
         };
         let split = |x: Tensor<3>, t: usize| x.reshape([b, t, h, d / h]).swap_dims(1, 2);
         let q = split(project(query, 0), tq);
@@ -82,7 +81,7 @@ impl MultiHeadAttention {
         }
         let weights = dropout::apply(&self.dropout, softmax(scores, 3));
         let out = weights.matmul(v).swap_dims(1, 2).reshape([b, tq, d]);
-        self.out_proj.forward(out)
+        matmul::forward(&self.out_proj, out)
     }
 }
 
@@ -172,10 +171,13 @@ impl EncoderLayer {
         let (rows, mask) = rows_from(&x, mask, from);
         let a = self.self_attn.forward(rows.clone(), x, mask);
         let x = self.norm1.forward(rows + dropout::apply(&self.dropout, a));
-        let f = self.linear2.forward(dropout::apply(
-            &self.dropout,
-            gelu::gelu(self.linear1.forward(x.clone())),
-        ));
+        let f = matmul::forward(
+            &self.linear2,
+            dropout::apply(
+                &self.dropout,
+                gelu::gelu(matmul::forward(&self.linear1, x.clone())),
+            ),
+        );
         self.norm2.forward(x + dropout::apply(&self.dropout, f))
     }
 }
@@ -232,10 +234,13 @@ impl DecoderLayer {
         let y = self.norm1.forward(rows + dropout::apply(&self.dropout, a));
         let c = self.multihead_attn.forward(y.clone(), memory, None);
         let y = self.norm2.forward(y + dropout::apply(&self.dropout, c));
-        let f = self.linear2.forward(dropout::apply(
-            &self.dropout,
-            gelu::gelu(self.linear1.forward(y.clone())),
-        ));
+        let f = matmul::forward(
+            &self.linear2,
+            dropout::apply(
+                &self.dropout,
+                gelu::gelu(matmul::forward(&self.linear1, y.clone())),
+            ),
+        );
         self.norm3.forward(y + dropout::apply(&self.dropout, f))
     }
 }

@@ -3,7 +3,8 @@
 //! burn's CPU backend evaluates `erf` with a branching scalar routine, once in the forward pass
 //! and once more (with an `exp`) in the backward: an eighth of a training step
 //! (`bench/NOTES.md`). Here `erf` is Abramowitz and Stegun's 7.1.28, a polynomial raised to
-//! the 16th power (absolute error below 3e-7, branch-free), as a burn backend extension with
+//! the 16th power (absolute error below 3e-7, branch-free), and `exp` is
+//! [`elementwise::exp`], both vectorised on every thread, as a burn backend extension with
 //! its own backward pass; other devices keep burn's GELU.
 
 use burn::backend::autodiff::NodeId;
@@ -12,9 +13,13 @@ use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind, unary};
 use burn::backend::flex::ops::{binary::binary_op, unary::unary_op};
+use burn::backend::flex::{FlexTensor, Layout};
 use burn::backend::tensor::FloatTensor;
-use burn::backend::{Autodiff, Backend, Dispatch, DispatchDevice, Flex, backend_extension};
+use burn::backend::{Autodiff, Backend, DType, Dispatch, DispatchDevice, Flex, backend_extension};
 use burn::prelude::*;
+use burn::tensor::Bytes;
+
+use crate::elementwise;
 
 /// `GELU(x)` of a tensor: the fast one on the CPU backend, burn's elsewhere.
 pub fn gelu<const D: usize>(x: Tensor<D>) -> Tensor<D> {
@@ -41,20 +46,58 @@ pub trait FastGeluGrad: Backend {
 
 impl FastGelu for Flex {
     fn fast_gelu(x: FloatTensor<Self>) -> FloatTensor<Self> {
-        unary_op(x, |x| x * cdf(x), |x| x * f64::from(cdf(x as f32)))
+        match contiguous_f32(&x) {
+            Some(values) => {
+                let out = elementwise::map(
+                    values,
+                    #[inline(always)]
+                    |x| x * cdf(x),
+                );
+                with_values(&x, out)
+            }
+            None => unary_op(x, |x| x * cdf(x), |x| x * f64::from(cdf(x as f32))),
+        }
     }
 }
 
 impl FastGeluGrad for Flex {
     fn fast_gelu_backward(x: FloatTensor<Self>, grad: FloatTensor<Self>) -> FloatTensor<Self> {
-        binary_op(
-            x,
-            grad,
-            |x, g| g * derivative(x),
-            |x, g| g * f64::from(derivative(x as f32)),
-            None,
-        )
+        match (contiguous_f32(&x), contiguous_f32(&grad)) {
+            (Some(values), Some(grads)) if x.layout().shape() == grad.layout().shape() => {
+                let out = elementwise::zip_map(
+                    values,
+                    grads,
+                    #[inline(always)]
+                    |x, g| g * derivative(x),
+                );
+                with_values(&x, out)
+            }
+            _ => binary_op(
+                x,
+                grad,
+                |x, g| g * derivative(x),
+                |x, g| g * f64::from(derivative(x as f32)),
+                None,
+            ),
+        }
     }
+}
+
+/// The elements of an f32 tensor laid out contiguously, in order, or `None`.
+fn contiguous_f32(t: &FlexTensor) -> Option<&[f32]> {
+    if t.dtype() != DType::F32 {
+        return None;
+    }
+    t.as_slice::<f32>()
+}
+
+/// A contiguous tensor of `like`'s shape holding `values`.
+fn with_values(like: &FlexTensor, values: Vec<f32>) -> FlexTensor {
+    FlexTensor::new(
+        Bytes::from_elems(values),
+        Layout::contiguous(like.layout().shape().clone()),
+        DType::F32,
+    )
 }
 
 impl<B: FastGelu + FastGeluGrad, C: CheckpointStrategy> FastGelu for Autodiff<B, C> {
@@ -93,21 +136,21 @@ impl<B: FastGelu + FastGeluGrad, C: CheckpointStrategy> FastGelu for Autodiff<B,
 }
 
 /// `Φ(x) = (1 + erf(x / √2)) / 2`.
-#[inline]
-fn cdf(x: f32) -> f32 {
+#[inline(always)]
+pub(crate) fn cdf(x: f32) -> f32 {
     0.5 * (1.0 + erf(x * std::f32::consts::FRAC_1_SQRT_2))
 }
 
 /// `GELU'(x) = Φ(x) + x φ(x)`.
-#[inline]
+#[inline(always)]
 fn derivative(x: f32) -> f32 {
     const INV_SQRT_2PI: f32 = 0.398_942_3;
-    cdf(x) + x * INV_SQRT_2PI * (-0.5 * x * x).exp()
+    cdf(x) + x * INV_SQRT_2PI * elementwise::exp(-0.5 * x * x)
 }
 
 /// Abramowitz and Stegun 7.1.28: `erf(|x|) = 1 - (1 + a1 x + ... + a6 x^6)^-16`, in f64 (the
 /// 16th power would multiply float32's rounding by 16).
-#[inline]
+#[inline(always)]
 fn erf(x: f32) -> f32 {
     const A: [f64; 6] = [
         0.070_523_078_4,
@@ -123,7 +166,8 @@ fn erf(x: f32) -> f32 {
     let p4 = p2 * p2;
     let p8 = p4 * p4;
     let p16 = p8 * p8;
-    ((1.0 - 1.0 / p16) as f32).copysign(x)
+    // The division in f32 (a quarter of f64's cost, 6e-8 at most on a value in [0, 1]).
+    (1.0 - 1.0 / p16 as f32).copysign(x)
 }
 
 #[cfg(test)]

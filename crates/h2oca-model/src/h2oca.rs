@@ -10,6 +10,7 @@ use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::encoding::{DecoderMask, PositionalEncoding};
+use crate::matmul;
 use crate::transformer::{EncoderLayer, Transformer, TransformerSizes};
 
 /// The object tokens of the masked frames (their content is never seen).
@@ -352,10 +353,13 @@ impl H2oca {
         .reshape([c.window, c.window]);
 
         let context = [&object_rotation, &object_translation];
-        let src_pose = self.mlp_smpl_pose.forward(pose) + pe.clone();
-        let src_joints = self.mlp_smpl_joints.forward(joints) + pe;
-        let tgt_rot = c.object_tokens(self.mlp_obj_pose.forward(object_rotation.clone()));
-        let tgt_trans = c.object_tokens(self.mlp_obj_trans.forward(object_translation.clone()));
+        let src_pose = matmul::forward(&self.mlp_smpl_pose, pose) + pe.clone();
+        let src_joints = matmul::forward(&self.mlp_smpl_joints, joints) + pe;
+        let tgt_rot = c.object_tokens(matmul::forward(&self.mlp_obj_pose, object_rotation.clone()));
+        let tgt_trans = c.object_tokens(matmul::forward(
+            &self.mlp_obj_trans,
+            object_translation.clone(),
+        ));
         let from = c.visible();
         let rot =
             self.transformer_model_pose
@@ -364,8 +368,8 @@ impl H2oca {
             self.transformer_model_trans
                 .forward_from(src_joints, tgt_trans, Some(mask), from);
         c.prediction(
-            self.mlp_output_pose.forward(rot),
-            self.mlp_output_trans.forward(trans),
+            matmul::forward(&self.mlp_output_pose, rot),
+            matmul::forward(&self.mlp_output_trans, trans),
             context,
         )
     }
@@ -390,14 +394,21 @@ impl EncoderOnly {
     /// Object offsets `[B, window, 3]` twice (their last `masked` frames are not seen).
     pub fn forward(&self, object_rotation: Tensor<3>, object_translation: Tensor<3>) -> Prediction {
         let c = &self.config;
-        let rot = c.object_tokens(self.mlp_obj_pose.forward(object_rotation.clone()));
-        let trans = c.object_tokens(self.mlp_obj_trans.forward(object_translation.clone()));
+        let rot = c.object_tokens(matmul::forward(&self.mlp_obj_pose, object_rotation.clone()));
+        let trans = c.object_tokens(matmul::forward(
+            &self.mlp_obj_trans,
+            object_translation.clone(),
+        ));
         let from = c.visible();
         c.prediction(
-            self.mlp_output_pose
-                .forward(self.transformer_model_pose.forward_from(rot, None, from)),
-            self.mlp_output_trans
-                .forward(self.transformer_model_trans.forward_from(trans, None, from)),
+            matmul::forward(
+                &self.mlp_output_pose,
+                self.transformer_model_pose.forward_from(rot, None, from),
+            ),
+            matmul::forward(
+                &self.mlp_output_trans,
+                self.transformer_model_trans.forward_from(trans, None, from),
+            ),
             [&object_rotation, &object_translation],
         )
     }

@@ -2,10 +2,13 @@
 //! (see `DESIGN.md` §2). The network matches the original exactly (reference
 //! `original-h2oca.md` §3), its quirks selectable, its bugs fixed.
 
+pub mod attention;
 pub mod backend;
 pub mod checkpoint;
 pub mod dropout;
+pub mod elementwise;
 pub mod encoding;
+pub mod feed_forward;
 pub mod gelu;
 pub mod h2oca;
 pub mod loss;

@@ -61,75 +61,163 @@ impl FastMatmul for Flex {
     }
 }
 
-/// The strides of a 2-D tensor with no negative one, or `None`.
-fn strides(t: &FlexTensor) -> Option<(isize, isize)> {
-    match *t.layout().strides() {
-        [rows, cols] if rows >= 0 && cols >= 0 => Some((rows, cols)),
-        _ => None,
+/// An f32 matrix inside a tensor's storage: its rows, columns and strides (none negative),
+/// every element checked to lie inside `data`.
+#[derive(Clone, Copy)]
+pub(crate) struct Matrix<'a> {
+    data: &'a [f32],
+    rows: usize,
+    cols: usize,
+    row_stride: isize,
+    col_stride: isize,
+}
+
+impl<'a> Matrix<'a> {
+    /// The matrix of a two-dimensional f32 tensor; `None` for other dtypes and ranks and for
+    /// negative strides.
+    pub(crate) fn of(t: &'a FlexTensor) -> Option<Self> {
+        if t.dtype() != DType::F32 {
+            return None;
+        }
+        let (&[rows, cols], &[row_stride, col_stride]) =
+            (t.layout().shape().as_slice(), t.layout().strides())
+        else {
+            return None;
+        };
+        Self::new(
+            &t.storage::<f32>()[t.layout().start_offset()..],
+            rows,
+            cols,
+            row_stride,
+            col_stride,
+        )
+    }
+
+    /// A row-major `rows x cols` matrix of a contiguous buffer.
+    pub(crate) fn row_major(data: &'a [f32], rows: usize, cols: usize) -> Option<Self> {
+        Self::new(data, rows, cols, cols as isize, 1)
+    }
+
+    fn new(
+        data: &'a [f32],
+        rows: usize,
+        cols: usize,
+        row_stride: isize,
+        col_stride: isize,
+    ) -> Option<Self> {
+        if row_stride < 0 || col_stride < 0 {
+            return None;
+        }
+        let last = (rows.saturating_sub(1) as isize * row_stride
+            + cols.saturating_sub(1) as isize * col_stride) as usize;
+        (rows * cols == 0 || last < data.len()).then_some(Self {
+            data,
+            rows,
+            cols,
+            row_stride,
+            col_stride,
+        })
+    }
+
+    pub(crate) fn rows(&self) -> usize {
+        self.rows
+    }
+
+    pub(crate) fn cols(&self) -> usize {
+        self.cols
+    }
+
+    /// Rows `start..start + len` (within the matrix).
+    pub(crate) fn rows_range(&self, start: usize, len: usize) -> Self {
+        assert!(
+            start + len <= self.rows,
+            "rows {start}..{} of {}",
+            start + len,
+            self.rows
+        );
+        let offset = if len == 0 {
+            0
+        } else {
+            start * self.row_stride as usize
+        };
+        Self {
+            data: &self.data[offset..],
+            rows: len,
+            ..*self
+        }
+    }
+}
+
+/// `dst = a · b` (`accumulate` false) or `dst += a · b`, `dst` a row-major `a.rows x b.cols`
+/// buffer, by gemm, on every thread when `parallel` and the product is large enough.
+pub(crate) fn multiply(dst: &mut [f32], accumulate: bool, a: Matrix, b: Matrix, parallel: bool) {
+    assert_eq!(dst.len(), a.rows * b.cols, "the size of a matrix product");
+    // SAFETY: `dst` is the m x n row-major result; every element of `a` and `b` lies inside
+    // its data (checked by `Matrix::new`).
+    unsafe { multiply_raw(dst.as_mut_ptr(), accumulate, a, b, parallel) }
+}
+
+/// [`multiply`] into a raw `a.rows x b.cols` row-major buffer, which is read only when
+/// `accumulate` (so it may be uninitialised otherwise).
+///
+/// # Safety
+/// `dst` must be valid for writes (and reads when `accumulate`) of `a.rows * b.cols` floats.
+unsafe fn multiply_raw(dst: *mut f32, accumulate: bool, a: Matrix, b: Matrix, parallel: bool) {
+    assert_eq!(a.cols, b.rows, "inner sizes of a matrix product");
+    let (m, k, n) = (a.rows, a.cols, b.cols);
+    if m * n == 0 {
+        return;
+    }
+    if k == 0 {
+        if !accumulate {
+            // SAFETY: as the caller promises.
+            unsafe { std::ptr::write_bytes(dst, 0, m * n) };
+        }
+        return;
+    }
+    let parallelism = if parallel && m.saturating_mul(n).saturating_mul(k) >= PARALLEL_THRESHOLD {
+        gemm::Parallelism::Rayon(0)
+    } else {
+        gemm::Parallelism::None
+    };
+    // SAFETY: as the caller promises for `dst`; `a` and `b` are checked views.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst,
+            1,
+            n as isize,
+            accumulate,
+            a.data.as_ptr(),
+            a.col_stride,
+            a.row_stride,
+            b.data.as_ptr(),
+            b.col_stride,
+            b.row_stride,
+            1.0f32,
+            1.0f32,
+            false,
+            false,
+            false,
+            parallelism,
+        );
     }
 }
 
 /// The product of two f32 matrices by `gemm` into a new buffer; `None` for what it does not
 /// take (other dtypes, other ranks, negative strides), left to burn.
 fn product(lhs: &FlexTensor, rhs: &FlexTensor) -> Option<FlexTensor> {
-    if lhs.dtype() != DType::F32 || rhs.dtype() != DType::F32 {
-        return None;
+    let (a, b) = (Matrix::of(lhs)?, Matrix::of(rhs)?);
+    let (m, n) = (a.rows, b.cols);
+    let mut out = Vec::with_capacity(m * n);
+    // SAFETY: `out` has room for the m x n product, which gemm writes whole without reading
+    // it, before its length is set.
+    unsafe {
+        multiply_raw(out.as_mut_ptr(), false, a, b, true);
+        out.set_len(m * n);
     }
-    let ((lrs, lcs), (rrs, rcs)) = (strides(lhs)?, strides(rhs)?);
-    let (m, k) = (lhs.layout().shape()[0], lhs.layout().shape()[1]);
-    let (k2, n) = (rhs.layout().shape()[0], rhs.layout().shape()[1]);
-    assert_eq!(k, k2, "inner sizes of a matrix product");
-    let (a, b) = (lhs.storage::<f32>(), rhs.storage::<f32>());
-    let (a, b) = (
-        &a[lhs.layout().start_offset()..],
-        &b[rhs.layout().start_offset()..],
-    );
-    // Every element of a view lies inside its storage.
-    let last = |rows: usize, cols: usize, rs: isize, cs: isize| {
-        (rows.saturating_sub(1) as isize * rs + cols.saturating_sub(1) as isize * cs) as usize
-    };
-    if m * k > 0 && last(m, k, lrs, lcs) >= a.len() || k * n > 0 && last(k, n, rrs, rcs) >= b.len()
-    {
-        return None;
-    }
-    let out: Vec<f32> = if k == 0 {
-        vec![0.0; m * n]
-    } else {
-        let parallelism = if m.saturating_mul(n).saturating_mul(k) >= PARALLEL_THRESHOLD {
-            gemm::Parallelism::Rayon(0)
-        } else {
-            gemm::Parallelism::None
-        };
-        let mut out = Vec::with_capacity(m * n);
-        // SAFETY: the views' every element is inside `a` and `b` (checked above); `out` has
-        // room for the m x n row-major result, which gemm writes whole without reading it
-        // (`read_dst` false), before its length is set.
-        unsafe {
-            gemm::gemm(
-                m,
-                n,
-                k,
-                out.as_mut_ptr(),
-                1,
-                n as isize,
-                false,
-                a.as_ptr(),
-                lcs,
-                lrs,
-                b.as_ptr(),
-                rcs,
-                rrs,
-                0.0f32,
-                1.0f32,
-                false,
-                false,
-                false,
-                parallelism,
-            );
-            out.set_len(m * n);
-        }
-        out
-    };
     Some(FlexTensor::new(
         Bytes::from_elems(out),
         Layout::contiguous(burn::tensor::Shape::from(vec![m, n])),

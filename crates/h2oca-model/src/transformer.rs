@@ -8,9 +8,8 @@ use burn::nn::{
     Dropout, DropoutConfig, Gelu, Initializer, LayerNorm, LayerNormConfig, Linear, LinearConfig,
 };
 use burn::prelude::*;
-use burn::tensor::activation::softmax;
 
-use crate::{dropout, gelu, matmul};
+use crate::{attention, dropout, feed_forward, matmul};
 
 /// Sizes of one Transformer.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,9 +59,7 @@ impl MultiHeadAttention {
         memory: Tensor<3>,
         mask: Option<Tensor<2, Bool>>,
     ) -> Tensor<3> {
-        let [b, tq, d] = query.dims();
-        let tk = memory.dims()[1];
-        let h = self.heads;
+        let d = query.dims()[2];
         let w = self.in_proj_weight.val();
         let bias = self.in_proj_bias.val();
         let project = |x: Tensor<3>, k: usize| {
@@ -70,17 +67,12 @@ impl MultiHeadAttention {
             let bk = bias.clone().slice(s![k * d..(k + 1) * d]);
             matmul::linear(x, wk, Some(bk))
         };
-        let split = |x: Tensor<3>, t: usize| x.reshape([b, t, h, d / h]).swap_dims(1, 2);
-        let q = split(project(query, 0), tq);
-        let k = split(project(memory.clone(), 1), tk);
-        let v = split(project(memory, 2), tk);
-        let mut scores = q.matmul(k.swap_dims(2, 3)) * (1.0 / ((d / h) as f64).sqrt());
-        if let Some(mask) = mask {
-            let mask: Tensor<4, Bool> = mask.unsqueeze::<4>().expand([b, h, tq, tk]);
-            scores = scores.mask_fill(mask, f32::NEG_INFINITY);
-        }
-        let weights = dropout::apply(&self.dropout, softmax(scores, 3));
-        let out = weights.matmul(v).swap_dims(1, 2).reshape([b, tq, d]);
+        let (q, k, v) = (
+            project(query, 0),
+            project(memory.clone(), 1),
+            project(memory, 2),
+        );
+        let out = attention::attend(q, k, v, mask, self.heads, &self.dropout);
         matmul::forward(&self.out_proj, out)
     }
 }
@@ -138,7 +130,7 @@ pub struct EncoderLayer {
     pub norm1: LayerNorm,
     pub norm2: LayerNorm,
     pub dropout: Dropout,
-    /// PyTorch's layer has its activation as a member; ours is [`gelu::gelu`].
+    /// PyTorch's layer has its activation as a member; ours is [`crate::gelu::gelu`].
     pub gelu: Gelu,
 }
 
@@ -171,13 +163,7 @@ impl EncoderLayer {
         let (rows, mask) = rows_from(&x, mask, from);
         let a = self.self_attn.forward(rows.clone(), x, mask);
         let x = self.norm1.forward(rows + dropout::apply(&self.dropout, a));
-        let f = matmul::forward(
-            &self.linear2,
-            dropout::apply(
-                &self.dropout,
-                gelu::gelu(matmul::forward(&self.linear1, x.clone())),
-            ),
-        );
+        let f = feed_forward::forward(&self.linear1, &self.linear2, &self.dropout, x.clone());
         self.norm2.forward(x + dropout::apply(&self.dropout, f))
     }
 }
@@ -192,7 +178,7 @@ pub struct DecoderLayer {
     pub norm2: LayerNorm,
     pub norm3: LayerNorm,
     pub dropout: Dropout,
-    /// PyTorch's layer has its activation as a member; ours is [`gelu::gelu`].
+    /// PyTorch's layer has its activation as a member; ours is [`crate::gelu::gelu`].
     pub gelu: Gelu,
 }
 
@@ -234,13 +220,7 @@ impl DecoderLayer {
         let y = self.norm1.forward(rows + dropout::apply(&self.dropout, a));
         let c = self.multihead_attn.forward(y.clone(), memory, None);
         let y = self.norm2.forward(y + dropout::apply(&self.dropout, c));
-        let f = matmul::forward(
-            &self.linear2,
-            dropout::apply(
-                &self.dropout,
-                gelu::gelu(matmul::forward(&self.linear1, y.clone())),
-            ),
-        );
+        let f = feed_forward::forward(&self.linear1, &self.linear2, &self.dropout, y.clone());
         self.norm3.forward(y + dropout::apply(&self.dropout, f))
     }
 }

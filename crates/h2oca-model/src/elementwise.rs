@@ -1,13 +1,12 @@
 //! Element-wise maps of f32 buffers on every thread, compiled for the vector units the CPU
 //! has (found at run time). The closures given must be `#[inline(always)]`: a closure the
 //! compiler leaves out of line is compiled for plain x86-64, scalar, with `mul_add` a libm
-//! call (a GELU backward four times slower than burn's).
+//! call (a GELU backward four times slower than burn's); and the loops zip their slices, since an
+//! index the compiler cannot prove in bounds keeps a loop scalar.
 //!
 //! burn's CPU backend runs a custom element-wise closure as one scalar loop on one thread; the
 //! workspace is built for plain x86-64, so a loop here vectorises only with SSE2 unless it is
 //! compiled again for AVX-512 or AVX2 and chosen when the CPU has them.
-
-use std::mem::MaybeUninit;
 
 use rayon::prelude::*;
 
@@ -24,10 +23,13 @@ where
         .par_chunks_mut(CHUNK)
         .zip(src.par_chunks(CHUNK))
         .for_each(|(dst, src)| {
-            dispatch(
-                dst,
+            vectorised(
                 #[inline(always)]
-                |i| f(src[i]),
+                || {
+                    for (slot, &x) in dst.iter_mut().zip(src) {
+                        slot.write(f(x));
+                    }
+                },
             )
         });
     // SAFETY: every one of the first `src.len()` slots was written just above.
@@ -46,10 +48,13 @@ where
         .par_chunks_mut(CHUNK)
         .zip(a.par_chunks(CHUNK).zip(b.par_chunks(CHUNK)))
         .for_each(|(dst, (a, b))| {
-            dispatch(
-                dst,
+            vectorised(
                 #[inline(always)]
-                |i| f(a[i], b[i]),
+                || {
+                    for (slot, (&x, &y)) in dst.iter_mut().zip(a.iter().zip(b)) {
+                        slot.write(f(x, y));
+                    }
+                },
             )
         });
     // SAFETY: every one of the first `a.len()` slots was written just above.
@@ -70,19 +75,6 @@ where
                 for (v, b) in row.iter_mut().zip(bias) {
                     *v = f(*v, *b);
                 }
-            }
-        },
-    )
-}
-
-/// `dst[i] = value(i)` for every slot.
-#[inline(always)]
-fn dispatch<V: Fn(usize) -> f32>(dst: &mut [MaybeUninit<f32>], value: V) {
-    vectorised(
-        #[inline(always)]
-        || {
-            for (i, slot) in dst.iter_mut().enumerate() {
-                slot.write(value(i));
             }
         },
     )

@@ -5,8 +5,9 @@
 //! on first touch. The network's tensors are such blocks (a batch of 256 windows holds
 //! 25 MB feed-forward activations), allocated and freed again at every layer of every step:
 //! with glibc's defaults a training step at batch 256 spent most of its time in page faults
-//! (`h2oca bench`: 4.6 s a step, 17 s of system time in a 44 s run; with freed memory kept,
-//! 2.6 s and 2.6 s). So the process keeps what it frees for its next allocations.
+//! (`h2oca bench`: 4.6 s a step, 17.7 s of system time in a 44 s run; with freed memory
+//! kept, 2.8 s a step and 1.8 s in a 29 s run). So the process keeps what it frees for its
+//! next allocations.
 
 /// Keeps freed memory in the process for reuse. Call first thing in `main`.
 pub fn keep_freed_memory() {

@@ -3,6 +3,7 @@
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -310,11 +311,16 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let mut rows = Vec::new();
     let shown = render_mode(&args.modes).filter(|_| !args.no_renders);
     let mut shown_runs = Vec::new();
+    let mut speeds = Vec::new();
     for &mode in &args.modes {
         let mut runs: Vec<(String, Vec<Trajectory>)> = Vec::new();
         for (tracker, name) in trackers.iter().zip(&names) {
             bar.set_message(format!("{name} {mode}"));
-            runs.push((name.clone(), tracker.track(&tracks, mode)));
+            let started = Instant::now();
+            let trajectories = tracker.track(&tracks, mode);
+            let speed = crate::track::tracking_speed(&trajectories, started.elapsed());
+            speeds.push(format!("{name} {mode}: {speed}"));
+            runs.push((name.clone(), trajectories));
         }
         if shown == Some(mode) {
             shown_runs = runs[0].1.clone();
@@ -370,11 +376,11 @@ pub fn run(args: EvalArgs) -> Result<()> {
         eprintln!("rendering the best, median and worst video of {}", names[0]);
         write_renders(&args, &data, &tracks, &shown_runs, &rows, (&names[0], mode))?;
     }
-    summary_text(&args.out, &rows, tracks.len())
+    summary_text(&args.out, &rows, tracks.len(), &speeds)
 }
 
-/// The means per method and mode, printed.
-fn summary_text(out: &Path, rows: &[VideoScore], videos: usize) -> Result<()> {
+/// The means per method and mode, and the networks' tracking speeds, printed.
+fn summary_text(out: &Path, rows: &[VideoScore], videos: usize, speeds: &[String]) -> Result<()> {
     let summary = h2oca_eval::evaluation::summary(rows);
     let mut text = format!("{videos} videos -> {}\n", out.display());
     text += "method              mode        ADD AUC %  ADD-S AUC %  CD cm   trans cm  rot deg\n";
@@ -385,6 +391,10 @@ fn summary_text(out: &Path, rows: &[VideoScore], videos: usize) -> Result<()> {
                 m["add_auc"], m["adds_auc"], m["cd_cm"], m["trans_err_cm"], m["rot_err_deg"]
             );
         }
+    }
+    text += "tracking speed (the networks, every video batched)\n";
+    for speed in speeds {
+        text += &format!("  {speed}\n");
     }
     crate::emit(&text)
 }

@@ -1,6 +1,7 @@
 //! `h2oca track`: one camera's view of a sequence tracked by a trained network.
 
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -133,13 +134,14 @@ pub fn run(args: TrackArgs) -> Result<()> {
     h2oca_io::check_writable(&args.out)?;
     let tracker = load_tracker(&args.model, &args.device)?;
     let (_, track) = args.video.open()?;
-    let trajectory = tracker
-        .track(std::slice::from_ref(&track), args.mode)
-        .remove(0);
-    write_trajectory(&args.out, &trajectory)?;
+    let started = Instant::now();
+    let trajectories = tracker.track(std::slice::from_ref(&track), args.mode);
+    let speed = tracking_speed(&trajectories, started.elapsed());
+    let trajectory = &trajectories[0];
+    write_trajectory(&args.out, trajectory)?;
     let predicted = trajectory.predicted.iter().filter(|&&p| p).count();
     crate::emit(&format!(
-        "{}: {} frames in camera {} ({predicted} predicted, {} given), mode {} -> {}",
+        "{}: {} frames in camera {} ({predicted} predicted, {} given), mode {}, tracked {speed} -> {}",
         args.video.sequence,
         trajectory.frame_times.len(),
         args.video.camera,
@@ -147,4 +149,14 @@ pub fn run(args: TrackArgs) -> Result<()> {
         args.mode,
         args.out.display()
     ))
+}
+
+/// "N frames in S s (R frames/s)": how fast `trajectories` were tracked in `elapsed`.
+pub(crate) fn tracking_speed(trajectories: &[Trajectory], elapsed: Duration) -> String {
+    let frames: usize = trajectories.iter().map(|t| t.frame_times.len()).sum();
+    let seconds = elapsed.as_secs_f64();
+    format!(
+        "{frames} frames in {seconds:.3} s ({:.0} frames/s)",
+        frames as f64 / seconds.max(1e-9)
+    )
 }

@@ -160,7 +160,11 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
         ])
     };
     for mode in ["next-1", "next-4", "recursive"] {
-        ok(track(mode, "2"));
+        let out = String::from_utf8(ok(track(mode, "2")).stdout).unwrap();
+        assert!(
+            out.contains("tracked 60 frames in ") && out.contains(" frames/s)"),
+            "{out}"
+        );
         let mut npz = NpzFile::open(&traj).unwrap();
         let angles = npz.f64("angles").unwrap();
         let predicted = npz.f64("predicted").unwrap();
@@ -183,7 +187,7 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
 
     // eval: every video of the test split, each method and mode, tabulated.
     let eval_dir = dir.path().join("eval");
-    ok(h2oca(&[
+    let printed = ok(h2oca(&[
         "eval",
         "--data",
         s(&data),
@@ -198,6 +202,16 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
         "--out",
         s(&eval_dir),
     ]));
+    let printed = String::from_utf8(printed.stdout).unwrap();
+    let speeds = printed.split_once("tracking speed").map(|(_, rest)| rest);
+    let speeds: Vec<&str> = speeds.unwrap_or_default().lines().skip(1).collect();
+    assert_eq!(speeds.len(), 2, "{printed}");
+    for (line, mode) in speeds.iter().zip(["next-1", "recursive"]) {
+        assert!(
+            line.contains(mode) && line.ends_with(" frames/s)"),
+            "{line}"
+        );
+    }
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(eval_dir.join("summary.json")).unwrap())
             .unwrap();

@@ -1,10 +1,13 @@
 //! The positional encoding and the decoder mask, as the original builds them or as the standard
 //! Transformer does (reference `original-h2oca.md` §3.3-3.4).
 
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
 use serde::{Deserialize, Serialize};
 
 /// Which positional encoding to add to the embeddings.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PositionalEncoding {
     /// The original's: `PE[p, i] = sin(p / 10000^(2i/d))`, `PE[p, i+1] = cos(p / 10000^(2(i+1)/d))`
@@ -16,6 +19,22 @@ pub enum PositionalEncoding {
 }
 
 impl PositionalEncoding {
+    /// [`Self::table`], computed once per (encoding, positions, d) in this process: every
+    /// forward pass adds it, and its `sin`, `cos` and `pow` cost a twentieth of a batch-1
+    /// inference.
+    pub fn shared_table(self, positions: usize, d: usize) -> Arc<[f32]> {
+        type Tables = Mutex<HashMap<(PositionalEncoding, usize, usize), Arc<[f32]>>>;
+        static TABLES: OnceLock<Tables> = OnceLock::new();
+        let mut tables = TABLES
+            .get_or_init(Default::default)
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        tables
+            .entry((self, positions, d))
+            .or_insert_with(|| self.table(positions, d).into())
+            .clone()
+    }
+
     /// The `[positions, d]` table, row-major.
     pub fn table(self, positions: usize, d: usize) -> Vec<f32> {
         let mut out = vec![0.0f32; positions * d];
@@ -68,6 +87,22 @@ impl DecoderMask {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_shared_table_is_the_table_computed_once() {
+        let a = PositionalEncoding::Standard.shared_table(12, 64);
+        assert_eq!(&*a, PositionalEncoding::Standard.table(12, 64).as_slice());
+        assert!(Arc::ptr_eq(
+            &a,
+            &PositionalEncoding::Standard.shared_table(12, 64)
+        ));
+        let other = PositionalEncoding::Original.shared_table(12, 64);
+        assert_eq!(
+            &*other,
+            PositionalEncoding::Original.table(12, 64).as_slice()
+        );
+        assert_ne!(&*a, &*other);
+    }
 
     #[test]
     fn original_encoding_check_values() {

@@ -234,9 +234,9 @@ impl H2ocaConfig {
     /// The positional encoding `[1, window, d]` and the decoder-token keep mask `[1, window, 1]`.
     fn encoding_and_keep(&self, device: &Device) -> (Tensor<3>, Tensor<3>) {
         let pe = Tensor::<1>::from_floats(
-            self.positional_encoding
-                .table(self.window, self.d_model)
-                .as_slice(),
+            &*self
+                .positional_encoding
+                .shared_table(self.window, self.d_model),
             device,
         )
         .reshape([1, self.window, self.d_model]);

@@ -129,17 +129,17 @@ fn results_do_not_depend_on_the_batch_size_and_long_resets_are_recursive() {
     let one_by_one = t.track(&tracks, Mode::Recursive);
     let never = t.track(&tracks, Mode::Next(1000));
     let next_1 = t.track(&tracks, Mode::Next(1));
-    // Equal to float32 rounding, which other batch shapes round differently and 30 recursive
-    // steps of a random network compound (1e-5 here); windows leaking into each other would
-    // differ by far more.
+    // Equal to float32 rounding, which other batch shapes round differently and recursive
+    // steps of a random network compound: relative to the values, which such a network
+    // drives to hundreds (measured: below 8e-7 of 1 + |value|, whatever random network the
+    // shared device generator gives while other tests draw from it); windows leaking into
+    // each other would differ by far more (the modes below differ by hundreds).
+    let close = |x: Vec3, y: Vec3| (x - y).norm() < 1e-5 * (1.0 + x.norm());
     for ((a, b), c) in recursive.iter().zip(&one_by_one).zip(&never) {
         for f in 0..a.rotation.len() {
             for (x, y) in [(a, b), (a, c)] {
-                assert!((x.rotation[f] - y.rotation[f]).norm() < 1e-4, "frame {f}");
-                assert!(
-                    (x.translation[f] - y.translation[f]).norm() < 1e-4,
-                    "frame {f}"
-                );
+                assert!(close(x.rotation[f], y.rotation[f]), "frame {f}");
+                assert!(close(x.translation[f], y.translation[f]), "frame {f}");
             }
         }
     }

@@ -6,16 +6,15 @@
 //! attention layer's time (`bench/NOTES.md`). In inference on the CPU one loop per window
 //! does it all with the rows in cache; training and other devices keep burn's operations.
 
-use burn::backend::flex::{FlexTensor, Layout};
+use burn::backend::flex::FlexTensor;
 use burn::backend::tensor::FloatTensor;
-use burn::backend::{Backend, DType, Dispatch, DispatchDevice, Flex, backend_extension};
+use burn::backend::{Backend, DType, Dispatch, Flex, backend_extension};
 use burn::nn::Dropout;
 use burn::prelude::*;
-use burn::tensor::Bytes;
 use burn::tensor::activation::softmax;
 use rayon::prelude::*;
 
-use crate::{dropout, elementwise};
+use crate::{backend, dropout, elementwise};
 
 /// `q [B, Tq, d]` attends to `k`, `v` `[B, Tk, d]` with `heads` heads of `d / heads`
 /// channels; `mask` `[Tq, Tk]` blocks where true; dropout on the attention weights.
@@ -30,14 +29,7 @@ pub fn attend(
     let [b, tq, d] = q.dims();
     let tk = k.dims()[1];
     let device = q.device();
-    if !device.is_autodiff()
-        && q.dtype() == DType::F32
-        && tk <= KEYS
-        && matches!(
-            device.as_dispatch().clone().inner(),
-            DispatchDevice::Flex(_)
-        )
-    {
+    if !device.is_autodiff() && q.dtype() == DType::F32 && tk <= KEYS && backend::is_cpu(&device) {
         // The mask as a bias added to the scores, so that the kernel takes float tensors.
         let bias = match mask {
             Some(mask) => Tensor::<2>::zeros([tq, tk], &device).mask_fill(mask, f32::NEG_INFINITY),
@@ -104,11 +96,7 @@ impl FusedAttention for Flex {
             bias.as_slice().expect("contiguous"),
             [b, tq, tk, h, dh],
         );
-        FlexTensor::new(
-            Bytes::from_elems(out),
-            Layout::contiguous(burn::tensor::Shape::from(qd)),
-            DType::F32,
-        )
+        backend::cpu_tensor(out, qd.into())
     }
 }
 

@@ -1,7 +1,10 @@
 //! The compute device by name: the CPU (burn's flex backend, always built) or a GPU backend
 //! built in with the `cuda` or `wgpu` cargo feature.
 
+use burn::backend::flex::{FlexTensor, Layout};
+use burn::backend::{DType, DispatchDevice};
 use burn::prelude::Device;
+use burn::tensor::{Bytes, Shape};
 
 /// The device names this build accepts.
 pub fn names() -> Vec<&'static str> {
@@ -50,4 +53,22 @@ pub fn describe(name: &str) -> String {
         }
         other => other.to_string(),
     }
+}
+
+/// Whether `device` is the CPU backend (autodiff or not), where the kernels of this crate's
+/// backend extensions run.
+pub(crate) fn is_cpu(device: &Device) -> bool {
+    matches!(
+        device.as_dispatch().clone().inner(),
+        DispatchDevice::Flex(_)
+    )
+}
+
+/// A contiguous f32 tensor of the CPU backend holding `values`.
+pub(crate) fn cpu_tensor(values: Vec<f32>, shape: Shape) -> FlexTensor {
+    FlexTensor::new(
+        Bytes::from_elems(values),
+        Layout::contiguous(shape),
+        DType::F32,
+    )
 }

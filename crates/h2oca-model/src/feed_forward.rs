@@ -7,18 +7,17 @@
 //! Unfused, the hidden matrix went to memory and back three times (product, bias, GELU)
 //! (`bench/NOTES.md`). Training, other devices and other dtypes take the layers one by one.
 
-use burn::backend::flex::{FlexTensor, Layout};
+use burn::backend::flex::FlexTensor;
 use burn::backend::ops::FloatTensorOps;
 use burn::backend::tensor::FloatTensor;
-use burn::backend::{Backend, DType, Dispatch, DispatchDevice, Flex, backend_extension};
+use burn::backend::{Backend, DType, Dispatch, Flex, backend_extension};
 use burn::nn::{Dropout, Linear};
 use burn::prelude::*;
-use burn::tensor::Bytes;
 use rayon::prelude::*;
 
 use crate::gelu::{self, FastGelu};
 use crate::matmul::{self, Matrix};
-use crate::{dropout, elementwise};
+use crate::{backend, dropout, elementwise};
 
 /// The hidden buffer of a block is at most this many floats (1 MiB, half a core's L2).
 const HIDDEN_FLOATS: usize = 1 << 18;
@@ -27,10 +26,7 @@ const HIDDEN_FLOATS: usize = 1 << 18;
 pub fn forward(linear1: &Linear, linear2: &Linear, dropout: &Dropout, x: Tensor<3>) -> Tensor<3> {
     let device = x.device();
     let fusable = !device.is_autodiff()
-        && matches!(
-            device.as_dispatch().clone().inner(),
-            DispatchDevice::Flex(_)
-        )
+        && backend::is_cpu(&device)
         && linear1.bias.is_some()
         && linear2.bias.is_some();
     if !fusable {
@@ -121,11 +117,7 @@ fn feed_forward(x: Matrix, w1: Matrix, b1: &[f32], w2: Matrix, b2: &[f32]) -> Op
             let h = Matrix::row_major(h, rows, hidden).expect("a whole buffer");
             matmul::multiply(y, true, h, w2, false);
         });
-    Some(FlexTensor::new(
-        Bytes::from_elems(out),
-        Layout::contiguous(burn::tensor::Shape::from(vec![n, o])),
-        DType::F32,
-    ))
+    Some(backend::cpu_tensor(out, [n, o].into()))
 }
 
 #[cfg(test)]

@@ -12,21 +12,17 @@ use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind, unary};
+use burn::backend::flex::FlexTensor;
 use burn::backend::flex::ops::{binary::binary_op, unary::unary_op};
-use burn::backend::flex::{FlexTensor, Layout};
 use burn::backend::tensor::FloatTensor;
-use burn::backend::{Autodiff, Backend, DType, Dispatch, DispatchDevice, Flex, backend_extension};
+use burn::backend::{Autodiff, Backend, DType, Dispatch, Flex, backend_extension};
 use burn::prelude::*;
-use burn::tensor::Bytes;
 
-use crate::elementwise;
+use crate::{backend, elementwise};
 
 /// `GELU(x)` of a tensor: the fast one on the CPU backend, burn's elsewhere.
 pub fn gelu<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    if matches!(
-        x.device().as_dispatch().clone().inner(),
-        DispatchDevice::Flex(_)
-    ) {
+    if backend::is_cpu(&x.device()) {
         Tensor::from_dispatch(<Dispatch as FastGelu>::fast_gelu(x.into_dispatch()))
     } else {
         burn::tensor::activation::gelu(x)
@@ -93,11 +89,7 @@ fn contiguous_f32(t: &FlexTensor) -> Option<&[f32]> {
 
 /// A contiguous tensor of `like`'s shape holding `values`.
 fn with_values(like: &FlexTensor, values: Vec<f32>) -> FlexTensor {
-    FlexTensor::new(
-        Bytes::from_elems(values),
-        Layout::contiguous(like.layout().shape().clone()),
-        DType::F32,
-    )
+    backend::cpu_tensor(values, like.layout().shape().clone())
 }
 
 impl<B: FastGelu + FastGeluGrad, C: CheckpointStrategy> FastGelu for Autodiff<B, C> {

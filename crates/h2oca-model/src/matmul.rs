@@ -12,23 +12,19 @@ use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind, binary};
-use burn::backend::flex::{FlexTensor, Layout};
+use burn::backend::flex::FlexTensor;
 use burn::backend::ops::FloatTensorOps;
 use burn::backend::tensor::FloatTensor;
-use burn::backend::{Autodiff, Backend, DType, Dispatch, DispatchDevice, Flex, backend_extension};
+use burn::backend::{Autodiff, Backend, DType, Dispatch, Flex, backend_extension};
 use burn::nn::Linear;
 use burn::prelude::*;
-use burn::tensor::Bytes;
 
 /// Products of at least this many multiply-adds use every thread (as burn's CPU backend).
 const PARALLEL_THRESHOLD: usize = 192 * 192 * 192;
 
 /// `x [B, T, in] · weight [in, out] + bias`, the product through [`FastMatmul`] on the CPU.
 pub fn linear(x: Tensor<3>, weight: Tensor<2>, bias: Option<Tensor<1>>) -> Tensor<3> {
-    if !matches!(
-        x.device().as_dispatch().clone().inner(),
-        DispatchDevice::Flex(_)
-    ) {
+    if !crate::backend::is_cpu(&x.device()) {
         return burn::tensor::module::linear(x, weight, bias);
     }
     let [b, t, i] = x.dims();
@@ -218,11 +214,7 @@ fn product(lhs: &FlexTensor, rhs: &FlexTensor) -> Option<FlexTensor> {
         multiply_raw(out.as_mut_ptr(), false, a, b, true);
         out.set_len(m * n);
     }
-    Some(FlexTensor::new(
-        Bytes::from_elems(out),
-        Layout::contiguous(burn::tensor::Shape::from(vec![m, n])),
-        DType::F32,
-    ))
+    Some(crate::backend::cpu_tensor(out, [m, n].into()))
 }
 
 impl<B: FastMatmul, C: CheckpointStrategy> FastMatmul for Autodiff<B, C> {

@@ -7,6 +7,7 @@
 
 mod atomic;
 mod error;
+mod npy_header;
 pub mod npz;
 pub mod ply;
 

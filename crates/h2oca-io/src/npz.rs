@@ -4,10 +4,11 @@ use std::fs::File;
 use std::io::{BufReader, Cursor, Read, Write};
 use std::path::{Path, PathBuf};
 
-use npyz::{DType, NpyFile, Order, TypeChar, WriterBuilder};
+use npyz::{DType, TypeChar, WriterBuilder};
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, ZipArchive, ZipWriter};
 
+use crate::npy_header::{self, Descr};
 use crate::{IoError, Result, format_shape, write_atomic};
 
 /// An n-dimensional array in C (row-major) order.
@@ -175,17 +176,19 @@ impl NpzFile {
             .by_name(&format!("{key}.npy"))
             .map_err(|e| value_error(e.to_string()))?;
         let member_size = member.size();
-        let reader: &mut dyn Read = &mut member;
-        let npy = NpyFile::new(reader).map_err(|e| value_error(format!("bad .npy header: {e}")))?;
-        let shape: Vec<usize> = npy.shape().iter().map(|&d| d as usize).collect();
-        let dtype = npy.dtype();
-        let DType::Plain(type_str) = &dtype else {
-            return Err(IoError::DType {
-                path,
-                key: key.into(),
-                found: dtype.descr(),
-                expected,
-            });
+        let header = npy_header::read(&mut member)
+            .map_err(|e| value_error(format!("bad .npy header: {e}")))?;
+        let shape = header.shape;
+        let type_str = match header.descr {
+            Descr::Plain(t) => t,
+            Descr::Other(found) => {
+                return Err(IoError::DType {
+                    path,
+                    key: key.into(),
+                    found,
+                    expected,
+                });
+            }
         };
         let item_bytes = type_str.num_bytes().unwrap_or(0) as u64;
         let declared = shape
@@ -201,7 +204,6 @@ impl NpzFile {
                 )));
             }
         };
-        let order = npy.order();
         // The member's size is the zip header's word: memory grows with the data that
         // actually arrives, so a forged size cannot allocate more than the archive holds.
         // The raw bytes go to this thread's reused buffer (a dataset's arrays are decoded one
@@ -209,8 +211,8 @@ impl NpzFile {
         let mut data = RAW_BUFFER.take();
         data.clear();
         data.reserve(bytes.min(INITIAL_CAPACITY));
-        let arrived = npy
-            .into_inner()
+        let arrived = member
+            .by_ref()
             .take(bytes as u64)
             .read_to_end(&mut data)
             .map_err(|e| value_error(format!("unreadable data: {e}")));
@@ -237,9 +239,10 @@ impl NpzFile {
             RAW_BUFFER.set(std::mem::take(&mut raw.bytes));
         }
         let data = decoded?;
-        let data = match order {
-            Order::C => data,
-            Order::Fortran => fortran_to_c(data, &shape),
+        let data = if header.fortran_order {
+            fortran_to_c(data, &shape)
+        } else {
+            data
         };
         Ok(Array::new(shape, data))
     }

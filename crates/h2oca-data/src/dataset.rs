@@ -15,7 +15,7 @@ use std::sync::Mutex;
 use serde::Serialize;
 
 use crate::calib::{CameraRig, load_rig};
-use crate::sequence::{Gender, OBJECT_FILE, SMPL_FILE, Sequence, read_sequence};
+use crate::sequence::{Gender, OBJECT_FILE, SMPL_FILE, Sequence, read_motion, read_sequence};
 use crate::split::{Split, SplitPart};
 use crate::template::{Template, is_known_object, load_template};
 use crate::{DataError, Problem, Result};
@@ -133,6 +133,11 @@ impl Dataset {
     /// Reads a sequence; what was dropped or guessed goes to `problems`.
     pub fn read_sequence(&self, name: &str, problems: &mut Vec<Problem>) -> Result<Sequence> {
         read_sequence(self.sequence_dir(name)?, problems)
+    }
+
+    /// [`Self::read_sequence`] without its annotations (see [`read_motion`]).
+    pub fn read_motion(&self, name: &str, problems: &mut Vec<Problem>) -> Result<Sequence> {
+        read_motion(self.sequence_dir(name)?, problems)
     }
 
     pub fn objects_dir(&self) -> PathBuf {

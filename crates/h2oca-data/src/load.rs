@@ -67,7 +67,7 @@ fn sequence_windows(
     spec: WindowSpec,
 ) -> Result<Loaded> {
     let mut problems = Vec::new();
-    let seq = data.read_sequence(name, &mut problems)?;
+    let seq = data.read_motion(name, &mut problems)?;
     let bytes_read = [SMPL_FILE, OBJECT_FILE]
         .iter()
         .map(|f| {

@@ -315,6 +315,13 @@ struct Frames {
     trans: Vec<Vec3>,
     object_angles: Vec<Vec3>,
     object_trans: Vec<Vec3>,
+    /// Whether every value read is finite (checked as each array arrives, while it is in
+    /// cache), so that clean files skip the per-frame check.
+    all_finite: bool,
+}
+
+fn finite(values: &[f64]) -> bool {
+    values.iter().fold(true, |ok, x| ok & x.is_finite())
 }
 
 /// Joins the human frames of `read` with its object rows (at `object_times`) by frame name,
@@ -327,15 +334,9 @@ fn join_frames(
     smpl_path: &Path,
     report: &mut impl FnMut(String),
 ) -> Result<Frames> {
-    let finite = |values: &[f64]| values.iter().fold(true, |ok, x| ok & x.is_finite());
     let finite3 = |rows: &[Vec3]| rows.iter().all(|v| finite(v.as_slice()));
-    let all_finite = finite(&read.poses)
-        && read.betas.iter().all(|b| finite(b))
-        && finite3(&read.trans)
-        && finite3(&read.object_angles)
-        && finite3(&read.object_trans);
     let in_time_order = read.times_ms.windows(2).all(|w| w[0] < w[1]);
-    if all_finite && in_time_order && read.frame_times == object_times {
+    if read.all_finite && in_time_order && read.frame_times == object_times {
         // Both files hold the same frames, distinct and in time order (BEHAVE as released):
         // nothing to join.
         return Ok(read);
@@ -376,6 +377,7 @@ fn join_frames(
         trans: Vec::with_capacity(n),
         object_angles: Vec::with_capacity(n),
         object_trans: Vec::with_capacity(n),
+        all_finite: true,
     };
     let mut non_finite = Vec::new();
     for (i, j) in joined {
@@ -429,6 +431,16 @@ fn contiguous_runs(times_ms: &[u64]) -> Vec<Range<usize>> {
 /// strings; frames present in only one file, and frames holding NaN or infinite values, are
 /// dropped and reported in `problems`.
 pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence> {
+    read(dir, problems, true)
+}
+
+/// [`read_sequence`] without `annotations.npz` (`annotations` is `None`): what the model's
+/// windows are made of, and a fifth of the time it takes to read a sequence.
+pub fn read_motion(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence> {
+    read(dir, problems, false)
+}
+
+fn read(dir: &Path, problems: &mut Vec<Problem>, with_annotations: bool) -> Result<Sequence> {
     let name = dir
         .file_name()
         .and_then(|n| n.to_str())
@@ -442,7 +454,9 @@ pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence
     let t = smpl_times.len();
     let poses = rows(&mut smpl, "poses", t, &[156, 72], false)?;
     let pose_width = poses.shape[1];
+    let mut all_finite = finite(&poses.data);
     let betas = rows(&mut smpl, "betas", t, &(1..=16).collect::<Vec<_>>(), true)?;
+    all_finite &= finite(&betas.data);
     let betas = betas
         .data
         .chunks_exact(betas.shape[1])
@@ -453,13 +467,18 @@ pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence
             b
         })
         .collect();
-    let trans = vec3_rows(&rows(&mut smpl, "trans", t, &[3], false)?);
+    let mut rows3 = |npz: &mut NpzFile, key: &str, frames: usize| -> Result<Vec<Vec3>> {
+        let a = rows(npz, key, frames, &[3], false)?;
+        all_finite &= finite(&a.data);
+        Ok(vec3_rows(&a))
+    };
+    let trans = rows3(&mut smpl, "trans", t)?;
 
     let mut object = NpzFile::open(dir.join(OBJECT_FILE))?;
     let (object_times, _) = frame_times(&mut object)?;
     let to = object_times.len();
-    let angles = vec3_rows(&rows(&mut object, "angles", to, &[3], false)?);
-    let object_trans = vec3_rows(&rows(&mut object, "trans", to, &[3], false)?);
+    let angles = rows3(&mut object, "angles", to)?;
+    let object_trans = rows3(&mut object, "trans", to)?;
 
     let read = Frames {
         frame_times: smpl_times,
@@ -469,6 +488,7 @@ pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence
         trans,
         object_angles: angles,
         object_trans,
+        all_finite,
     };
     let frames = join_frames(read, object_times, pose_width, smpl.path(), &mut report)?;
     let ms = &frames.times_ms;
@@ -497,7 +517,7 @@ pub fn read_sequence(dir: &Path, problems: &mut Vec<Problem>) -> Result<Sequence
     };
     seq.segments = contiguous_runs(ms);
     let annotations = dir.join(ANNOTATIONS_FILE);
-    if annotations.is_file() {
+    if with_annotations && annotations.is_file() {
         seq.annotations = Some(read_annotations(
             &annotations,
             &seq.frame_times,

@@ -49,6 +49,12 @@ fn contacts_are_rigid_and_objects_at_rest_stay_on_the_floor() {
         let seq = data.read_sequence(&name, &mut problems).unwrap();
         assert!(problems.is_empty(), "{problems:?}");
         let notes = seq.annotations.clone().expect("annotations.npz");
+        // The motion alone is the same sequence without them.
+        let motion = data.read_motion(&name, &mut problems).unwrap();
+        assert!(motion.annotations.is_none() && problems.is_empty());
+        let mut without = seq.clone();
+        without.annotations = None;
+        assert_eq!(motion, without);
         let floor = notes.floor.expect("the floor plane");
         let height = |p: &Vec3| Vec3::new(floor[0], floor[1], floor[2]).dot(p) + floor[3];
         let rig = data.rig(&seq.date, &mut Vec::new()).unwrap();

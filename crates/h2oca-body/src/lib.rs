@@ -12,4 +12,4 @@ mod model;
 pub mod skeleton;
 
 pub use error::BodyError;
-pub use model::{BodyModel, JointBuffers, Posed, Shaped};
+pub use model::{BodyModel, LANES, Posed, Shaped};

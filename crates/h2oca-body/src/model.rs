@@ -1,11 +1,12 @@
 //! The SMPL-family forward model.
 
 use h2oca_geometry::RigidTransform;
+use h2oca_geometry::lanes::{self, vectorised};
 use h2oca_geometry::rotation::{self, Mat3, Vec3};
 use nalgebra::{DMatrix, DVector};
 
 use crate::BodyError;
-use crate::skeleton::pose_for_model;
+use crate::skeleton::{check_len, pose_for_model};
 
 /// At most this many shape coefficients are used, as BEHAVE's fits do.
 pub const MAX_BETAS: usize = 10;
@@ -38,15 +39,6 @@ pub struct Shaped {
     pub vertices: Vec<Vec3>,
     /// Rest joints `J(beta)`; `joints[0]` is the `J0` of BEHAVE's pelvis convention.
     pub joints: Vec<Vec3>,
-}
-
-/// Buffers that [`BodyModel::posed_joints_into`] reuses from frame to frame.
-#[derive(Debug, Clone, Default)]
-pub struct JointBuffers {
-    /// Each joint's rotation in the world; `None` for leaves (they move nothing).
-    rotations: Vec<Option<Mat3>>,
-    /// The posed joints of the last frame.
-    pub positions: Vec<Vec3>,
 }
 
 /// A posed body: vertices and joints in the model's world, `trans` included.
@@ -174,54 +166,49 @@ impl BodyModel {
         pose: &[f64],
         trans: &Vec3,
     ) -> Result<Vec<Vec3>, BodyError> {
-        let mut buffers = JointBuffers::default();
-        self.posed_joints_into(shaped, pose, trans, &mut buffers)?;
-        Ok(buffers.positions)
+        let pose = pose_for_model(pose, self.num_joints())?;
+        let mut joints = Vec::with_capacity(self.num_joints());
+        self.posed_joints_many(shaped, &pose, std::slice::from_ref(trans), &mut joints)?;
+        Ok(joints)
     }
 
-    /// [`Self::posed_joints`] into `buffers.positions`, for callers that pose many frames
-    /// (nothing is allocated once the buffers have grown).
-    pub fn posed_joints_into(
+    /// [`Self::posed_joints`] of many frames of one shape, appended to `joints` (`J` a
+    /// frame): `poses` holds each frame's `3 J` values (the model's own layout), `trans` one
+    /// translation a frame. Frames are posed [`LANES`] at a time, one a vector lane.
+    pub fn posed_joints_many(
         &self,
         shaped: &Shaped,
-        pose: &[f64],
-        trans: &Vec3,
-        buffers: &mut JointBuffers,
+        poses: &[f64],
+        trans: &[Vec3],
+        joints: &mut Vec<Vec3>,
     ) -> Result<(), BodyError> {
-        // As `kinematics`, positions only: a joint's own rotation moves only its children, so
-        // the leaves' (hands, feet, head) are not computed.
-        let pose = pose_for_model(pose, self.num_joints())?;
-        if pose.iter().any(|x| !x.is_finite()) {
+        let n = self.num_joints();
+        check_len("poses", poses.len(), 3 * n * trans.len())?;
+        // Folded without an early exit, so that the check vectorises.
+        if !poses.iter().fold(true, |ok, x| ok & x.is_finite()) {
             return Err(BodyError::NonFinite { what: "pose" });
         }
-        let JointBuffers {
-            rotations,
-            positions,
-        } = buffers;
-        // The parents' local rotations first: independent of each other, so their sines and
-        // divisions overlap, where the chain below waits on each parent.
-        rotations.clear();
-        rotations.resize(self.num_joints(), None);
+        // A joint's own rotation moves only its children: the leaves' (hands, feet, head)
+        // are not computed.
+        let mut moves = vec![false; n];
         for &p in self.parents.iter().flatten() {
-            rotations[p].get_or_insert_with(|| {
-                rotation::exp(&Vec3::new(pose[3 * p], pose[3 * p + 1], pose[3 * p + 2]))
-            });
+            moves[p] = true;
         }
         let rest = &shaped.joints;
-        positions.clear();
-        for (j, parent) in self.parents.iter().enumerate() {
-            let position = match *parent {
-                None => rest[j] + trans,
-                Some(p) => {
-                    let above = rotations[p].expect("a parent's rotation");
-                    if let Some(local) = &mut rotations[j] {
-                        *local = above * *local;
-                    }
-                    above * (rest[j] - rest[p]) + positions[p]
+        let bones: Vec<Vec3> = (0..n)
+            .map(|j| self.parents[j].map_or(rest[j], |p| rest[j] - rest[p]))
+            .collect();
+        let mut lanes = FrameLanes::new(n);
+        joints.reserve(n * trans.len());
+        vectorised(
+            #[inline(always)]
+            || {
+                for (poses, trans) in poses.chunks(3 * n * LANES).zip(trans.chunks(LANES)) {
+                    lanes.pose(&self.parents, &moves, &bones, poses, trans);
+                    lanes.append(trans.len(), joints);
                 }
-            };
-            positions.push(position);
-        }
+            },
+        );
         Ok(())
     }
 
@@ -300,5 +287,133 @@ impl BodyModel {
     /// The index of a joint by name.
     pub fn joint_index(&self, name: &str) -> Option<usize> {
         self.joint_names.iter().position(|n| n == name)
+    }
+}
+
+/// Frames posed together by [`BodyModel::posed_joints_many`], one a vector lane.
+pub const LANES: usize = 8;
+
+type Lanes = [f64; LANES];
+
+/// The working arrays of [`LANES`] frames, joint by joint, each value a row of lanes.
+struct FrameLanes {
+    /// The frames' axis-angle triples, joint by joint.
+    axis_angles: Vec<[Lanes; 3]>,
+    /// Each moving joint's rotation, row-major: local, then in the world.
+    rotations: Vec<[Lanes; 9]>,
+    positions: Vec<[Lanes; 3]>,
+}
+
+impl FrameLanes {
+    fn new(joints: usize) -> Self {
+        Self {
+            axis_angles: vec![[[0.0; LANES]; 3]; joints],
+            rotations: vec![[[0.0; LANES]; 9]; joints],
+            positions: vec![[[0.0; LANES]; 3]; joints],
+        }
+    }
+
+    /// Forward kinematics of up to [`LANES`] frames (`trans.len()`; unused lanes pose zeros).
+    #[inline(always)]
+    fn pose(
+        &mut self,
+        parents: &[Option<usize>],
+        moves: &[bool],
+        bones: &[Vec3],
+        poses: &[f64],
+        trans: &[Vec3],
+    ) {
+        let n = parents.len();
+        let stride = 3 * n;
+        // A short last block is padded with zeros, so that every block is the same loop.
+        let padded;
+        let block = if poses.len() == stride * LANES {
+            poses
+        } else {
+            let mut full = vec![0.0; stride * LANES];
+            full[..poses.len()].copy_from_slice(poses);
+            padded = full;
+            &padded[..]
+        };
+        for (j, aa) in self.axis_angles.iter_mut().enumerate() {
+            for (axis, lanes) in aa.iter_mut().enumerate() {
+                for (l, value) in lanes.iter_mut().enumerate() {
+                    *value = block[l * stride + 3 * j + axis];
+                }
+            }
+        }
+        // The local rotations first: independent of each other, they overlap, where the
+        // chain below waits on each parent.
+        for j in (0..n).filter(|&j| moves[j]) {
+            exp_lanes(&self.axis_angles[j], &mut self.rotations[j]);
+        }
+        for j in 0..n {
+            let bone = bones[j];
+            let Some(p) = parents[j] else {
+                for axis in 0..3 {
+                    for l in 0..LANES {
+                        self.positions[j][axis][l] =
+                            bone[axis] + trans.get(l).map_or(0.0, |t| t[axis]);
+                    }
+                }
+                continue;
+            };
+            // Parents come first: p < j.
+            let (done, rest) = self.positions.split_at_mut(j);
+            let (base, position) = (&done[p], &mut rest[0]);
+            let (done, rest) = self.rotations.split_at_mut(j);
+            let (above, rotation) = (&done[p], &mut rest[0]);
+            for row in 0..3 {
+                for l in 0..LANES {
+                    position[row][l] = above[3 * row][l] * bone.x
+                        + above[3 * row + 1][l] * bone.y
+                        + above[3 * row + 2][l] * bone.z
+                        + base[row][l];
+                }
+            }
+            if moves[j] {
+                let local = *rotation;
+                for row in 0..3 {
+                    for col in 0..3 {
+                        for l in 0..LANES {
+                            rotation[3 * row + col][l] = above[3 * row][l] * local[col][l]
+                                + above[3 * row + 1][l] * local[3 + col][l]
+                                + above[3 * row + 2][l] * local[6 + col][l];
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Appends the first `frames` lanes' joints, frame by frame.
+    #[inline(always)]
+    fn append(&self, frames: usize, joints: &mut Vec<Vec3>) {
+        for l in 0..frames {
+            joints.extend(
+                self.positions
+                    .iter()
+                    .map(|p| Vec3::new(p[0][l], p[1][l], p[2][l])),
+            );
+        }
+    }
+}
+
+/// [`rotation::exp`] of every lane into `r` (its formula, with [`lanes::sin_cos_lanes`]).
+#[inline(always)]
+fn exp_lanes([x, y, z]: &[Lanes; 3], r: &mut [Lanes; 9]) {
+    let mut theta2 = [0.0; LANES];
+    let mut theta = [0.0; LANES];
+    for l in 0..LANES {
+        theta2[l] = x[l] * x[l] + y[l] * y[l] + z[l] * z[l];
+        theta[l] = theta2[l].sqrt();
+    }
+    let (sin, cos) = lanes::sin_cos_lanes(&theta);
+    for l in 0..LANES {
+        let (a, b) = rotation::rodrigues_coefficients(theta2[l], 1.0 / theta[l], sin[l], cos[l]);
+        let m = rotation::rodrigues(x[l], y[l], z[l], a, b);
+        for (k, value) in m.into_iter().enumerate() {
+            r[k][l] = value;
+        }
     }
 }

@@ -47,6 +47,46 @@ fn pelvis_lands_at_j0_plus_trans() {
 }
 
 #[test]
+fn frames_posed_together_equal_each_posed_alone() {
+    // Two full blocks of lanes and a short one; angles at zero, tiny (the series' side of
+    // exp), ordinary and beyond a turn.
+    let model = builtin::model();
+    let shaped = model.shape(&SOME_BETAS).unwrap();
+    let frames = 2 * h2oca_body::LANES + 3;
+    let poses: Vec<f64> = (0..frames * 72)
+        .map(|i| {
+            let scale = [0.0, 1e-6, 0.3, 2.5, 7.0][i / 72 % 5];
+            ((i * 37 % 11) as f64 - 5.0) * scale
+        })
+        .collect();
+    let trans: Vec<Vec3> = (0..frames)
+        .map(|t| Vec3::new(t as f64 * 0.1, -0.2, 1.0))
+        .collect();
+    let mut joints = vec![Vec3::zeros()];
+    model
+        .posed_joints_many(&shaped, &poses, &trans, &mut joints)
+        .unwrap();
+    assert_eq!(joints.len(), 1 + frames * 24, "appended");
+    for t in 0..frames {
+        let alone = model
+            .pose(&shaped, &poses[t * 72..(t + 1) * 72], &trans[t])
+            .unwrap();
+        let together = &joints[1 + t * 24..1 + (t + 1) * 24];
+        assert!(max_distance(together, &alone.joints) < 1e-14, "frame {t}");
+    }
+    let e = model
+        .posed_joints_many(&shaped, &poses[..71], &trans[..1], &mut joints)
+        .unwrap_err();
+    assert!(e.to_string().contains("72"), "{e}");
+    let mut spoilt = poses.clone();
+    spoilt[100] = f64::NAN;
+    let e = model
+        .posed_joints_many(&shaped, &spoilt, &trans, &mut joints)
+        .unwrap_err();
+    assert!(e.to_string().contains("pose"), "{e}");
+}
+
+#[test]
 fn rotating_a_joint_moves_only_its_descendants() {
     let model = builtin::model();
     let shaped = model.shape(&SOME_BETAS).unwrap();

@@ -6,6 +6,7 @@
 //! `v' = R v + t`, axis-angle vectors are rotation vectors whose norm is the angle.
 
 mod error;
+pub mod lanes;
 pub mod offsets;
 pub mod procrustes;
 pub mod rigid;

@@ -35,25 +35,38 @@ pub fn skew(v: &Vec3) -> Mat3 {
 #[inline]
 pub fn exp(aa: &Vec3) -> Mat3 {
     let theta2 = aa.norm_squared();
-    let (a, b) = if theta2 < 1e-8 {
-        // theta < 1e-4: the dropped terms are below theta^6/5040 < 1e-27.
-        (
-            1.0 - theta2 / 6.0 + theta2 * theta2 / 120.0,
-            0.5 - theta2 / 24.0 + theta2 * theta2 / 720.0,
-        )
-    } else {
-        // 1 - cos(theta) loses digits relative to itself for small theta, but its absolute
-        // error stays at the rounding level, and so does R's.
-        let theta = theta2.sqrt();
-        let (s, c) = theta.sin_cos();
-        (s / theta, (1.0 - c) / theta2)
-    };
-    // `I + a K + b K^2` written out, with `K^2 = v v^T - theta^2 I` (the generic 3x3 products
-    // cost more than the sine and cosine).
-    let (x, y, z) = (aa.x, aa.y, aa.z);
+    let theta = theta2.sqrt();
+    let (sin, cos) = theta.sin_cos();
+    let (a, b) = rodrigues_coefficients(theta2, 1.0 / theta, sin, cos);
+    Mat3::from_row_slice(&rodrigues(aa.x, aa.y, aa.z, a, b))
+}
+
+/// Rodrigues' `a = sin(theta)/theta` and `b = (1 - cos(theta))/theta^2` from `theta^2`,
+/// `1/theta` and the sine and cosine of `theta`; by their series below `theta = 1e-4`, where
+/// the dropped terms are under `theta^6/5040 < 1e-27`. Both sides are computed and neither
+/// divides, so that a loop of it vectorises.
+#[inline(always)]
+pub fn rodrigues_coefficients(theta2: f64, inverse_theta: f64, sin: f64, cos: f64) -> (f64, f64) {
+    let series = (
+        1.0 - theta2 * (1.0 / 6.0) + theta2 * theta2 * (1.0 / 120.0),
+        0.5 - theta2 * (1.0 / 24.0) + theta2 * theta2 * (1.0 / 720.0),
+    );
+    // 1 - cos(theta) loses digits relative to itself for small theta, but its absolute
+    // error stays at the rounding level, and so does R's.
+    let closed = (
+        sin * inverse_theta,
+        (1.0 - cos) * inverse_theta * inverse_theta,
+    );
+    if theta2 < 1e-8 { series } else { closed }
+}
+
+/// `I + a K + b K^2` for the rotation vector `(x, y, z)`, row-major, written out with
+/// `K^2 = v v^T - theta^2 I` (the generic 3x3 products cost more than the sine and cosine).
+#[inline(always)]
+pub fn rodrigues(x: f64, y: f64, z: f64, a: f64, b: f64) -> [f64; 9] {
     let (bxy, bxz, byz) = (b * x * y, b * x * z, b * y * z);
     let (ax, ay, az) = (a * x, a * y, a * z);
-    Mat3::new(
+    [
         1.0 - b * (y * y + z * z),
         bxy - az,
         bxz + ay,
@@ -63,7 +76,7 @@ pub fn exp(aa: &Vec3) -> Mat3 {
         bxz - ay,
         byz + ax,
         1.0 - b * (x * x + y * y),
-    )
+    ]
 }
 
 /// The logarithm map on the principal branch: the rotation vector of `r` with angle in `[0, pi]`.

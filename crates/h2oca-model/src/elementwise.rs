@@ -80,35 +80,7 @@ where
     )
 }
 
-/// `body()`, compiled for the widest vector unit this CPU has.
-#[inline(always)]
-pub(crate) fn vectorised<B: FnOnce()>(body: B) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F.
-            return unsafe { with_avx512(body) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the CPU has AVX2 and FMA.
-            return unsafe { with_avx2(body) };
-        }
-    }
-    body()
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-unsafe fn with_avx512<B: FnOnce()>(body: B) {
-    body()
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn with_avx2<B: FnOnce()>(body: B) {
-    body()
-}
+pub(crate) use h2oca_geometry::lanes::vectorised;
 
 /// `e^x` for f32 by range reduction and a polynomial, with no branch or call, so that it
 /// vectorises (libm's `expf` is a call per element): within 2 ulp over the finite range, 0

@@ -27,19 +27,23 @@ pub fn windows(
     encoding: Encoding,
     spec: WindowSpec,
 ) -> Result<Loaded> {
-    data.prefetch(names);
-    // Sequences are taken in order (not split in halves), the order the disk reads them in.
-    let mut per_sequence: Vec<(usize, Result<Loaded>)> = names
-        .iter()
-        .enumerate()
-        .par_bridge()
-        .map(|(i, name)| {
-            (
-                i,
-                sequence_windows(data, name, model, cameras, encoding, spec),
-            )
-        })
-        .collect();
+    // The disk is asked for every file at once, from a thread of its own (asking takes a
+    // while: the work starts on the first files meanwhile); sequences are taken in that
+    // order (not split in halves).
+    let mut per_sequence: Vec<(usize, Result<Loaded>)> = std::thread::scope(|scope| {
+        scope.spawn(|| data.prefetch(names));
+        names
+            .iter()
+            .enumerate()
+            .par_bridge()
+            .map(|(i, name)| {
+                (
+                    i,
+                    sequence_windows(data, name, model, cameras, encoding, spec),
+                )
+            })
+            .collect()
+    });
     per_sequence.sort_unstable_by_key(|(i, _)| *i);
     let mut parts = Vec::with_capacity(per_sequence.len());
     let (mut problems, mut bytes_read) = (Vec::new(), 0);

@@ -5,10 +5,11 @@
 //! `J0(beta)`, not about `trans`, so moving a body by `(A, b)` gives
 //! `R_root' = A R_root` and `trans' = A (J0 + trans) + b - J0`.
 
+use std::borrow::Cow;
 use std::ops::Range;
 
 use h2oca_body::BodyModel;
-use h2oca_body::skeleton::{SMPLH_TO_SMPL, pose_for_model, smplh_pose_to_smpl};
+use h2oca_body::skeleton::{SMPLH_TO_SMPL, pose_for_model, smplh_pose_to_smpl_into};
 use h2oca_geometry::rotation::{self, Quat};
 use h2oca_geometry::{RigidTransform, Vec3};
 
@@ -134,55 +135,75 @@ impl<'a> WorldMotion<'a> {
     pub fn new(seq: &'a Sequence, body: &BodyModel) -> Result<Self> {
         let joints_24 = smpl_joints(body)?;
         let n = seq.len();
-        let mut motion = Self {
-            seq,
-            pose72: Vec::with_capacity(n),
-            roots: Vec::with_capacity(n),
-            object_rotations: Vec::with_capacity(n),
-            j0: Vec::with_capacity(n),
-            joints: Vec::with_capacity(n),
-            object: Vec::with_capacity(n),
-        };
-        let mut shaped: Option<h2oca_body::Shaped> = None;
-        let mut posed = h2oca_body::JointBuffers::default();
-        for t in 0..n {
-            let betas = &seq.betas[t];
-            if shaped.as_ref().is_none_or(|s| s.betas != betas[..]) {
-                shaped = Some(body.shape(betas)?);
+        let mut pose72 = vec![[0.0; 72]; n];
+        for (t, p) in pose72.iter_mut().enumerate() {
+            match seq.pose(t) {
+                stored if stored.len() == 72 => p.copy_from_slice(stored),
+                stored => smplh_pose_to_smpl_into(stored, p)?,
             }
-            let shaped = shaped.as_ref().expect("just set");
-            let stored = seq.pose(t);
-            let p: [f64; 72] = if stored.len() == 156 {
-                smplh_pose_to_smpl(stored)?
-            } else {
-                stored
-                    .try_into()
-                    .map_err(|_| DataError::dataset(&seq.dir, "poses must have 72 or 156 values"))?
-            };
-            // A 24-joint model takes the SMPL selection just made; others convert the stored
-            // pose.
-            let model_pose = if body.num_joints() == 24 {
-                &p[..]
-            } else {
-                &pose_for_model(stored, body.num_joints())?
-            };
-            body.posed_joints_into(shaped, model_pose, &seq.trans[t], &mut posed)?;
-            motion
-                .roots
-                .push(rotation::axis_angle_to_quaternion(&Vec3::new(
-                    stored[0], stored[1], stored[2],
-                )));
-            motion.j0.push(shaped.joints[0]);
-            motion.joints.push(joints_24.map(|k| posed.positions[k]));
-            let object = rotation::axis_angle_to_quaternion(&seq.object_angles[t]);
-            motion.object.push(RigidTransform::new(
-                rotation::quaternion_to_matrix(&object),
-                seq.object_trans[t],
-            ));
-            motion.object_rotations.push(object);
-            motion.pose72.push(p);
         }
-        Ok(motion)
+        // A 24-joint model takes the SMPL selection just made; others convert the stored
+        // poses.
+        let model_poses: Cow<'_, [f64]> = if body.num_joints() == 24 {
+            Cow::Borrowed(pose72.as_flattened())
+        } else {
+            let mut converted = Vec::with_capacity(n * 3 * body.num_joints());
+            for t in 0..n {
+                converted.extend_from_slice(&pose_for_model(seq.pose(t), body.num_joints())?);
+            }
+            Cow::Owned(converted)
+        };
+        // Frames are posed together in runs of one shape (a whole sequence in BEHAVE).
+        let width = 3 * body.num_joints();
+        let mut posed = Vec::with_capacity(n * body.num_joints());
+        let mut j0 = Vec::with_capacity(n);
+        let mut start = 0;
+        while start < n {
+            let betas = &seq.betas[start];
+            let end = (start..n).find(|&t| seq.betas[t] != *betas).unwrap_or(n);
+            let shaped = body.shape(betas)?;
+            body.posed_joints_many(
+                &shaped,
+                &model_poses[start * width..end * width],
+                &seq.trans[start..end],
+                &mut posed,
+            )?;
+            j0.resize(end, shaped.joints[0]);
+            start = end;
+        }
+        let joints = posed
+            .chunks_exact(body.num_joints())
+            .map(|frame| {
+                let mut smpl = [Vec3::zeros(); JOINTS];
+                for (joint, &k) in smpl.iter_mut().zip(&joints_24) {
+                    *joint = frame[k];
+                }
+                smpl
+            })
+            .collect();
+        let roots = pose72
+            .iter()
+            .map(|p| rotation::axis_angle_to_quaternion(&Vec3::new(p[0], p[1], p[2])))
+            .collect();
+        let object_rotations: Vec<Quat> = seq
+            .object_angles
+            .iter()
+            .map(rotation::axis_angle_to_quaternion)
+            .collect();
+        let object = object_rotations
+            .iter()
+            .zip(&seq.object_trans)
+            .map(|(q, t)| RigidTransform::new(rotation::quaternion_to_matrix(q), *t))
+            .collect();
+        Ok(Self {
+            seq,
+            pose72,
+            roots,
+            object_rotations,
+            j0,
+            joints,
+            object,
+        })
     }
 
     /// The frames in the world.

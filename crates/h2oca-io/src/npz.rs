@@ -135,9 +135,15 @@ impl NpzFile {
                 }
             };
             let decode = |item: &[u8]| -> String {
-                let units = item.chunks_exact(4).map(unit).take_while(|&u| u != 0);
+                // Trailing NULs pad the string to the width.
+                let len = item
+                    .chunks_exact(4)
+                    .rposition(|c| c != [0; 4])
+                    .map_or(0, |last| last + 1);
+                let units = item[..4 * len].chunks_exact(4).map(unit);
                 if units.clone().all(|u| u < 0x80) {
-                    // ASCII (frame names, object names): one byte per unit, no char decoding.
+                    // ASCII (frame names, object names): one byte per unit, no char decoding,
+                    // allocated once at its length.
                     String::from_utf8(units.map(|u| u as u8).collect()).expect("ASCII")
                 } else {
                     units

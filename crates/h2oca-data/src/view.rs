@@ -125,7 +125,8 @@ pub struct WorldMotion<'a> {
     object_rotations: Vec<Quat>,
     /// The rest pelvis of each frame's shape.
     j0: Vec<Vec3>,
-    joints: Vec<[Vec3; JOINTS]>,
+    /// SMPL's joints, frame after frame.
+    joints: Vec<Vec3>,
     object: Vec<RigidTransform>,
 }
 
@@ -171,16 +172,15 @@ impl<'a> WorldMotion<'a> {
             j0.resize(end, shaped.joints[0]);
             start = end;
         }
-        let joints = posed
-            .chunks_exact(body.num_joints())
-            .map(|frame| {
-                let mut smpl = [Vec3::zeros(); JOINTS];
-                for (joint, &k) in smpl.iter_mut().zip(&joints_24) {
-                    *joint = frame[k];
-                }
-                smpl
-            })
-            .collect();
+        // A 24-joint model's joints are SMPL's, as posed; others' are picked.
+        let joints = if body.num_joints() == JOINTS {
+            posed
+        } else {
+            posed
+                .chunks_exact(body.num_joints())
+                .flat_map(|frame| joints_24.map(|k| frame[k]))
+                .collect()
+        };
         let roots = pose72
             .iter()
             .map(|p| rotation::axis_angle_to_quaternion(&Vec3::new(p[0], p[1], p[2])))
@@ -210,7 +210,7 @@ impl<'a> WorldMotion<'a> {
     pub fn motion(&self) -> Motion<'_> {
         Motion {
             pose: &self.pose72,
-            joints: &self.joints,
+            joints: self.joints.as_chunks().0,
             object: &self.object,
             segments: &self.seq.segments,
         }
@@ -251,6 +251,7 @@ impl<'a> WorldMotion<'a> {
             trans,
             betas: seq.betas.clone(),
             joints: self
+                .motion()
                 .joints
                 .iter()
                 .map(|j| j.map(|p| camera_from_world.apply(&p)))

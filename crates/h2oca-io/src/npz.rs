@@ -25,8 +25,9 @@ impl<T> Array<T> {
     }
 }
 
-/// Bytes reserved for an array before its data is read (larger arrays grow as they arrive).
-const INITIAL_CAPACITY: usize = 64 << 20;
+/// Bytes made ready for an array before its data is read (larger arrays grow as they
+/// arrive).
+const FIRST_GROWTH: usize = 1 << 20;
 
 /// The largest raw buffer a thread keeps between reads.
 const KEPT_BUFFER: usize = 16 << 20;
@@ -210,30 +211,23 @@ impl NpzFile {
                 )));
             }
         };
-        // The member's size is the zip header's word: memory grows with the data that
-        // actually arrives, so a forged size cannot allocate more than the archive holds.
         // The raw bytes go to this thread's reused buffer (a dataset's arrays are decoded one
-        // after another: no fresh pages to fault in for each).
-        let mut data = RAW_BUFFER.take();
-        data.clear();
-        data.reserve(bytes.min(INITIAL_CAPACITY));
-        let arrived = member
-            .by_ref()
-            .take(bytes as u64)
-            .read_to_end(&mut data)
+        // after another: no fresh pages to fault in, nothing zeroed again for each).
+        let mut buffer = RAW_BUFFER.take();
+        let arrived = read_into(&mut member, bytes, &mut buffer)
             .map_err(|e| value_error(format!("unreadable data: {e}")));
-        let mut raw = Raw {
-            kind: type_str.type_char(),
-            size: type_str.size_field(),
-            big_endian: type_str.endianness() == npyz::Endianness::Big,
-            bytes: data,
-        };
         let decoded = match arrived {
             Ok(n) if n < bytes => Err(value_error(format!(
                 "truncated data: {n} of the {bytes} bytes of shape {} of {type_str}",
                 format_shape(&shape)
             ))),
-            Ok(_) => decode(&raw).ok_or_else(|| IoError::DType {
+            Ok(_) => decode(&Raw {
+                kind: type_str.type_char(),
+                size: type_str.size_field(),
+                big_endian: type_str.endianness() == npyz::Endianness::Big,
+                bytes: &buffer[..bytes],
+            })
+            .ok_or_else(|| IoError::DType {
                 path: path.clone(),
                 key: key.into(),
                 found: type_str.to_string(),
@@ -241,8 +235,8 @@ impl NpzFile {
             }),
             Err(e) => Err(e),
         };
-        if raw.bytes.capacity() <= KEPT_BUFFER {
-            RAW_BUFFER.set(std::mem::take(&mut raw.bytes));
+        if buffer.capacity() <= KEPT_BUFFER {
+            RAW_BUFFER.set(buffer);
         }
         let data = decoded?;
         let data = if header.fortran_order {
@@ -254,16 +248,38 @@ impl NpzFile {
     }
 }
 
+/// Reads up to `bytes` bytes from `r` to the start of `buffer`, whose length (its bytes
+/// already initialised) is kept from call to call, so that nothing is zeroed twice. The zip
+/// header's size is only its word: the buffer grows with what has arrived (at most doubling),
+/// so a forged size cannot allocate more than the archive holds.
+fn read_into(r: &mut impl Read, bytes: usize, buffer: &mut Vec<u8>) -> std::io::Result<usize> {
+    let mut filled = 0;
+    while filled < bytes {
+        if buffer.len() == filled {
+            let grow = (bytes - filled).min(filled.max(FIRST_GROWTH));
+            buffer.resize(filled + grow, 0);
+        }
+        let end = buffer.len().min(bytes);
+        match r.read(&mut buffer[filled..end]) {
+            Ok(0) => break,
+            Ok(n) => filled += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(filled)
+}
+
 /// The bytes of one array and how its items are stored.
-struct Raw {
+struct Raw<'a> {
     kind: TypeChar,
     /// The type string's size field: bytes per number, characters per `U` string.
     size: u64,
     big_endian: bool,
-    bytes: Vec<u8>,
+    bytes: &'a [u8],
 }
 
-impl Raw {
+impl Raw<'_> {
     /// Decodes fixed-size items of `N` bytes with the right byte order, then widens them.
     fn decode<P, T, const N: usize>(
         &self,

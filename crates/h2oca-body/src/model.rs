@@ -275,10 +275,10 @@ impl BodyModel {
         let mut inside = vec![false; self.num_joints()];
         inside[joint] = true;
         for (j, p) in self.parents.iter().enumerate() {
-            if let Some(p) = p {
-                if inside[*p] {
-                    inside[j] = true;
-                }
+            if let Some(p) = p
+                && inside[*p]
+            {
+                inside[j] = true;
             }
         }
         (0..self.num_joints()).filter(|&j| inside[j]).collect()

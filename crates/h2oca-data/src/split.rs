@@ -37,10 +37,11 @@ struct SplitFile {
 /// The sequence a 30 fps part belongs to: `X_part2` is `X`, and a trailing digit on the action
 /// (`Date02_Sub02_monitor_move2`) is dropped. Names without an action are left alone.
 pub fn base_sequence_name(name: &str) -> &str {
-    if let Some((base, n)) = name.rsplit_once("_part") {
-        if !n.is_empty() && n.chars().all(|c| c.is_ascii_digit()) {
-            return base;
-        }
+    if let Some((base, n)) = name.rsplit_once("_part")
+        && !n.is_empty()
+        && n.chars().all(|c| c.is_ascii_digit())
+    {
+        return base;
     }
     let tokens = name.split('_').count();
     let trimmed = name.trim_end_matches(|c: char| c.is_ascii_digit());

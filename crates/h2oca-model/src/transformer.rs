@@ -35,7 +35,7 @@ pub struct MultiHeadAttention {
 impl MultiHeadAttention {
     pub fn new(d: usize, heads: usize, dropout: f64, device: &Device) -> Self {
         assert!(
-            d % heads == 0,
+            d.is_multiple_of(heads),
             "d_model {d} is not a multiple of {heads} heads"
         );
         let xavier = Initializer::XavierUniform { gain: 1.0 };

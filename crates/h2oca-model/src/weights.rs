@@ -300,7 +300,7 @@ fn config_from_shapes(
             config.feed_forward = shape("transformer_model_pose.linear1.weight", 2)?[0];
         }
     }
-    if config.d_model % config.heads != 0 {
+    if !config.d_model.is_multiple_of(config.heads) {
         config.heads = 1;
     }
     Ok(config)

@@ -348,7 +348,7 @@ fn forge_config(path: &Path, field: &str, value: u64) {
     config[field] = value.into();
     *slot = config.to_string().into();
     let mut text = header.to_string().into_bytes();
-    while text.len() % 8 != 0 {
+    while !text.len().is_multiple_of(8) {
         text.push(b' ');
     }
     let mut out = (text.len() as u64).to_le_bytes().to_vec();

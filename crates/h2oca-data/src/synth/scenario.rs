@@ -630,10 +630,10 @@ impl Script<'_> {
                 self.heading,
             );
             // Leave a margin for the gait's sway.
-            if let Some(b) = bend_to_reach(self.body, &stand, grip, &object) {
-                if b < 0.95 {
-                    return (gap, (b + 0.05).min(1.0));
-                }
+            if let Some(b) = bend_to_reach(self.body, &stand, grip, &object)
+                && b < 0.95
+            {
+                return (gap, (b + 0.05).min(1.0));
             }
         }
         (half + 0.1, 1.0)

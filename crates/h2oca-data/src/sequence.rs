@@ -324,23 +324,24 @@ fn finite(values: &[f64]) -> bool {
     values.iter().fold(true, |ok, x| ok & x.is_finite())
 }
 
-/// Joins the human frames of `read` with its object rows (at `object_times`) by frame name,
-/// keeping the frames that both files have and whose values are all finite, and reports what
-/// was dropped.
+/// Joins the human frames of `read` with its object rows (at `object_times`, `None` where the
+/// object file names the human file's frames) by frame name, keeping the frames that both
+/// files have and whose values are all finite, and reports what was dropped.
 fn join_frames(
     read: Frames,
-    object_times: Vec<String>,
+    object_times: Option<Vec<String>>,
     pose_width: usize,
     smpl_path: &Path,
     report: &mut impl FnMut(String),
 ) -> Result<Frames> {
     let finite3 = |rows: &[Vec3]| rows.iter().all(|v| finite(v.as_slice()));
     let in_time_order = read.times_ms.windows(2).all(|w| w[0] < w[1]);
-    if read.all_finite && in_time_order && read.frame_times == object_times {
+    if read.all_finite && in_time_order && object_times.is_none() {
         // Both files hold the same frames, distinct and in time order (BEHAVE as released):
         // nothing to join.
         return Ok(read);
     }
+    let object_times = object_times.unwrap_or_else(|| read.frame_times.clone());
     let object_index: HashMap<&str, usize> = object_times
         .iter()
         .enumerate()
@@ -475,8 +476,14 @@ fn read(dir: &Path, problems: &mut Vec<Problem>, with_annotations: bool) -> Resu
     let trans = rows3(&mut smpl, "trans", t)?;
 
     let mut object = NpzFile::open(dir.join(OBJECT_FILE))?;
-    let (object_times, _) = frame_times(&mut object)?;
-    let to = object_times.len();
+    // BEHAVE's two files name the same frames: compared as stored, the object's names are
+    // not decoded again.
+    let object_times = if object.strings_equal("frame_times", &smpl_times)? {
+        None
+    } else {
+        Some(frame_times(&mut object)?.0)
+    };
+    let to = object_times.as_ref().map_or(t, Vec::len);
     let angles = rows3(&mut object, "angles", to)?;
     let object_trans = rows3(&mut object, "trans", to)?;
 

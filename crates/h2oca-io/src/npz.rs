@@ -127,21 +127,13 @@ impl NpzFile {
                 return None;
             }
             let width = 4 * raw.size as usize;
-            let unit = |c: &[u8]| {
-                let b = [c[0], c[1], c[2], c[3]];
-                if raw.big_endian {
-                    u32::from_be_bytes(b)
-                } else {
-                    u32::from_le_bytes(b)
-                }
-            };
             let decode = |item: &[u8]| -> String {
                 // Trailing NULs pad the string to the width.
                 let len = item
                     .chunks_exact(4)
                     .rposition(|c| c != [0; 4])
                     .map_or(0, |last| last + 1);
-                let units = item[..4 * len].chunks_exact(4).map(unit);
+                let units = item[..4 * len].chunks_exact(4).map(|c| raw.unit(c));
                 if units.clone().all(|u| u < 0x80) {
                     // ASCII (frame names, object names): one byte per unit, no char decoding,
                     // allocated once at its length.
@@ -156,8 +148,30 @@ impl NpzFile {
         })
     }
 
-    /// Opens member `key`, checks that its declared size fits the member (so a forged header
-    /// cannot make us allocate), reads its raw bytes and decodes them with `decode`, which
+    /// Whether `key` is a one-dimensional unicode string array holding exactly `strings`,
+    /// compared without decoding it into strings of its own (`false` for any other array:
+    /// [`Self::strings`] then says what it is).
+    pub fn strings_equal(&mut self, key: &str, strings: &[String]) -> Result<bool> {
+        self.read_raw(key, "a unicode string array (<U)", |raw| {
+            let width = 4 * raw.size as usize;
+            let same = |item: &[u8], s: &String| {
+                let mut units = item.chunks_exact(4).map(|c| raw.unit(c));
+                s.chars().all(|c| units.next() == Some(u32::from(c))) && units.all(|u| u == 0)
+            };
+            Some(
+                raw.kind == TypeChar::UnicodeStr
+                    && raw.shape == [strings.len()]
+                    && width > 0
+                    && raw
+                        .bytes
+                        .chunks_exact(width)
+                        .zip(strings)
+                        .all(|(i, s)| same(i, s)),
+            )
+        })
+    }
+
+    /// Reads member `key` as an array of C order, its values decoded by `decode`, which
     /// returns `None` for a dtype it does not take.
     fn read<T>(
         &mut self,
@@ -165,6 +179,26 @@ impl NpzFile {
         expected: &'static str,
         decode: impl FnOnce(&Raw) -> Option<Vec<T>>,
     ) -> Result<Array<T>> {
+        self.read_raw(key, expected, |raw| {
+            let data = decode(raw)?;
+            let data = if raw.fortran_order {
+                fortran_to_c(data, raw.shape)
+            } else {
+                data
+            };
+            Some(Array::new(raw.shape.to_vec(), data))
+        })
+    }
+
+    /// Opens member `key`, checks that its declared size fits the member (so a forged header
+    /// cannot make us allocate), reads its raw bytes and hands them to `take`, which returns
+    /// `None` for a dtype it does not take.
+    fn read_raw<R>(
+        &mut self,
+        key: &str,
+        expected: &'static str,
+        take: impl FnOnce(&Raw) -> Option<R>,
+    ) -> Result<R> {
         let path = self.path.clone();
         if !self.contains(key) {
             return Err(IoError::MissingKey {
@@ -221,10 +255,12 @@ impl NpzFile {
                 "truncated data: {n} of the {bytes} bytes of shape {} of {type_str}",
                 format_shape(&shape)
             ))),
-            Ok(_) => decode(&Raw {
+            Ok(_) => take(&Raw {
                 kind: type_str.type_char(),
                 size: type_str.size_field(),
                 big_endian: type_str.endianness() == npyz::Endianness::Big,
+                shape: &shape,
+                fortran_order: header.fortran_order,
                 bytes: &buffer[..bytes],
             })
             .ok_or_else(|| IoError::DType {
@@ -238,13 +274,7 @@ impl NpzFile {
         if buffer.capacity() <= KEPT_BUFFER {
             RAW_BUFFER.set(buffer);
         }
-        let data = decoded?;
-        let data = if header.fortran_order {
-            fortran_to_c(data, &shape)
-        } else {
-            data
-        };
-        Ok(Array::new(shape, data))
+        decoded
     }
 }
 
@@ -276,10 +306,22 @@ struct Raw<'a> {
     /// The type string's size field: bytes per number, characters per `U` string.
     size: u64,
     big_endian: bool,
+    shape: &'a [usize],
+    fortran_order: bool,
     bytes: &'a [u8],
 }
 
 impl Raw<'_> {
+    /// One UCS-4 code unit of a unicode string array.
+    fn unit(&self, c: &[u8]) -> u32 {
+        let b = [c[0], c[1], c[2], c[3]];
+        if self.big_endian {
+            u32::from_be_bytes(b)
+        } else {
+            u32::from_le_bytes(b)
+        }
+    }
+
     /// Decodes fixed-size items of `N` bytes with the right byte order, then widens them.
     fn decode<P, T, const N: usize>(
         &self,
@@ -469,6 +511,28 @@ mod tests {
             assert_eq!(f.f64("i64").unwrap().data, vec![-1.0, 7.0]);
             assert_eq!(f.strings("names").unwrap().data, ["t0003.000", "t0003.033"]);
         }
+    }
+
+    #[test]
+    fn string_arrays_compare_without_decoding() {
+        let (_dir, path) = sample(true);
+        let mut f = NpzFile::open(&path).unwrap();
+        let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        assert!(
+            f.strings_equal("names", &names(&["t0003.000", "t0003.033"]))
+                .unwrap()
+        );
+        for other in [
+            names(&["t0003.000", "t0003.034"]),
+            names(&["t0003.000"]),
+            names(&["t0003.000", "t0003.033", "t0003.066"]),
+            names(&["t0003.000", "t0003.03"]),
+            names(&["t0003.000", "t0003.0330"]),
+        ] {
+            assert!(!f.strings_equal("names", &other).unwrap(), "{other:?}");
+        }
+        assert!(!f.strings_equal("f64", &names(&["1"])).unwrap());
+        assert!(f.strings_equal("nope", &[]).is_err());
     }
 
     #[test]

@@ -8,7 +8,7 @@ use crate::coords::Encoding;
 use crate::sequence::{OBJECT_FILE, SMPL_FILE};
 use crate::view::WorldMotion;
 use crate::windows::{WindowSet, WindowSpec};
-use crate::{Dataset, Problem, Result};
+use crate::{DataError, Dataset, Problem, Result};
 
 /// The windows of some sequences, what was wrong with them and the bytes read.
 pub struct Loaded {
@@ -29,20 +29,27 @@ pub fn windows(
 ) -> Result<Loaded> {
     // The disk is asked for every file at once, from a thread of its own (asking takes a
     // while: the work starts on the first files meanwhile); sequences are taken in that
-    // order (not split in halves).
+    // order (not split in halves), by one worker more than the threads at hand, so that while
+    // one waits for its file the others keep the cores busy.
+    let workers = rayon::ThreadPoolBuilder::new()
+        .num_threads(rayon::current_num_threads() + 1)
+        .build()
+        .map_err(|e| DataError::dataset(&data.root, format!("no threads to read it: {e}")))?;
     let mut per_sequence: Vec<(usize, Result<Loaded>)> = std::thread::scope(|scope| {
         scope.spawn(|| data.prefetch(names));
-        names
-            .iter()
-            .enumerate()
-            .par_bridge()
-            .map(|(i, name)| {
-                (
-                    i,
-                    sequence_windows(data, name, model, cameras, encoding, spec),
-                )
-            })
-            .collect()
+        workers.install(|| {
+            names
+                .iter()
+                .enumerate()
+                .par_bridge()
+                .map(|(i, name)| {
+                    (
+                        i,
+                        sequence_windows(data, name, model, cameras, encoding, spec),
+                    )
+                })
+                .collect()
+        })
     });
     per_sequence.sort_unstable_by_key(|(i, _)| *i);
     let mut parts = Vec::with_capacity(per_sequence.len());

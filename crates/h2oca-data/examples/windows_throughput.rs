@@ -73,9 +73,13 @@ fn main() -> Result<(), Error> {
             println!("{what:<32} median {s:.3} s ({:.0} MB/s)", mb / s);
         }
     };
+    let median = |times: &[f64]| times.get(times.len() / 2).copied();
     line("windows, cached files", &mut warm);
     line("windows, evicted files", &mut cold);
     line("read alone, evicted files", &mut disk);
+    if let (Some(c), Some(d)) = (median(&cold), median(&disk)) {
+        println!("windows from evicted files / reading them alone: {:.2}", c / d);
+    }
     Ok(())
 }
 

@@ -78,7 +78,10 @@ fn main() -> Result<(), Error> {
     line("windows, evicted files", &mut cold);
     line("read alone, evicted files", &mut disk);
     if let (Some(c), Some(d)) = (median(&cold), median(&disk)) {
-        println!("windows from evicted files / reading them alone: {:.2}", c / d);
+        println!(
+            "windows from evicted files / reading them alone: {:.2}",
+            c / d
+        );
     }
     Ok(())
 }

@@ -221,9 +221,8 @@ impl<'a> WorldMotion<'a> {
     pub fn camera_rotations(&self, camera: &Camera) -> (RigidTransform, Vec<Vec3>, Vec<Vec3>) {
         let camera_from_world = camera.world_from_camera.inverse();
         let a = rotation::matrix_to_quaternion(&camera_from_world.rotation);
-        let seen = |q: &Quat| rotation::quaternion_to_axis_angle(&(a * q));
-        let roots = self.roots.iter().map(seen).collect();
-        let objects = self.object_rotations.iter().map(seen).collect();
+        let roots = rotation::rotated_axis_angles(&a, &self.roots);
+        let objects = rotation::rotated_axis_angles(&a, &self.object_rotations);
         (camera_from_world, roots, objects)
     }
 

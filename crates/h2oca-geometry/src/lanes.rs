@@ -118,8 +118,9 @@ const COS: [f64; 7] = [
     1.0 / 20_922_789_888_000.0,
 ];
 
+/// `sum_k c_k z^k` by Horner's rule.
 #[inline(always)]
-fn poly(z: f64, coefficients: &[f64; 7]) -> f64 {
+pub fn poly<const K: usize>(z: f64, coefficients: &[f64; K]) -> f64 {
     coefficients.iter().rev().fold(0.0, |acc, &k| acc * z + k)
 }
 

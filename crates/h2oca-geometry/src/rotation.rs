@@ -10,7 +10,7 @@
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use std::f64::consts::{PI, TAU};
 
-use crate::GeometryError;
+use crate::{GeometryError, lanes};
 
 pub type Vec3 = Vector3<f64>;
 pub type Mat3 = Matrix3<f64>;
@@ -139,22 +139,82 @@ pub fn axis_angle_to_quaternion(aa: &Vec3) -> Quat {
 }
 
 /// The rotation vector of a unit quaternion, on the principal branch (angle in `[0, pi]`).
+#[inline]
 pub fn quaternion_to_axis_angle(q: &Quat) -> Vec3 {
     let (w, v) = if q.w < 0.0 {
         (-q.w, -q.imag())
     } else {
         (q.w, q.imag())
     };
-    let s = v.norm();
-    // angle = 2 atan2(s, w); angle / s by its series when s is tiny (then w is about 1).
-    let factor = if s < 1e-7 {
-        let ratio2 = (s / w) * (s / w);
-        2.0 / w * (1.0 - ratio2 / 3.0)
-    } else {
-        2.0 * s.atan2(w) / s
-    };
-    v * factor
+    v * log_factor(v.norm_squared(), w)
 }
+
+/// [`quaternion_to_axis_angle`] of `a * q` for each of `qs` (a camera's view of a sequence's
+/// rotations), eight at a time, one a vector lane.
+pub fn rotated_axis_angles(a: &Quat, qs: &[Quat]) -> Vec<Vec3> {
+    const L: usize = 8;
+    let (aw, [ax, ay, az]) = (a.w, [a.i, a.j, a.k]);
+    let mut out = Vec::with_capacity(qs.len());
+    lanes::vectorised(
+        #[inline(always)]
+        || {
+            for block in qs.chunks(L) {
+                // Unused lanes hold the identity.
+                let mut q = [[0.0; L]; 4];
+                q[3] = [1.0; L];
+                for (l, r) in block.iter().enumerate() {
+                    (q[0][l], q[1][l], q[2][l], q[3][l]) = (r.i, r.j, r.k, r.w);
+                }
+                let mut v = [[0.0; L]; 3];
+                for l in 0..L {
+                    let (x, y, z, w) = (q[0][l], q[1][l], q[2][l], q[3][l]);
+                    // The Hamilton product a q, its sign chosen so that w >= 0.
+                    let pw = aw * w - ax * x - ay * y - az * z;
+                    let px = aw * x + ax * w + ay * z - az * y;
+                    let py = aw * y - ax * z + ay * w + az * x;
+                    let pz = aw * z + ax * y - ay * x + az * w;
+                    let sign = if pw < 0.0 { -1.0 } else { 1.0 };
+                    let factor = sign * log_factor(px * px + py * py + pz * pz, sign * pw);
+                    (v[0][l], v[1][l], v[2][l]) = (px * factor, py * factor, pz * factor);
+                }
+                out.extend((0..block.len()).map(|l| Vec3::new(v[0][l], v[1][l], v[2][l])));
+            }
+        },
+    );
+    out
+}
+
+/// `2 atan2(s, w) / s`, the rotation vector's length over the quaternion's vector part's, from
+/// `s^2` and `w >= 0`, with no branch or call, so that loops of it vectorise; smooth through
+/// `s = 0`, where it is `2 / w`. With `t = s / (r + w)` (`r = sqrt(s^2 + w^2)`) the tangent of
+/// half the angle, two more half-angle steps `t -> t / (1 + sqrt(1 + t^2))` bring it below
+/// `tan(pi/16) < 0.2`, where atan's series to `t^21` drops less than `0.2^23 / 23 < 4e-18`
+/// of `t`; and `t / s` is `1 / ((r + w) d2 d3)`, the `d` being the steps' denominators.
+#[inline(always)]
+pub fn log_factor(s2: f64, w: f64) -> f64 {
+    let first = 1.0 / ((s2 + w * w).sqrt() + w);
+    let t2 = s2 * first * first;
+    let d2 = 1.0 + (1.0 + t2).sqrt();
+    let d3 = 1.0 + (1.0 + t2 / (d2 * d2)).sqrt();
+    let over_s = first / (d2 * d3);
+    let z = s2 * over_s * over_s;
+    // atan(t) / t, times 8 for the three halvings and 2 for the angle.
+    16.0 * over_s * (1.0 + z * lanes::poly(z, &ATAN))
+}
+
+/// `(atan t - t) / t^3` as a polynomial in `t^2`: `(-1)^(k+1) / (2k + 3)`.
+const ATAN: [f64; 10] = [
+    -1.0 / 3.0,
+    1.0 / 5.0,
+    -1.0 / 7.0,
+    1.0 / 9.0,
+    -1.0 / 11.0,
+    1.0 / 13.0,
+    -1.0 / 15.0,
+    1.0 / 17.0,
+    -1.0 / 19.0,
+    1.0 / 21.0,
+];
 
 /// The unit quaternion of a rotation matrix (`w >= 0`).
 pub fn matrix_to_quaternion(r: &Mat3) -> Quat {
@@ -244,6 +304,62 @@ pub fn is_rotation(r: &Mat3, tol: f64) -> bool {
 mod tests {
     use super::*;
     use approx::assert_abs_diff_eq;
+
+    #[test]
+    fn log_factor_is_twice_atan2_over_s() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut worst: f64 = 0.0;
+        let mut points: Vec<(f64, f64)> = (0..100_000)
+            .map(|_| {
+                let angle: f64 = rng.random_range(0.0..PI / 2.0);
+                (angle.sin(), angle.cos())
+            })
+            .collect();
+        // Both ends, unnormalised, and the tiny angles where the old code switched to a series.
+        points.extend([
+            (1.0, 0.0),
+            (1e-9, 1.0),
+            (3e-8, 1.0),
+            (2e-7, 1.0),
+            (5.0, 2.0),
+            (0.3, 7.0),
+        ]);
+        for (s, w) in points {
+            let exact = 2.0 * s.atan2(w) / s;
+            let relative = (log_factor(s * s, w) - exact).abs() / (exact * f64::EPSILON);
+            worst = worst.max(relative);
+        }
+        assert!(worst <= 4.0, "worst error {worst} ulp");
+        assert_eq!(log_factor(0.0, 1.0), 2.0);
+        assert_eq!(log_factor(0.0, 0.5), 4.0);
+    }
+
+    #[test]
+    fn rotated_axis_angles_match_one_at_a_time() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut random = |scale: f64| {
+            let v = Vec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
+            axis_angle_to_quaternion(&(v * scale))
+        };
+        let a = random(2.0);
+        // 19 rotations: two full blocks and a short one; near the identity, near a half turn
+        // (the product's w changes sign), and beyond.
+        let qs: Vec<Quat> = (0..19)
+            .map(|k| random([1e-9, 0.5, 1.7, 3.1][k % 4]))
+            .collect();
+        let together = rotated_axis_angles(&a, &qs);
+        assert_eq!(together.len(), qs.len());
+        for (q, v) in qs.iter().zip(&together) {
+            assert_abs_diff_eq!(*v, quaternion_to_axis_angle(&(a * q)), epsilon = 1e-14);
+            assert!(v.norm() <= PI + 1e-12);
+        }
+    }
 
     #[test]
     fn thesis_example_rotates_x_about_y_to_minus_z() {

@@ -87,18 +87,12 @@ pub fn smplh_joints_to_smpl<T: Copy>(joints: &[T]) -> Result<Vec<T>, BodyError> 
 /// The SMPL 72-value pose of a SMPL-H 156-value pose (axis-angle triples of joints `0..=22`
 /// and `37`). Not `pose[..72]`, which would take a left-hand finger for the right hand.
 pub fn smplh_pose_to_smpl(pose: &[f64]) -> Result<[f64; 72], BodyError> {
-    let mut out = [0.0; 72];
-    smplh_pose_to_smpl_into(pose, &mut out)?;
-    Ok(out)
-}
-
-/// [`smplh_pose_to_smpl`] into `out` (no 576-byte array returned by value).
-pub fn smplh_pose_to_smpl_into(pose: &[f64], out: &mut [f64; 72]) -> Result<(), BodyError> {
     check_len("SMPL-H pose", pose.len(), 156)?;
+    let mut out = [0.0; 72];
     for (k, &j) in SMPLH_TO_SMPL.iter().enumerate() {
         out[3 * k..3 * k + 3].copy_from_slice(&pose[3 * j..3 * j + 3]);
     }
-    Ok(())
+    Ok(out)
 }
 
 /// The inverse of [`smplh_pose_to_smpl`]: SMPL's hand rotations go to the first index-finger

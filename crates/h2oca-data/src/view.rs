@@ -9,7 +9,7 @@ use std::borrow::Cow;
 use std::ops::Range;
 
 use h2oca_body::BodyModel;
-use h2oca_body::skeleton::{SMPLH_TO_SMPL, pose_for_model, smplh_pose_to_smpl_into};
+use h2oca_body::skeleton::{SMPLH_TO_SMPL, pose_for_model};
 use h2oca_geometry::rotation::{self, Quat};
 use h2oca_geometry::{RigidTransform, Vec3};
 
@@ -136,13 +136,24 @@ impl<'a> WorldMotion<'a> {
     pub fn new(seq: &'a Sequence, body: &BodyModel) -> Result<Self> {
         let joints_24 = smpl_joints(body)?;
         let n = seq.len();
-        let mut pose72 = vec![[0.0; 72]; n];
-        for (t, p) in pose72.iter_mut().enumerate() {
-            match seq.pose(t) {
-                stored if stored.len() == 72 => p.copy_from_slice(stored),
-                stored => smplh_pose_to_smpl_into(stored, p)?,
+        // Built in place, frame by frame (no zeroed array first, no copy after).
+        let pose72: Vec<[f64; 72]> = match seq.pose_width {
+            72 => (0..n)
+                .map(|t| seq.pose(t).try_into().expect("72 values a frame"))
+                .collect(),
+            156 => (0..n)
+                .map(|t| {
+                    let stored = seq.pose(t);
+                    std::array::from_fn(|i| stored[3 * SMPLH_TO_SMPL[i / 3] + i % 3])
+                })
+                .collect(),
+            w => {
+                return Err(DataError::dataset(
+                    &seq.dir,
+                    format!("poses of {w} values (expected 72 or 156)"),
+                ));
             }
-        }
+        };
         // A 24-joint model takes the SMPL selection just made; others convert the stored
         // poses.
         let model_poses: Cow<'_, [f64]> = if body.num_joints() == 24 {

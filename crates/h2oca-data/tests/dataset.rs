@@ -9,11 +9,11 @@ use h2oca_data::coords::{
     self, CoordinateSystem, Encoding, HumanRows, RotationOffsetKind, integrate_object, rotation_gap,
 };
 use h2oca_data::fixtures::{self, SEQUENCES, ring_camera};
-use h2oca_data::layout::{frame_names_30fps, write_object_fit_all};
+use h2oca_data::layout::{frame_names_30fps, write_object_fit_all, write_smpl_fit_all};
 use h2oca_data::normalise::Normaliser;
 use h2oca_data::sequence::Gender;
 use h2oca_data::split::SplitPart;
-use h2oca_data::view::{move_human, view};
+use h2oca_data::view::{move_human, view, views};
 use h2oca_data::windows::{WindowSet, WindowSpec};
 use h2oca_data::{Dataset, Problem};
 use h2oca_geometry::{RigidTransform, Vec3, rotation};
@@ -87,6 +87,41 @@ fn world_camera_world_round_trip() {
         let (r_w, t_w) = move_human(&r_k, &t_k, &j0, &world_from_camera);
         assert!(rotation_gap(&r_w, &root) < 1e-12);
         assert!((t_w - seq.trans[5]).norm() < 1e-12);
+    }
+}
+
+#[test]
+fn smpl_72_value_poses_give_the_views_of_their_smplh_poses() {
+    let (_dir, data) = dataset();
+    let name = SEQUENCES[0].0;
+    let smplh = data.read_sequence(name, &mut Vec::new()).unwrap();
+    assert_eq!(smplh.pose_width, 156);
+    // The same frames with SMPL's 72-value selection of each pose.
+    let selected: Vec<f64> = (0..smplh.len())
+        .flat_map(|t| h2oca_body::skeleton::smplh_pose_to_smpl(smplh.pose(t)).unwrap())
+        .collect();
+    let path = data.sequence_dir(name).unwrap().join("smpl_fit_all.npz");
+    write_smpl_fit_all(
+        &path,
+        &smplh.frame_times,
+        &selected,
+        &smplh.betas,
+        &smplh.trans,
+    )
+    .unwrap();
+    let smpl = data.read_sequence(name, &mut Vec::new()).unwrap();
+    assert_eq!(smpl.pose_width, 72);
+    let model = builtin::model();
+    let rig = data.rig(&smpl.date, &mut Vec::new()).unwrap();
+    let (a, b) = (
+        views(&smplh, &rig.cameras, &model).unwrap(),
+        views(&smpl, &rig.cameras, &model).unwrap(),
+    );
+    for (a, b) in a.iter().zip(&b) {
+        // Written as f32 both times: the same values.
+        assert_eq!(a.pose, b.pose);
+        assert_eq!(a.joints, b.joints);
+        assert_eq!(a.object_pose, b.object_pose);
     }
 }
 

@@ -102,6 +102,16 @@ impl Shared {
     fn len(&self) -> usize {
         self.segment_start.len()
     }
+
+    #[inline]
+    fn push_row(&mut self, row: &SharedRow) {
+        extend_f32(&mut self.pose, &row.pose);
+        extend_f32(&mut self.joints, &row.joints);
+        extend_f32(
+            &mut self.object_translation,
+            row.object_translation.as_slice(),
+        );
+    }
 }
 
 /// One track: a sequence's shared rows seen through a rigid change of frame, with its own root
@@ -120,6 +130,12 @@ struct View {
 impl View {
     fn len(&self) -> usize {
         self.root.len() / 3
+    }
+
+    #[inline]
+    fn push_row(&mut self, row: &ViewRow) {
+        extend_f32(&mut self.root, row.root.as_slice());
+        extend_f32(&mut self.object_rotation, row.object_rotation.as_slice());
     }
 
     /// Writes rows `rows` of this view, as model inputs, to the ends of `out`'s four tensors.
@@ -200,18 +216,18 @@ impl WindowSet {
 
     /// Adds one track's rows and windows.
     pub fn push(&mut self, f: &Features) {
-        self.push_shared(f.len(), &f.segments, |sink| {
+        self.push_shared(f.len(), &f.segments, |store| {
             for t in 0..f.len() {
-                sink(&SharedRow {
+                store.push_row(&SharedRow {
                     pose: f.pose[t],
                     joints: f.joints[t],
                     object_translation: f.object_translation[t],
                 });
             }
         });
-        self.push_view(&RigidTransform::identity(), &f.segments, |sink| {
+        self.push_view(&RigidTransform::identity(), &f.segments, |view| {
             for t in 0..f.len() {
-                sink(&ViewRow {
+                view.push_row(&ViewRow {
                     root: Vec3::new(f.pose[t][0], f.pose[t][1], f.pose[t][2]),
                     object_rotation: f.object_rotation[t],
                 });
@@ -229,8 +245,10 @@ impl WindowSet {
             .map(|p| Vec3::new(p[0], p[1], p[2]))
             .collect();
         let objects = track.object_axis_angles();
-        self.push_view(&RigidTransform::identity(), &track.segments, |sink| {
-            coords::for_each_view_row(&roots, &objects, &track.segments, encoding, sink);
+        self.push_view(&RigidTransform::identity(), &track.segments, |view| {
+            coords::for_each_view_row(&roots, &objects, &track.segments, encoding, |row| {
+                view.push_row(row)
+            });
         });
     }
 
@@ -247,8 +265,10 @@ impl WindowSet {
         self.push_shared_rows(world, encoding);
         for camera in cameras {
             let (camera_from_world, roots, objects) = motion.camera_rotations(camera);
-            self.push_view(&camera_from_world, world.segments, |sink| {
-                coords::for_each_view_row(&roots, &objects, world.segments, encoding, sink);
+            self.push_view(&camera_from_world, world.segments, |view| {
+                coords::for_each_view_row(&roots, &objects, world.segments, encoding, |row| {
+                    view.push_row(row)
+                });
             });
         }
     }
@@ -258,32 +278,20 @@ impl WindowSet {
             self.encoding_system, encoding.system,
             "rows of another system"
         );
-        self.push_shared(motion.len(), motion.segments, |sink| {
-            coords::for_each_shared_row(motion, encoding, sink);
+        self.push_shared(motion.len(), motion.segments, |store| {
+            coords::for_each_shared_row(motion, encoding, |row| store.push_row(row));
         });
     }
 
-    /// Adds `n` shared rows, which `rows` hands to its sink in order.
-    fn push_shared(
-        &mut self,
-        n: usize,
-        segments: &[Range<usize>],
-        rows: impl FnOnce(&mut dyn FnMut(&SharedRow)),
-    ) {
+    /// Adds `n` shared rows, which `rows` pushes to the store in order.
+    fn push_shared(&mut self, n: usize, segments: &[Range<usize>], rows: impl FnOnce(&mut Shared)) {
         let mut store = Shared {
             pose: Vec::with_capacity(n * 72),
             joints: Vec::with_capacity(n * 72),
             object_translation: Vec::with_capacity(n * 3),
             segment_start: vec![false; n],
         };
-        rows(&mut |row| {
-            extend_f32(&mut store.pose, &row.pose);
-            extend_f32(&mut store.joints, &row.joints);
-            extend_f32(
-                &mut store.object_translation,
-                row.object_translation.as_slice(),
-            );
-        });
+        rows(&mut store);
         assert_eq!(store.pose.len(), n * 72, "one row per frame");
         for seg in segments {
             store.segment_start[seg.start] = true;
@@ -292,12 +300,12 @@ impl WindowSet {
     }
 
     /// Adds a track over the last shared rows, seen through `frame_from_rows`, with the view
-    /// rows that `rows` hands to its sink in order, and the windows of `segments`.
+    /// rows that `rows` pushes to it in order, and the windows of `segments`.
     fn push_view(
         &mut self,
         frame_from_rows: &RigidTransform,
         segments: &[Range<usize>],
-        rows: impl FnOnce(&mut dyn FnMut(&ViewRow)),
+        rows: impl FnOnce(&mut View),
     ) {
         let shared = self.shared.len() - 1;
         let n = self.shared[shared].len();
@@ -314,10 +322,7 @@ impl WindowSet {
             root: Vec::with_capacity(n * 3),
             object_rotation: Vec::with_capacity(n * 3),
         };
-        rows(&mut |row| {
-            extend_f32(&mut view.root, row.root.as_slice());
-            extend_f32(&mut view.object_rotation, row.object_rotation.as_slice());
-        });
+        rows(&mut view);
         assert_eq!(view.len(), n, "one view row per frame");
         let index = self.views.len();
         for seg in segments {

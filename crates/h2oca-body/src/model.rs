@@ -159,17 +159,17 @@ impl BodyModel {
         Ok(self.kinematics(&shaped.joints, &rotations, trans))
     }
 
-    /// The posed joints alone (no skinning): what trackers need per frame.
+    /// The posed joints alone (no skinning): what trackers need per frame. One frame goes
+    /// through [`Self::joint_frames`]; [`Self::posed_joints_many`] is for runs of frames (one
+    /// frame there costs a whole block of lanes).
     pub fn posed_joints(
         &self,
         shaped: &Shaped,
         pose: &[f64],
         trans: &Vec3,
     ) -> Result<Vec<Vec3>, BodyError> {
-        let pose = pose_for_model(pose, self.num_joints())?;
-        let mut joints = Vec::with_capacity(self.num_joints());
-        self.posed_joints_many(shaped, &pose, std::slice::from_ref(trans), &mut joints)?;
-        Ok(joints)
+        let frames = self.joint_frames(shaped, pose, trans)?;
+        Ok(frames.iter().map(|g| g.translation).collect())
     }
 
     /// [`Self::posed_joints`] of many frames of one shape, appended to `joints` (`J` a

@@ -9,7 +9,7 @@ use std::borrow::Cow;
 use std::ops::Range;
 
 use h2oca_body::BodyModel;
-use h2oca_body::skeleton::{SMPLH_TO_SMPL, pose_for_model};
+use h2oca_body::skeleton::{SMPLH_TO_SMPL, pose_for_model, smplh_pose_to_smpl};
 use h2oca_geometry::rotation::{self, Quat};
 use h2oca_geometry::{RigidTransform, Vec3};
 
@@ -142,10 +142,7 @@ impl<'a> WorldMotion<'a> {
                 .map(|t| seq.pose(t).try_into().expect("72 values a frame"))
                 .collect(),
             156 => (0..n)
-                .map(|t| {
-                    let stored = seq.pose(t);
-                    std::array::from_fn(|i| stored[3 * SMPLH_TO_SMPL[i / 3] + i % 3])
-                })
+                .map(|t| smplh_pose_to_smpl(seq.pose(t)).expect("156 values a frame"))
                 .collect(),
             w => {
                 return Err(DataError::dataset(

@@ -1,12 +1,14 @@
 //! The SMPL-family forward model.
 
+use std::borrow::Cow;
+
 use h2oca_geometry::RigidTransform;
 use h2oca_geometry::lanes::{self, vectorised};
 use h2oca_geometry::rotation::{self, Mat3, Vec3};
 use nalgebra::{DMatrix, DVector};
 
 use crate::BodyError;
-use crate::skeleton::{check_len, pose_for_model};
+use crate::skeleton::pose_for_model;
 
 /// At most this many shape coefficients are used, as BEHAVE's fits do.
 pub const MAX_BETAS: usize = 10;
@@ -113,17 +115,43 @@ impl BodyModel {
             .collect()
     }
 
-    /// Per-joint rotations of a pose in this model's layout (72 or 156 values are converted
-    /// between SMPL and SMPL-H).
-    fn rotations(&self, pose: &[f64]) -> Result<Vec<Mat3>, BodyError> {
-        let pose = pose_for_model(pose, self.num_joints())?;
-        if pose.iter().any(|x| !x.is_finite()) {
+    /// The poses of `frames` frames in this model's layout, all finite: `poses` holds the
+    /// frames' poses one after another, each `3 J` values or, converted, the 72 or 156 of
+    /// SMPL or SMPL-H ([`pose_for_model`]).
+    fn frame_poses<'a>(
+        &self,
+        poses: &'a [f64],
+        frames: usize,
+    ) -> Result<Cow<'a, [f64]>, BodyError> {
+        let n = self.num_joints();
+        let poses = match frames {
+            1 => pose_for_model(poses, n)?,
+            _ if poses.len() == 3 * n * frames => Cow::Borrowed(poses),
+            _ if frames > 0 && !poses.is_empty() && poses.len().is_multiple_of(frames) => {
+                let mut own = Vec::with_capacity(3 * n * frames);
+                for pose in poses.chunks_exact(poses.len() / frames) {
+                    own.extend_from_slice(&pose_for_model(pose, n)?);
+                }
+                Cow::Owned(own)
+            }
+            _ => {
+                return Err(BodyError::Length {
+                    what: "poses",
+                    expected: (3 * n * frames).to_string(),
+                    got: poses.len(),
+                });
+            }
+        };
+        // Folded without an early exit, so that the check vectorises.
+        if !poses.iter().fold(true, |ok, x| ok & x.is_finite()) {
             return Err(BodyError::NonFinite { what: "pose" });
         }
-        Ok(pose
-            .chunks_exact(3)
-            .map(|a| rotation::exp(&Vec3::new(a[0], a[1], a[2])))
-            .collect())
+        Ok(poses)
+    }
+
+    /// Per-joint rotations of one frame's pose (as [`Self::frame_poses`] takes it).
+    fn rotations(&self, pose: &[f64]) -> Result<Vec<Mat3>, BodyError> {
+        Ok(local_rotations(&self.frame_poses(pose, 1)?))
     }
 
     /// Forward kinematics: the world transform of every joint frame, `G_0 = [R_0 | J_0 + trans]`,
@@ -148,7 +176,8 @@ impl BodyModel {
         frames
     }
 
-    /// The world frame `G_j` of every joint (no skinning): position and orientation.
+    /// The world frame `G_j` of every joint (no skinning): position and orientation. `pose` is
+    /// one frame's, as [`Self::posed_joints_many`] takes it.
     pub fn joint_frames(
         &self,
         shaped: &Shaped,
@@ -159,21 +188,28 @@ impl BodyModel {
         Ok(self.kinematics(&shaped.joints, &rotations, trans))
     }
 
-    /// The posed joints alone (no skinning): what trackers need per frame. One frame goes
-    /// through [`Self::joint_frames`]; [`Self::posed_joints_many`] is for runs of frames (one
-    /// frame there costs a whole block of lanes).
+    /// The posed joints of one frame: [`Self::posed_joints_many`] of that frame, by the scalar
+    /// kinematics (faster for one frame than a block of lanes).
     pub fn posed_joints(
         &self,
         shaped: &Shaped,
         pose: &[f64],
         trans: &Vec3,
     ) -> Result<Vec<Vec3>, BodyError> {
-        let frames = self.joint_frames(shaped, pose, trans)?;
-        Ok(frames.iter().map(|g| g.translation).collect())
+        let mut joints = Vec::with_capacity(self.num_joints());
+        self.posed_joints_by(
+            Kinematics::Scalar,
+            shaped,
+            pose,
+            std::slice::from_ref(trans),
+            &mut joints,
+        )?;
+        Ok(joints)
     }
 
-    /// [`Self::posed_joints`] of many frames of one shape, appended to `joints` (`J` a
-    /// frame): `poses` holds each frame's `3 J` values (the model's own layout), `trans` one
+    /// The posed joints alone (no skinning) of frames of one shape, appended to `joints` (`J`
+    /// a frame): `poses` holds each frame's pose one after another (`3 J` values in the
+    /// model's layout, or 72 or 156 converted as [`pose_for_model`] does), `trans` one
     /// translation a frame. Frames are posed [`LANES`] at a time, one a vector lane.
     pub fn posed_joints_many(
         &self,
@@ -182,12 +218,43 @@ impl BodyModel {
         trans: &[Vec3],
         joints: &mut Vec<Vec3>,
     ) -> Result<(), BodyError> {
+        self.posed_joints_by(Kinematics::Lanes, shaped, poses, trans, joints)
+    }
+
+    /// Forward kinematics of the posed joints, both paths behind one input check.
+    fn posed_joints_by(
+        &self,
+        kinematics: Kinematics,
+        shaped: &Shaped,
+        poses: &[f64],
+        trans: &[Vec3],
+        joints: &mut Vec<Vec3>,
+    ) -> Result<(), BodyError> {
         let n = self.num_joints();
-        check_len("poses", poses.len(), 3 * n * trans.len())?;
-        // Folded without an early exit, so that the check vectorises.
-        if !poses.iter().fold(true, |ok, x| ok & x.is_finite()) {
-            return Err(BodyError::NonFinite { what: "pose" });
+        let poses = self.frame_poses(poses, trans.len())?;
+        joints.reserve(n * trans.len());
+        match kinematics {
+            Kinematics::Scalar => {
+                for (pose, trans) in poses.chunks_exact((3 * n).max(1)).zip(trans) {
+                    let rotations = local_rotations(pose);
+                    let frames = self.kinematics(&shaped.joints, &rotations, trans);
+                    joints.extend(frames.iter().map(|g| g.translation));
+                }
+            }
+            Kinematics::Lanes => self.posed_joints_lanes(shaped, &poses, trans, joints),
         }
+        Ok(())
+    }
+
+    /// [`Kinematics::Lanes`] of checked poses in the model's layout.
+    fn posed_joints_lanes(
+        &self,
+        shaped: &Shaped,
+        poses: &[f64],
+        trans: &[Vec3],
+        joints: &mut Vec<Vec3>,
+    ) {
+        let n = self.num_joints();
         // A joint's own rotation moves only its children: the leaves' (hands, feet, head)
         // are not computed.
         let mut moves = vec![false; n];
@@ -199,7 +266,6 @@ impl BodyModel {
             .map(|j| self.parents[j].map_or(rest[j], |p| rest[j] - rest[p]))
             .collect();
         let mut lanes = FrameLanes::new(n);
-        joints.reserve(n * trans.len());
         vectorised(
             #[inline(always)]
             || {
@@ -209,7 +275,6 @@ impl BodyModel {
                 }
             },
         );
-        Ok(())
     }
 
     /// Poses a shaped body: pose blend, forward kinematics, linear blend skinning, `+ trans`.
@@ -288,6 +353,20 @@ impl BodyModel {
     pub fn joint_index(&self, name: &str) -> Option<usize> {
         self.joint_names.iter().position(|n| n == name)
     }
+}
+
+/// How the posed joints are computed: frame by frame, or [`LANES`] frames at a time.
+#[derive(Clone, Copy)]
+enum Kinematics {
+    Scalar,
+    Lanes,
+}
+
+/// The local rotation of every joint of one frame's checked pose.
+fn local_rotations(pose: &[f64]) -> Vec<Mat3> {
+    pose.chunks_exact(3)
+        .map(|a| rotation::exp(&Vec3::new(a[0], a[1], a[2])))
+        .collect()
 }
 
 /// Frames posed together by [`BodyModel::posed_joints_many`], one a vector lane.

@@ -87,6 +87,49 @@ fn frames_posed_together_equal_each_posed_alone() {
 }
 
 #[test]
+fn every_path_takes_one_pose_form() {
+    // SMPL-H poses for the 24-joint model: converted the same way, one frame or many.
+    use h2oca_body::skeleton::smplh_pose_to_smpl;
+    let model = builtin::model();
+    let shaped = model.shape(&SOME_BETAS).unwrap();
+    let frames = h2oca_body::LANES + 2;
+    let smplh: Vec<f64> = (0..frames * 156)
+        .map(|i| ((i * 29 % 13) as f64 - 6.0) * 0.07)
+        .collect();
+    let smpl: Vec<f64> = smplh
+        .chunks_exact(156)
+        .flat_map(|p| smplh_pose_to_smpl(p).unwrap())
+        .collect();
+    let trans: Vec<Vec3> = (0..frames)
+        .map(|t| Vec3::new(0.1, t as f64 * -0.05, 2.0))
+        .collect();
+    let (mut converted, mut own) = (Vec::new(), Vec::new());
+    model
+        .posed_joints_many(&shaped, &smplh, &trans, &mut converted)
+        .unwrap();
+    model
+        .posed_joints_many(&shaped, &smpl, &trans, &mut own)
+        .unwrap();
+    assert_eq!(converted, own);
+    for t in 0..frames {
+        let one = model
+            .posed_joints(&shaped, &smplh[t * 156..(t + 1) * 156], &trans[t])
+            .unwrap();
+        let frames = model
+            .joint_frames(&shaped, &smpl[t * 72..(t + 1) * 72], &trans[t])
+            .unwrap();
+        let positions: Vec<Vec3> = frames.iter().map(|g| g.translation).collect();
+        assert_eq!(one, positions, "frame {t}");
+        assert!(max_distance(&one, &own[t * 24..(t + 1) * 24]) < 1e-14);
+    }
+    // A length no frame count divides is refused with the length expected.
+    let e = model
+        .posed_joints_many(&shaped, &smpl[..143], &trans[..2], &mut own)
+        .unwrap_err();
+    assert!(e.to_string().contains("144"), "{e}");
+}
+
+#[test]
 fn rotating_a_joint_moves_only_its_descendants() {
     let model = builtin::model();
     let shaped = model.shape(&SOME_BETAS).unwrap();

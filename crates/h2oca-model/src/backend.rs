@@ -1,10 +1,21 @@
 //! The compute device by name: the CPU (burn's flex backend, always built) or a GPU backend
 //! built in with the `cuda` or `wgpu` cargo feature.
 
-use burn::backend::flex::{FlexTensor, Layout};
-use burn::backend::{DType, DispatchDevice};
 use burn::prelude::Device;
-use burn::tensor::{Bytes, Shape};
+use thiserror::Error;
+
+/// A device name this build does not have.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error(
+    "unknown device `{name}`: this build has {} (the GPU backends are the cargo features \
+     `cuda` and `wgpu`)",
+    .available.join(", ")
+)]
+pub struct UnknownDevice {
+    pub name: String,
+    /// The names this build accepts ([`names`]).
+    pub available: Vec<&'static str>,
+}
 
 /// The device names this build accepts.
 pub fn names() -> Vec<&'static str> {
@@ -19,18 +30,17 @@ pub fn names() -> Vec<&'static str> {
 }
 
 /// The device called `name` (`cpu`, `cuda`, `wgpu`).
-pub fn device(name: &str) -> Result<Device, String> {
+pub fn device(name: &str) -> Result<Device, UnknownDevice> {
     match name {
         "cpu" => Ok(Device::flex()),
         #[cfg(feature = "cuda")]
         "cuda" => Ok(Device::cuda(0)),
         #[cfg(feature = "wgpu")]
         "wgpu" => Ok(Device::wgpu(burn::tensor::DeviceKind::DefaultDevice)),
-        other => Err(format!(
-            "unknown device `{other}`: this build has {} (the GPU backends are the cargo \
-             features `cuda` and `wgpu`)",
-            names().join(", ")
-        )),
+        other => Err(UnknownDevice {
+            name: other.to_string(),
+            available: names(),
+        }),
     }
 }
 
@@ -55,20 +65,21 @@ pub fn describe(name: &str) -> String {
     }
 }
 
-/// Whether `device` is the CPU backend (autodiff or not), where the kernels of this crate's
-/// backend extensions run.
-pub(crate) fn is_cpu(device: &Device) -> bool {
-    matches!(
-        device.as_dispatch().clone().inner(),
-        DispatchDevice::Flex(_)
-    )
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-/// A contiguous f32 tensor of the CPU backend holding `values`.
-pub(crate) fn cpu_tensor(values: Vec<f32>, shape: Shape) -> FlexTensor {
-    FlexTensor::new(
-        Bytes::from_elems(values),
-        Layout::contiguous(shape),
-        DType::F32,
-    )
+    #[test]
+    fn an_unknown_device_is_named_with_the_ones_built() {
+        let e = device("tpu").unwrap_err();
+        assert_eq!(e.name, "tpu");
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "unknown device `tpu`: this build has {} (the GPU backends are the cargo \
+                 features `cuda` and `wgpu`)",
+                names().join(", ")
+            )
+        );
+    }
 }

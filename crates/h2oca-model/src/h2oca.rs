@@ -8,9 +8,10 @@ use burn::module::Module;
 use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
 
 use crate::encoding::{DecoderMask, PositionalEncoding};
-use crate::matmul;
+use crate::ops;
 use crate::transformer::{EncoderLayer, Transformer, TransformerSizes};
 
 /// The object tokens of the masked frames (their content is never seen).
@@ -80,11 +81,32 @@ pub const MAX_WINDOW: usize = 4096;
 /// Layers per transformer stack a configuration may have.
 pub const MAX_LAYERS: usize = 256;
 
+/// Why [`H2ocaConfig::validate`] refuses a configuration.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ConfigError {
+    #[error("{name} must be at least 1")]
+    ZeroSize { name: &'static str },
+    #[error("{heads} heads do not divide d_model {d_model}")]
+    HeadsDoNotDivide { heads: usize, d_model: usize },
+    #[error(
+        "window {window} with {masked} masked frames (expected 0 < masked < window <= {})",
+        MAX_WINDOW
+    )]
+    Window { window: usize, masked: usize },
+    #[error(
+        "{encoder} encoder and {decoder} decoder layers (at most {} each)",
+        MAX_LAYERS
+    )]
+    TooManyLayers { encoder: usize, decoder: usize },
+    #[error("dropout {dropout} (expected 0 <= dropout < 1)")]
+    Dropout { dropout: f64 },
+}
+
 impl H2ocaConfig {
     /// Refuses what no network can be built from, before one is: zero sizes, heads that do not
     /// divide `d_model`, masked frames outside the window, windows or stacks beyond
     /// [`MAX_WINDOW`] and [`MAX_LAYERS`].
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         let sizes = [
             ("d_model", self.d_model),
             ("heads", self.heads),
@@ -93,32 +115,31 @@ impl H2ocaConfig {
             ("joint_dim", self.joint_dim),
             ("encoder_layers", self.encoder_layers),
         ];
-        if let Some((name, _)) = sizes.iter().find(|(_, v)| *v == 0) {
-            return Err(format!("{name} must be at least 1"));
+        if let Some(&(name, _)) = sizes.iter().find(|(_, v)| *v == 0) {
+            return Err(ConfigError::ZeroSize { name });
         }
         if !self.d_model.is_multiple_of(self.heads) {
-            return Err(format!(
-                "{} heads do not divide d_model {}",
-                self.heads, self.d_model
-            ));
+            return Err(ConfigError::HeadsDoNotDivide {
+                heads: self.heads,
+                d_model: self.d_model,
+            });
         }
         if self.window > MAX_WINDOW || self.masked == 0 || self.masked >= self.window {
-            return Err(format!(
-                "window {} with {} masked frames (expected 0 < masked < window <= {MAX_WINDOW})",
-                self.window, self.masked
-            ));
+            return Err(ConfigError::Window {
+                window: self.window,
+                masked: self.masked,
+            });
         }
         if self.encoder_layers.max(self.decoder_layers) > MAX_LAYERS {
-            return Err(format!(
-                "{} encoder and {} decoder layers (at most {MAX_LAYERS} each)",
-                self.encoder_layers, self.decoder_layers
-            ));
+            return Err(ConfigError::TooManyLayers {
+                encoder: self.encoder_layers,
+                decoder: self.decoder_layers,
+            });
         }
         if !(0.0..1.0).contains(&self.dropout) {
-            return Err(format!(
-                "dropout {} (expected 0 <= dropout < 1)",
-                self.dropout
-            ));
+            return Err(ConfigError::Dropout {
+                dropout: self.dropout,
+            });
         }
         Ok(())
     }
@@ -353,13 +374,11 @@ impl H2oca {
         .reshape([c.window, c.window]);
 
         let context = [&object_rotation, &object_translation];
-        let src_pose = matmul::forward(&self.mlp_smpl_pose, pose) + pe.clone();
-        let src_joints = matmul::forward(&self.mlp_smpl_joints, joints) + pe;
-        let tgt_rot = c.object_tokens(matmul::forward(&self.mlp_obj_pose, object_rotation.clone()));
-        let tgt_trans = c.object_tokens(matmul::forward(
-            &self.mlp_obj_trans,
-            object_translation.clone(),
-        ));
+        let src_pose = ops::linear(&self.mlp_smpl_pose, pose) + pe.clone();
+        let src_joints = ops::linear(&self.mlp_smpl_joints, joints) + pe;
+        let tgt_rot = c.object_tokens(ops::linear(&self.mlp_obj_pose, object_rotation.clone()));
+        let tgt_trans =
+            c.object_tokens(ops::linear(&self.mlp_obj_trans, object_translation.clone()));
         let from = c.visible();
         let rot =
             self.transformer_model_pose
@@ -368,8 +387,8 @@ impl H2oca {
             self.transformer_model_trans
                 .forward_from(src_joints, tgt_trans, Some(mask), from);
         c.prediction(
-            matmul::forward(&self.mlp_output_pose, rot),
-            matmul::forward(&self.mlp_output_trans, trans),
+            ops::linear(&self.mlp_output_pose, rot),
+            ops::linear(&self.mlp_output_trans, trans),
             context,
         )
     }
@@ -394,18 +413,15 @@ impl EncoderOnly {
     /// Object offsets `[B, window, 3]` twice (their last `masked` frames are not seen).
     pub fn forward(&self, object_rotation: Tensor<3>, object_translation: Tensor<3>) -> Prediction {
         let c = &self.config;
-        let rot = c.object_tokens(matmul::forward(&self.mlp_obj_pose, object_rotation.clone()));
-        let trans = c.object_tokens(matmul::forward(
-            &self.mlp_obj_trans,
-            object_translation.clone(),
-        ));
+        let rot = c.object_tokens(ops::linear(&self.mlp_obj_pose, object_rotation.clone()));
+        let trans = c.object_tokens(ops::linear(&self.mlp_obj_trans, object_translation.clone()));
         let from = c.visible();
         c.prediction(
-            matmul::forward(
+            ops::linear(
                 &self.mlp_output_pose,
                 self.transformer_model_pose.forward_from(rot, None, from),
             ),
-            matmul::forward(
+            ops::linear(
                 &self.mlp_output_trans,
                 self.transformer_model_trans.forward_from(trans, None, from),
             ),
@@ -487,6 +503,30 @@ impl Network {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn refusals_name_what_is_wrong() {
+        let with = |f: fn(&mut H2ocaConfig)| {
+            let mut c = H2ocaConfig::default();
+            f(&mut c);
+            c.validate().unwrap_err().to_string()
+        };
+        assert_eq!(H2ocaConfig::default().validate(), Ok(()));
+        assert_eq!(with(|c| c.pose_dim = 0), "pose_dim must be at least 1");
+        assert_eq!(with(|c| c.heads = 3), "3 heads do not divide d_model 128");
+        assert_eq!(
+            with(|c| c.masked = 12),
+            "window 12 with 12 masked frames (expected 0 < masked < window <= 4096)"
+        );
+        assert_eq!(
+            with(|c| c.decoder_layers = 300),
+            "2 encoder and 300 decoder layers (at most 256 each)"
+        );
+        assert_eq!(
+            with(|c| c.dropout = 1.5),
+            "dropout 1.5 (expected 0 <= dropout < 1)"
+        );
+    }
 
     #[test]
     fn masked_tokens_are_zero_or_their_position_alone() {

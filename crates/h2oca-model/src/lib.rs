@@ -2,21 +2,18 @@
 //! (see `DESIGN.md` §2). The network matches the original exactly (reference
 //! `original-h2oca.md` §3), its quirks selectable, its bugs fixed.
 
-pub mod attention;
 pub mod backend;
 pub mod checkpoint;
-pub mod dropout;
-pub mod elementwise;
 pub mod encoding;
-pub mod feed_forward;
-pub mod gelu;
 pub mod h2oca;
 pub mod loss;
-pub mod matmul;
+mod ops;
 pub mod schedule;
 pub mod train;
 pub mod transformer;
 pub mod weights;
 
 pub use burn;
-pub use h2oca::{Architecture, EncoderOnly, H2oca, H2ocaConfig, MaskedTokens, Network, Prediction};
+pub use h2oca::{
+    Architecture, ConfigError, EncoderOnly, H2oca, H2ocaConfig, MaskedTokens, Network, Prediction,
+};

@@ -86,7 +86,10 @@ impl Variant {
     }
 }
 
-/// Every training setting; the defaults are the thesis's.
+/// Every training setting. The defaults are what the original's `H2O_CA.py` runs in practice
+/// (AdamW at a constant 1e-4, weight decay 1e-4, 20 teacher-forced epochs), with batches of 64
+/// windows (the original's one step per window is bug B10); the thesis's two-stage recipe
+/// with a cyclic rate is `strategy`, `chain_from_epoch` and `schedule`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrainConfig {

@@ -9,7 +9,7 @@ use burn::nn::{
 };
 use burn::prelude::*;
 
-use crate::{attention, dropout, feed_forward, matmul};
+use crate::ops;
 
 /// Sizes of one Transformer.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,15 +65,15 @@ impl MultiHeadAttention {
         let project = |x: Tensor<3>, k: usize| {
             let wk = w.clone().slice(s![k * d..(k + 1) * d, ..]).transpose();
             let bk = bias.clone().slice(s![k * d..(k + 1) * d]);
-            matmul::linear(x, wk, Some(bk))
+            ops::affine(x, wk, Some(bk))
         };
         let (q, k, v) = (
             project(query, 0),
             project(memory.clone(), 1),
             project(memory, 2),
         );
-        let out = attention::attend(q, k, v, mask, self.heads, &self.dropout);
-        matmul::forward(&self.out_proj, out)
+        let out = ops::attention(q, k, v, mask, self.heads, &self.dropout);
+        ops::linear(&self.out_proj, out)
     }
 }
 
@@ -130,7 +130,8 @@ pub struct EncoderLayer {
     pub norm1: LayerNorm,
     pub norm2: LayerNorm,
     pub dropout: Dropout,
-    /// PyTorch's layer has its activation as a member; ours is [`crate::gelu::gelu`].
+    /// PyTorch's layer has its activation as a member; it is not called (the feed-forward
+    /// applies the crate's own exact GELU).
     pub gelu: Gelu,
 }
 
@@ -162,9 +163,9 @@ impl EncoderLayer {
     ) -> Tensor<3> {
         let (rows, mask) = rows_from(&x, mask, from);
         let a = self.self_attn.forward(rows.clone(), x, mask);
-        let x = self.norm1.forward(rows + dropout::apply(&self.dropout, a));
-        let f = feed_forward::forward(&self.linear1, &self.linear2, &self.dropout, x.clone());
-        self.norm2.forward(x + dropout::apply(&self.dropout, f))
+        let x = self.norm1.forward(rows + ops::dropout(&self.dropout, a));
+        let f = ops::feed_forward(&self.linear1, &self.linear2, &self.dropout, x.clone());
+        self.norm2.forward(x + ops::dropout(&self.dropout, f))
     }
 }
 
@@ -178,7 +179,8 @@ pub struct DecoderLayer {
     pub norm2: LayerNorm,
     pub norm3: LayerNorm,
     pub dropout: Dropout,
-    /// PyTorch's layer has its activation as a member; ours is [`crate::gelu::gelu`].
+    /// PyTorch's layer has its activation as a member; it is not called (the feed-forward
+    /// applies the crate's own exact GELU).
     pub gelu: Gelu,
 }
 
@@ -217,11 +219,11 @@ impl DecoderLayer {
     ) -> Tensor<3> {
         let (rows, mask) = rows_from(&y, mask, from);
         let a = self.self_attn.forward(rows.clone(), y, mask);
-        let y = self.norm1.forward(rows + dropout::apply(&self.dropout, a));
+        let y = self.norm1.forward(rows + ops::dropout(&self.dropout, a));
         let c = self.multihead_attn.forward(y.clone(), memory, None);
-        let y = self.norm2.forward(y + dropout::apply(&self.dropout, c));
-        let f = feed_forward::forward(&self.linear1, &self.linear2, &self.dropout, y.clone());
-        self.norm3.forward(y + dropout::apply(&self.dropout, f))
+        let y = self.norm2.forward(y + ops::dropout(&self.dropout, c));
+        let f = ops::feed_forward(&self.linear1, &self.linear2, &self.dropout, y.clone());
+        self.norm3.forward(y + ops::dropout(&self.dropout, f))
     }
 }
 

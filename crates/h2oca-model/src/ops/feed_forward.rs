@@ -1,46 +1,36 @@
-//! The transformer layers' feed-forward, `linear2(dropout(gelu(linear1(x))))`.
+//! The fused feed-forward of `ops::feed_forward` in inference on the CPU.
 //!
-//! In inference on the CPU the hidden activations (`[B T, 2048]`, 25 MB at batch 256) are
-//! never whole: each task takes a block of rows, multiplies it by the first weight into a
-//! buffer that stays in its core's cache, adds the bias and applies GELU there, and multiplies
-//! the result by the second weight straight into the output rows, which hold the second bias.
-//! Unfused, the hidden matrix went to memory and back three times (product, bias, GELU)
-//! (`bench/NOTES.md`). Training, other devices and other dtypes take the layers one by one.
+//! The hidden activations (`[B T, 2048]`, 25 MB at batch 256) are never whole: each task takes
+//! a block of rows, multiplies it by the first weight into a buffer that stays in its core's
+//! cache, adds the bias and applies GELU there, and multiplies the result by the second weight
+//! straight into the output rows, which hold the second bias. Unfused, the hidden matrix went
+//! to memory and back three times (product, bias, GELU) (`bench/NOTES.md`).
 
 use burn::backend::flex::FlexTensor;
 use burn::backend::ops::FloatTensorOps;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, DType, Dispatch, Flex, backend_extension};
-use burn::nn::{Dropout, Linear};
+use burn::nn::Linear;
 use burn::prelude::*;
 use rayon::prelude::*;
 
-use crate::gelu::{self, FastGelu};
-use crate::matmul::{self, Matrix};
-use crate::{backend, dropout, elementwise};
+use super::elementwise;
+use super::gelu::{self, FastGelu};
+use super::matmul::{self, Matrix};
 
 /// The hidden buffer of a block is at most this many floats (1 MiB, half a core's L2).
 const HIDDEN_FLOATS: usize = 1 << 18;
 
-/// `linear2(dropout(gelu(linear1(x))))` of `x [B, T, d]`.
-pub fn forward(linear1: &Linear, linear2: &Linear, dropout: &Dropout, x: Tensor<3>) -> Tensor<3> {
-    let device = x.device();
-    let fusable = !device.is_autodiff()
-        && backend::is_cpu(&device)
-        && linear1.bias.is_some()
-        && linear2.bias.is_some();
-    if !fusable {
-        let hidden = gelu::gelu(matmul::forward(linear1, x));
-        return matmul::forward(linear2, dropout::apply(dropout, hidden));
-    }
+/// `linear2(gelu(linear1(x)))` of `x [B, T, d]`, both layers with biases; no gradient.
+pub(super) fn fused(linear1: &Linear, linear2: &Linear, x: Tensor<3>) -> Tensor<3> {
     let [b, t, d] = x.dims();
     let bias = |l: &Linear| l.bias.as_ref().map(|b| b.val().into_dispatch());
     let out = <Dispatch as FusedFeedForward>::fused_feed_forward(
         x.reshape([b * t, d]).into_dispatch(),
         linear1.weight.val().into_dispatch(),
-        bias(linear1).expect("checked above"),
+        bias(linear1).expect("a fused feed-forward's layers have biases"),
         linear2.weight.val().into_dispatch(),
-        bias(linear2).expect("checked above"),
+        bias(linear2).expect("a fused feed-forward's layers have biases"),
     );
     let o = linear2.weight.dims()[1];
     Tensor::<2>::from_dispatch(out).reshape([b, t, o])
@@ -117,13 +107,14 @@ fn feed_forward(x: Matrix, w1: Matrix, b1: &[f32], w2: Matrix, b2: &[f32]) -> Op
             let h = Matrix::row_major(h, rows, hidden).expect("a whole buffer");
             matmul::multiply(y, true, h, w2, false);
         });
-    Some(backend::cpu_tensor(out, [n, o].into()))
+    Some(super::cpu_tensor(out, [n, o].into()))
 }
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use crate::ops;
     use burn::nn::{DropoutConfig, LinearConfig};
+    use burn::prelude::*;
     use burn::tensor::Distribution;
 
     #[test]
@@ -135,8 +126,8 @@ mod tests {
         let dropout = DropoutConfig::new(0.1).init();
         // 873 rows a block (2^18 / 300): two whole blocks and a shorter one.
         let x = Tensor::<3>::random([2, 1000, 16], Distribution::Normal(0.0, 2.0), &device);
-        let fused = forward(&linear1, &linear2, &dropout, x.clone());
-        let layers = matmul::forward(&linear2, gelu::gelu(matmul::forward(&linear1, x)));
+        let fused = ops::feed_forward(&linear1, &linear2, &dropout, x.clone());
+        let layers = ops::linear(&linear2, ops::gelu(ops::linear(&linear1, x)));
         assert_eq!(fused.dims(), [2, 1000, 24]);
         let gap = (fused - layers.clone()).abs().max().into_scalar::<f32>();
         let scale = layers.abs().max().into_scalar::<f32>();
@@ -153,6 +144,9 @@ mod tests {
         let linear2 = LinearConfig::new(8, 4).init(&device);
         let dropout = DropoutConfig::new(0.0).init();
         let x = Tensor::<3>::zeros([0, 12, 4], &device);
-        assert_eq!(forward(&linear1, &linear2, &dropout, x).dims(), [0, 12, 4]);
+        assert_eq!(
+            ops::feed_forward(&linear1, &linear2, &dropout, x).dims(),
+            [0, 12, 4]
+        );
     }
 }

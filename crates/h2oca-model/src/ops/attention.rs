@@ -1,58 +1,44 @@
-//! Scaled dot-product attention over the heads, `softmax(q kᵀ / √dh + mask) v`.
+//! The fused attention of `ops::attention` in inference on the CPU.
 //!
 //! The windows are 12 frames long, so each (window, head) pair is a 12 x 32 by 32 x 12
 //! product: burn's CPU backend runs a thousand such gemm calls at batch 256, with the heads
 //! swapped into place and back, the mask expanded and the softmax in passes, half an
-//! attention layer's time (`bench/NOTES.md`). In inference on the CPU one loop per window
-//! does it all with the rows in cache; training and other devices keep burn's operations.
+//! attention layer's time (`bench/NOTES.md`). Here one loop per window does it all with the
+//! rows in cache.
 
 use burn::backend::flex::FlexTensor;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, DType, Dispatch, Flex, backend_extension};
-use burn::nn::Dropout;
 use burn::prelude::*;
-use burn::tensor::activation::softmax;
 use rayon::prelude::*;
 
-use crate::{backend, dropout, elementwise};
+use super::elementwise;
 
-/// `q [B, Tq, d]` attends to `k`, `v` `[B, Tk, d]` with `heads` heads of `d / heads`
-/// channels; `mask` `[Tq, Tk]` blocks where true; dropout on the attention weights.
-pub fn attend(
+/// `q [B, Tq, d]` attends to `k`, `v` `[B, Tk, d]` (`Tk <=` [`KEYS`], f32) with `heads`
+/// heads; `mask` `[Tq, Tk]` blocks where true. No gradient, no dropout.
+pub(super) fn fused(
     q: Tensor<3>,
     k: Tensor<3>,
     v: Tensor<3>,
     mask: Option<Tensor<2, Bool>>,
     heads: usize,
-    dropout: &Dropout,
 ) -> Tensor<3> {
     let [b, tq, d] = q.dims();
     let tk = k.dims()[1];
     let device = q.device();
-    if !device.is_autodiff() && q.dtype() == DType::F32 && tk <= KEYS && backend::is_cpu(&device) {
-        // The mask as a bias added to the scores, so that the kernel takes float tensors.
-        let bias = match mask {
-            Some(mask) => Tensor::<2>::zeros([tq, tk], &device).mask_fill(mask, f32::NEG_INFINITY),
-            None => Tensor::<2>::zeros([tq, tk], &device),
-        };
-        let split = |x: Tensor<3>, t: usize| x.reshape([b, t, heads, d / heads]).into_dispatch();
-        let out = <Dispatch as FusedAttention>::fused_attention(
-            split(q, tq),
-            split(k, tk),
-            split(v, tk),
-            bias.into_dispatch(),
-        );
-        return Tensor::<4>::from_dispatch(out).reshape([b, tq, d]);
-    }
-    let split = |x: Tensor<3>, t: usize| x.reshape([b, t, heads, d / heads]).swap_dims(1, 2);
-    let (q, k, v) = (split(q, tq), split(k, tk), split(v, tk));
-    let mut scores = q.matmul(k.swap_dims(2, 3)) * (1.0 / ((d / heads) as f64).sqrt());
-    if let Some(mask) = mask {
-        let mask: Tensor<4, Bool> = mask.unsqueeze::<4>().expand([b, heads, tq, tk]);
-        scores = scores.mask_fill(mask, f32::NEG_INFINITY);
-    }
-    let weights = dropout::apply(dropout, softmax(scores, 3));
-    weights.matmul(v).swap_dims(1, 2).reshape([b, tq, d])
+    // The mask as a bias added to the scores, so that the kernel takes float tensors.
+    let bias = match mask {
+        Some(mask) => Tensor::<2>::zeros([tq, tk], &device).mask_fill(mask, f32::NEG_INFINITY),
+        None => Tensor::<2>::zeros([tq, tk], &device),
+    };
+    let split = |x: Tensor<3>, t: usize| x.reshape([b, t, heads, d / heads]).into_dispatch();
+    let out = <Dispatch as FusedAttention>::fused_attention(
+        split(q, tq),
+        split(k, tk),
+        split(v, tk),
+        bias.into_dispatch(),
+    );
+    Tensor::<4>::from_dispatch(out).reshape([b, tq, d])
 }
 
 #[backend_extension(Flex)]
@@ -96,12 +82,12 @@ impl FusedAttention for Flex {
             bias.as_slice().expect("contiguous"),
             [b, tq, tk, h, dh],
         );
-        backend::cpu_tensor(out, qd.into())
+        super::cpu_tensor(out, qd.into())
     }
 }
 
 /// The most keys the fused kernel takes: a query's scores fill one 16-float vector.
-const KEYS: usize = 16;
+pub(super) const KEYS: usize = 16;
 
 /// The attention of row-major `[B, T, H, dh]` buffers (`Tk <= KEYS`), a window per task.
 fn attention(
@@ -190,6 +176,7 @@ fn reduce(mut x: [f32; KEYS], op: impl Fn(f32, f32) -> f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ops;
     use burn::nn::DropoutConfig;
 
     fn values(n: usize, k: f32) -> Vec<f32> {
@@ -198,7 +185,7 @@ mod tests {
 
     #[test]
     fn the_fused_attention_equals_burns_operations() {
-        // On an autodiff device `attend` takes burn's operations (no dropout at 0).
+        // On an autodiff device `ops::attention` takes burn's operations (no dropout at 0).
         let dropout = DropoutConfig::new(0.0).init();
         let (plain, autodiff) = (Device::flex(), Device::flex().autodiff());
         // 36 channels: two heads of 18 (a vector of 16 and a tail each).
@@ -212,7 +199,7 @@ mod tests {
         for masked in [false, true] {
             let run = |device: &Device| {
                 let (q, k, v) = (x(4, 0.37, device), x(12, 0.11, device), x(12, 0.23, device));
-                let out = attend(q, k, v, masked.then(|| mask(device)), 2, &dropout);
+                let out = ops::attention(q, k, v, masked.then(|| mask(device)), 2, &dropout);
                 out.into_data().try_to_vec::<f32>().unwrap()
             };
             let (fused, reference) = (run(&plain), run(&autodiff));

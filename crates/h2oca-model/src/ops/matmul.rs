@@ -1,11 +1,11 @@
-//! The linear layers' matrix products on the CPU backend.
+//! The linear layers' matrix products on the CPU backend (`ops::affine`).
 //!
 //! burn's CPU backend gives every product a zeroed byte buffer and then copies it into an
 //! aligned one (its `FlexTensor::empty` makes a `Vec<u8>`, which `Bytes::from_bytes_vec`
 //! re-allocates for alignment): a sixth of a training step went to that `memset` and `memcpy`
 //! (`bench/NOTES.md`). Here the product is written by the same `gemm` kernels straight into a
 //! fresh `Vec<f32>`, as a burn backend extension with its own backward pass (two more such
-//! products); other devices and dtypes keep burn's.
+//! products); other dtypes keep burn's.
 
 use burn::backend::autodiff::NodeId;
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
@@ -16,17 +16,14 @@ use burn::backend::flex::FlexTensor;
 use burn::backend::ops::FloatTensorOps;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Autodiff, Backend, DType, Dispatch, Flex, backend_extension};
-use burn::nn::Linear;
 use burn::prelude::*;
 
 /// Products of at least this many multiply-adds use every thread (as burn's CPU backend).
 const PARALLEL_THRESHOLD: usize = 192 * 192 * 192;
 
-/// `x [B, T, in] · weight [in, out] + bias`, the product through [`FastMatmul`] on the CPU.
-pub fn linear(x: Tensor<3>, weight: Tensor<2>, bias: Option<Tensor<1>>) -> Tensor<3> {
-    if !crate::backend::is_cpu(&x.device()) {
-        return burn::tensor::module::linear(x, weight, bias);
-    }
+/// `x [B, T, in] · weight [in, out] + bias` on the CPU backend, the product through
+/// [`FastMatmul`].
+pub(super) fn linear(x: Tensor<3>, weight: Tensor<2>, bias: Option<Tensor<1>>) -> Tensor<3> {
     let [b, t, i] = x.dims();
     let o = weight.dims()[1];
     let product = Tensor::<2>::from_dispatch(<Dispatch as FastMatmul>::fast_matmul(
@@ -38,11 +35,6 @@ pub fn linear(x: Tensor<3>, weight: Tensor<2>, bias: Option<Tensor<1>>) -> Tenso
         None => product,
     };
     y.reshape([b, t, o])
-}
-
-/// A linear layer's forward pass through [`linear`].
-pub fn forward(layer: &Linear, x: Tensor<3>) -> Tensor<3> {
-    linear(x, layer.weight.val(), layer.bias.as_ref().map(|b| b.val()))
 }
 
 #[backend_extension(Flex, Autodiff)]
@@ -60,7 +52,7 @@ impl FastMatmul for Flex {
 /// An f32 matrix inside a tensor's storage: its rows, columns and strides (none negative),
 /// every element checked to lie inside `data`.
 #[derive(Clone, Copy)]
-pub(crate) struct Matrix<'a> {
+pub(super) struct Matrix<'a> {
     data: &'a [f32],
     rows: usize,
     cols: usize,
@@ -71,7 +63,7 @@ pub(crate) struct Matrix<'a> {
 impl<'a> Matrix<'a> {
     /// The matrix of a two-dimensional f32 tensor; `None` for other dtypes and ranks and for
     /// negative strides.
-    pub(crate) fn of(t: &'a FlexTensor) -> Option<Self> {
+    pub(super) fn of(t: &'a FlexTensor) -> Option<Self> {
         if t.dtype() != DType::F32 {
             return None;
         }
@@ -90,7 +82,7 @@ impl<'a> Matrix<'a> {
     }
 
     /// A row-major `rows x cols` matrix of a contiguous buffer.
-    pub(crate) fn row_major(data: &'a [f32], rows: usize, cols: usize) -> Option<Self> {
+    pub(super) fn row_major(data: &'a [f32], rows: usize, cols: usize) -> Option<Self> {
         Self::new(data, rows, cols, cols as isize, 1)
     }
 
@@ -115,16 +107,16 @@ impl<'a> Matrix<'a> {
         })
     }
 
-    pub(crate) fn rows(&self) -> usize {
+    pub(super) fn rows(&self) -> usize {
         self.rows
     }
 
-    pub(crate) fn cols(&self) -> usize {
+    pub(super) fn cols(&self) -> usize {
         self.cols
     }
 
     /// Rows `start..start + len` (within the matrix).
-    pub(crate) fn rows_range(&self, start: usize, len: usize) -> Self {
+    pub(super) fn rows_range(&self, start: usize, len: usize) -> Self {
         assert!(
             start + len <= self.rows,
             "rows {start}..{} of {}",
@@ -146,7 +138,7 @@ impl<'a> Matrix<'a> {
 
 /// `dst = a · b` (`accumulate` false) or `dst += a · b`, `dst` a row-major `a.rows x b.cols`
 /// buffer, by gemm, on every thread when `parallel` and the product is large enough.
-pub(crate) fn multiply(dst: &mut [f32], accumulate: bool, a: Matrix, b: Matrix, parallel: bool) {
+pub(super) fn multiply(dst: &mut [f32], accumulate: bool, a: Matrix, b: Matrix, parallel: bool) {
     assert_eq!(dst.len(), a.rows * b.cols, "the size of a matrix product");
     // SAFETY: `dst` is the m x n row-major result; every element of `a` and `b` lies inside
     // its data (checked by `Matrix::new`).
@@ -214,7 +206,7 @@ fn product(lhs: &FlexTensor, rhs: &FlexTensor) -> Option<FlexTensor> {
         multiply_raw(out.as_mut_ptr(), false, a, b, true);
         out.set_len(m * n);
     }
-    Some(crate::backend::cpu_tensor(out, [m, n].into()))
+    Some(super::cpu_tensor(out, [m, n].into()))
 }
 
 impl<B: FastMatmul, C: CheckpointStrategy> FastMatmul for Autodiff<B, C> {
@@ -264,6 +256,7 @@ impl<B: FastMatmul, C: CheckpointStrategy> FastMatmul for Autodiff<B, C> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ops;
 
     fn values(rows: usize, cols: usize, k: f32) -> Vec<f32> {
         (0..rows * cols).map(|i| (i as f32 * k).sin()).collect()
@@ -283,7 +276,7 @@ mod tests {
             .reshape([33, 300])
             .require_grad();
         let b = Tensor::<1>::from_floats(values(1, 300, 0.7).as_slice(), &device).require_grad();
-        let ours = linear(x.clone(), w.clone(), Some(b.clone()));
+        let ours = ops::affine(x.clone(), w.clone(), Some(b.clone()));
         let theirs = burn::tensor::module::linear(x.clone(), w.clone(), Some(b.clone()));
         assert_eq!(ours.dims(), [5, 7, 300]);
         assert!(max_gap(ours.clone(), theirs.clone()) < 1e-4);

@@ -1,11 +1,12 @@
-//! The exact GELU, `x Φ(x)`, with an error function that vectorises.
+//! The exact GELU of `ops::gelu` on the CPU, `x Φ(x)`, with an error function that
+//! vectorises.
 //!
 //! burn's CPU backend evaluates `erf` with a branching scalar routine, once in the forward pass
 //! and once more (with an `exp`) in the backward: an eighth of a training step
 //! (`bench/NOTES.md`). Here `erf` is Abramowitz and Stegun's 7.1.28, a polynomial raised to
 //! the 16th power (absolute error below 3e-7, branch-free), and `exp` is
 //! [`elementwise::exp`], both vectorised on every thread, as a burn backend extension with
-//! its own backward pass; other devices keep burn's GELU.
+//! its own backward pass.
 
 use burn::backend::autodiff::NodeId;
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
@@ -18,15 +19,11 @@ use burn::backend::tensor::FloatTensor;
 use burn::backend::{Autodiff, Backend, DType, Dispatch, Flex, backend_extension};
 use burn::prelude::*;
 
-use crate::{backend, elementwise};
+use super::elementwise;
 
-/// `GELU(x)` of a tensor: the fast one on the CPU backend, burn's elsewhere.
-pub fn gelu<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    if backend::is_cpu(&x.device()) {
-        Tensor::from_dispatch(<Dispatch as FastGelu>::fast_gelu(x.into_dispatch()))
-    } else {
-        burn::tensor::activation::gelu(x)
-    }
+/// `GELU(x)` of a tensor on the CPU backend (autodiff or not).
+pub(super) fn fast<const D: usize>(x: Tensor<D>) -> Tensor<D> {
+    Tensor::from_dispatch(<Dispatch as FastGelu>::fast_gelu(x.into_dispatch()))
 }
 
 #[backend_extension(Flex, Autodiff)]
@@ -89,7 +86,7 @@ fn contiguous_f32(t: &FlexTensor) -> Option<&[f32]> {
 
 /// A contiguous tensor of `like`'s shape holding `values`.
 fn with_values(like: &FlexTensor, values: Vec<f32>) -> FlexTensor {
-    backend::cpu_tensor(values, like.layout().shape().clone())
+    super::cpu_tensor(values, like.layout().shape().clone())
 }
 
 impl<B: FastGelu + FastGeluGrad, C: CheckpointStrategy> FastGelu for Autodiff<B, C> {
@@ -129,7 +126,7 @@ impl<B: FastGelu + FastGeluGrad, C: CheckpointStrategy> FastGelu for Autodiff<B,
 
 /// `Φ(x) = (1 + erf(x / √2)) / 2`.
 #[inline(always)]
-pub(crate) fn cdf(x: f32) -> f32 {
+pub(super) fn cdf(x: f32) -> f32 {
     0.5 * (1.0 + erf(x * std::f32::consts::FRAC_1_SQRT_2))
 }
 
@@ -165,6 +162,7 @@ fn erf(x: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ops::gelu;
 
     #[test]
     fn erf_is_within_3e_7_of_the_exact_one() {

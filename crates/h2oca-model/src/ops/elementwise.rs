@@ -14,7 +14,7 @@ use rayon::prelude::*;
 const CHUNK: usize = 1 << 14;
 
 /// `f` of every element of `src`, in a new buffer.
-pub fn map<F>(src: &[f32], f: F) -> Vec<f32>
+pub(super) fn map<F>(src: &[f32], f: F) -> Vec<f32>
 where
     F: Fn(f32) -> f32 + Sync,
 {
@@ -38,7 +38,7 @@ where
 }
 
 /// `f(a, b)` of every pair of elements of two buffers of one length, in a new buffer.
-pub fn zip_map<F>(a: &[f32], b: &[f32], f: F) -> Vec<f32>
+pub(super) fn zip_map<F>(a: &[f32], b: &[f32], f: F) -> Vec<f32>
 where
     F: Fn(f32, f32) -> f32 + Sync,
 {
@@ -64,7 +64,7 @@ where
 
 /// `f(value, bias)` of every element of a row-major matrix whose rows are `bias.len()` long,
 /// in place, on this thread.
-pub fn map_rows_in_place<F>(values: &mut [f32], bias: &[f32], f: F)
+pub(super) fn map_rows_in_place<F>(values: &mut [f32], bias: &[f32], f: F)
 where
     F: Fn(f32, f32) -> f32,
 {
@@ -80,13 +80,13 @@ where
     )
 }
 
-pub(crate) use h2oca_geometry::lanes::vectorised;
+pub(super) use h2oca_geometry::lanes::vectorised;
 
 /// `e^x` for f32 by range reduction and a polynomial, with no branch or call, so that it
 /// vectorises (libm's `expf` is a call per element): within 2 ulp over the finite range, 0
 /// below -87.3, infinity above 88.7.
 #[inline(always)]
-pub fn exp(x: f32) -> f32 {
+pub(super) fn exp(x: f32) -> f32 {
     const LN2_HI: f32 = 0.693_145_75;
     const LN2_LO: f32 = 1.428_606_8e-6;
     let x = x.clamp(-87.5, 88.8);

@@ -1,4 +1,4 @@
-//! Dropout with a fast mask.
+//! The dropout mask of `ops::dropout`.
 //!
 //! burn's `Dropout` draws every element from the device's generator through a Bernoulli
 //! sampler (a ChaCha20 stream and a float comparison per element), then multiplies twice: a
@@ -7,7 +7,6 @@
 //! ChaCha8, 32 bits an element, in chunks of a fixed size with a stream each (the same mask
 //! on any number of threads), as one tensor holding `0` or `1 / keep`.
 
-use burn::nn::Dropout;
 use burn::prelude::*;
 use burn::tensor::Distribution;
 use rand::{RngCore, SeedableRng};
@@ -17,20 +16,8 @@ use rayon::prelude::*;
 /// Elements per generator stream.
 const CHUNK: usize = 1 << 16;
 
-/// `dropout`'s forward: as `Dropout::forward` (nothing in eval mode, off an autodiff device
-/// or at probability 0), with the mask drawn as above.
-pub fn apply<const D: usize>(dropout: &Dropout, input: Tensor<D>) -> Tensor<D> {
-    if !dropout.training.is_enabled() || !input.device().is_autodiff() || dropout.prob == 0.0 {
-        return input;
-    }
-    let device = input.device();
-    let shape = input.shape();
-    let mask = mask(shape.num_elements(), 1.0 - dropout.prob, seed(&device));
-    input * Tensor::<D>::from_data(TensorData::new(mask, shape), &device)
-}
-
 /// A seed from the device's generator (two uniform draws' 23 random bits each).
-fn seed(device: &Device) -> u64 {
+pub(super) fn seed(device: &Device) -> u64 {
     let draws = Tensor::<1>::random([2], Distribution::Default, device)
         .into_data()
         .try_to_vec::<f32>()
@@ -40,7 +27,7 @@ fn seed(device: &Device) -> u64 {
 }
 
 /// `n` values, each `1 / keep` with probability `keep` and `0` otherwise.
-fn mask(n: usize, keep: f64, seed: u64) -> Vec<f32> {
+pub(super) fn mask(n: usize, keep: f64, seed: u64) -> Vec<f32> {
     let threshold = (keep * 4_294_967_296.0) as u64;
     let kept = (1.0 / keep) as f32;
     let mut out = vec![0.0f32; n];
@@ -61,6 +48,7 @@ fn mask(n: usize, keep: f64, seed: u64) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ops;
 
     #[test]
     fn masks_keep_the_asked_share_and_scale_it() {
@@ -91,10 +79,13 @@ mod tests {
         let device = Device::flex();
         let x = Tensor::<2>::ones([4, 5], &device);
         let d = burn::nn::DropoutConfig::new(0.5).init();
-        assert_eq!(apply(&d, x.clone()).into_data(), x.clone().into_data());
+        assert_eq!(
+            ops::dropout(&d, x.clone()).into_data(),
+            x.clone().into_data()
+        );
         let ad = device.autodiff();
         ad.seed(3);
-        let y = apply(&d, Tensor::<2>::ones([40, 50], &ad));
+        let y = ops::dropout(&d, Tensor::<2>::ones([40, 50], &ad));
         let values = y.into_data().try_to_vec::<f32>().unwrap();
         assert!(values.iter().all(|&v| v == 0.0 || v == 2.0));
         assert!(values.contains(&0.0) && values.contains(&2.0));

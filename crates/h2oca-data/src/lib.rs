@@ -1,5 +1,6 @@
 //! BEHAVE-layout data for h2oca: the release's files (parameters, calibrations, templates,
-//! split), a sequence seen from a camera, coordinate systems, windows and normalisation.
+//! split), a sequence seen from a camera, coordinate systems, windows and normalisation, and
+//! the object trajectory that trackers produce and the evaluation scores.
 //!
 //! One reader serves real BEHAVE and the built-in synthetic dataset, which is written in the
 //! same layout ([`layout`]).
@@ -19,8 +20,10 @@ pub mod split;
 pub mod stats;
 pub mod synth;
 pub mod template;
+pub mod trajectory;
 pub mod view;
 pub mod windows;
 
 pub use dataset::Dataset;
 pub use error::{DataError, Problem, Result};
+pub use trajectory::Trajectory;

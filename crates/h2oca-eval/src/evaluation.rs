@@ -5,10 +5,12 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use plotters::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::EvalError;
 use crate::plot::{FONT, png};
 use crate::score::{AUC_MAX_M, Scores};
+use crate::table::write_records;
 
 /// One trajectory's scores: `video` is `<sequence>.<camera>` as in the thesis's tables.
 #[derive(Debug, Clone)]
@@ -19,32 +21,6 @@ pub struct VideoScore {
     pub scores: Scores,
     /// ADD of every scored frame, with the frame's index in its video.
     pub add_by_frame: Vec<(usize, f64)>,
-}
-
-/// The metrics of a score by name, in the order `h2oca metrics --json` gives them.
-fn metrics(s: &Scores) -> Vec<(String, f64)> {
-    let value = serde_json::to_value(s).expect("scores serialise");
-    let order = [
-        "frames",
-        "adds_auc",
-        "add_auc",
-        "cd_cm",
-        "add_mean_m",
-        "adds_mean_m",
-        "ec_m",
-        "v2v_m",
-        "trans_err_cm",
-        "rot_err_deg",
-        "add_auc_voc",
-        "adds_auc_voc",
-        "cd_original_cm",
-        "procrustes_w1_cm",
-        "procrustes_w10s_cm",
-    ];
-    order
-        .iter()
-        .map(|k| (k.to_string(), value[k].as_f64().unwrap_or(f64::NAN)))
-        .collect()
 }
 
 fn write_text(path: &Path, text: &str) -> Result<(), EvalError> {
@@ -69,75 +45,86 @@ pub fn write_per_video(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError>
     let Some(first) = rows.first() else {
         return Ok(());
     };
-    let names: Vec<String> = metrics(&first.scores).into_iter().map(|(k, _)| k).collect();
-    let mut csv = format!("video,method,mode,{}\n", names.join(","));
+    let names: Vec<&str> = first.scores.columns().iter().map(|c| c.0).collect();
     let mut md = format!(
         "| video | method | mode | {} |\n|---|---|---|{}\n",
         names.join(" | "),
         "---:|".repeat(names.len())
     );
+    let mut records = Vec::new();
     for r in rows {
-        let values: Vec<f64> = metrics(&r.scores).into_iter().map(|(_, v)| v).collect();
-        csv += &format!(
-            "{},{},{},{}\n",
-            r.video,
-            r.method,
-            r.mode,
-            values
-                .iter()
-                .map(|v| format!("{v}"))
-                .collect::<Vec<_>>()
-                .join(",")
-        );
+        let values = r.scores.columns().map(|c| c.1);
+        let mut record = vec![r.video.clone(), r.method.clone(), r.mode.clone()];
+        record.extend(values.iter().map(|v| v.to_string()));
+        records.push(record);
         md += &format!(
             "| {} | {} | {} | {} |\n",
             r.video,
             r.method,
             r.mode,
-            values
-                .iter()
-                .map(|&v| cell(v))
-                .collect::<Vec<_>>()
-                .join(" | ")
+            values.map(cell).join(" | ")
         );
     }
-    write_text(&dir.join("per_video.csv"), &csv)?;
+    let header: Vec<&str> = ["video", "method", "mode"]
+        .into_iter()
+        .chain(names)
+        .collect();
+    write_records(&dir.join("per_video.csv"), &header, records)?;
     write_text(&dir.join("per_video.md"), &md)
 }
 
-/// Means over videos of every metric: `{method: {mode: {metric: mean}}}` (`frames` is summed).
-pub fn summary(rows: &[VideoScore]) -> BTreeMap<String, BTreeMap<String, BTreeMap<String, f64>>> {
-    let mut sums: BTreeMap<(String, String), (BTreeMap<String, f64>, usize)> = BTreeMap::new();
-    for r in rows {
-        let entry = sums
-            .entry((r.method.clone(), r.mode.clone()))
-            .or_insert_with(|| (BTreeMap::new(), 0));
-        for (k, v) in metrics(&r.scores) {
-            *entry.0.entry(k).or_insert(0.0) += v;
-        }
-        entry.1 += 1;
-    }
-    let mut out: BTreeMap<String, BTreeMap<String, BTreeMap<String, f64>>> = BTreeMap::new();
-    for ((method, mode), (totals, n)) in sums {
-        let means = totals
-            .into_iter()
-            .map(|(k, v)| {
-                let value = if k == "frames" { v } else { v / n as f64 };
-                (k, value)
-            })
-            .collect();
-        out.entry(method).or_default().insert(mode, means);
-    }
-    out
+/// Means over videos of every metric, per method and mode (`frames` summed): what
+/// `summary.json` holds.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Summary {
+    /// `{method: {mode: means}}`.
+    pub methods: BTreeMap<String, BTreeMap<String, Scores>>,
 }
 
-/// `summary.json`: `{"methods": {NAME: {MODE: {metric: value}}}}`.
-pub fn write_summary(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError> {
-    let json = serde_json::json!({ "methods": summary(rows) });
-    write_text(
-        &dir.join("summary.json"),
-        &serde_json::to_string_pretty(&json).expect("a summary serialises"),
-    )
+impl Summary {
+    /// The means of `rows`, each over the videos of its method and mode.
+    pub fn of(rows: &[VideoScore]) -> Self {
+        let mut groups: BTreeMap<(&str, &str), Vec<&Scores>> = BTreeMap::new();
+        for r in rows {
+            groups
+                .entry((r.method.as_str(), r.mode.as_str()))
+                .or_default()
+                .push(&r.scores);
+        }
+        let mut methods: BTreeMap<String, BTreeMap<String, Scores>> = BTreeMap::new();
+        for ((method, mode), scores) in groups {
+            methods
+                .entry(method.to_string())
+                .or_default()
+                .insert(mode.to_string(), Scores::mean(scores));
+        }
+        Self { methods }
+    }
+
+    /// The means of `method` in `mode`.
+    pub fn get(&self, method: &str, mode: &str) -> Option<&Scores> {
+        self.methods.get(method)?.get(mode)
+    }
+
+    /// Every mode of any method, in order.
+    pub fn modes(&self) -> Vec<&str> {
+        let mut modes: Vec<&str> = self
+            .methods
+            .values()
+            .flat_map(|m| m.keys().map(String::as_str))
+            .collect();
+        modes.sort();
+        modes.dedup();
+        modes
+    }
+
+    /// `dir/summary.json`: `{"methods": {NAME: {MODE: {metric: value}}}}`.
+    pub fn write(&self, dir: &Path) -> Result<(), EvalError> {
+        write_text(
+            &dir.join("summary.json"),
+            &serde_json::to_string_pretty(self).expect("a summary serialises"),
+        )
+    }
 }
 
 /// A distinct colour per line.
@@ -167,20 +154,17 @@ pub fn line_chart(
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(60)
-            .build_cartesian_2d(0.0..x_max.max(1e-9), 0.0..y_max.max(1e-9))
-            .map_err(|e| e.to_string())?;
+            .build_cartesian_2d(0.0..x_max.max(1e-9), 0.0..y_max.max(1e-9))?;
         chart
             .configure_mesh()
             .x_desc(x_label)
             .y_desc(y_label)
             .label_style((FONT, 15))
-            .draw()
-            .map_err(|e| e.to_string())?;
+            .draw()?;
         for (i, (label, points)) in lines.iter().enumerate() {
             let c = colour(i);
             chart
-                .draw_series(LineSeries::new(points.iter().copied(), c.stroke_width(2)))
-                .map_err(|e| e.to_string())?
+                .draw_series(LineSeries::new(points.iter().copied(), c.stroke_width(2)))?
                 .label(label.clone())
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
@@ -192,7 +176,6 @@ pub fn line_chart(
             .border_style(BLACK)
             .label_font((FONT, 15))
             .draw()
-            .map_err(|e| e.to_string())
     })
 }
 

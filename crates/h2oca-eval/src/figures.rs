@@ -1,14 +1,14 @@
 //! Dataset figures: thesis Figure 3.1 (per-camera histograms of the object position
 //! components) and Figure 3.2 (per-camera counts of their signs), with the numbers as CSV.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use h2oca_data::stats::{COMPONENTS, CameraPositions};
 use plotters::prelude::*;
 
 use crate::EvalError;
-use crate::plot::{FONT, png};
+use crate::plot::{FONT, PlottersError, png};
+use crate::table::write_records;
 
 pub const HISTOGRAM_PNG: &str = "fig3_1_object_position.png";
 pub const SIGNS_PNG: &str = "fig3_2_object_position_signs.png";
@@ -27,10 +27,9 @@ pub fn write_position_figures(
     let size = (PANEL.0 * cols, PANEL.1 * 3 + 40);
 
     let histograms = dir.join(HISTOGRAM_PNG);
-    png(&histograms, size, |root| {
+    png(&histograms, size, |root| -> Result<(), PlottersError> {
         let (top, grid) = root.split_vertically(40);
-        top.titled(&format!("Object position per camera ({title})"), (FONT, 22))
-            .map_err(|e| e.to_string())?;
+        top.titled(&format!("Object position per camera ({title})"), (FONT, 22))?;
         let panels = grid.split_evenly((3, cols as usize));
         for (i, area) in panels.iter().enumerate() {
             let (c, cam) = (i / cols as usize, &stats[i % cols as usize]);
@@ -44,34 +43,29 @@ pub fn write_position_figures(
                 .margin(8)
                 .x_label_area_size(28)
                 .y_label_area_size(48)
-                .build_cartesian_2d(h.lo..h.hi, 0.0..top)
-                .map_err(|e| e.to_string())?;
+                .build_cartesian_2d(h.lo..h.hi, 0.0..top)?;
             chart
                 .configure_mesh()
                 .label_style((FONT, 12))
                 .x_labels(6)
                 .y_labels(5)
                 .y_label_formatter(&|y| format!("{y:.0}"))
-                .draw()
-                .map_err(|e| e.to_string())?;
-            chart
-                .draw_series(h.counts.iter().enumerate().map(|(k, &n)| {
-                    let (a, b) = h.edges(k);
-                    Rectangle::new([(a, 0.0), (b, n as f64)], BLUE.mix(0.6).filled())
-                }))
-                .map_err(|e| e.to_string())?;
+                .draw()?;
+            chart.draw_series(h.counts.iter().enumerate().map(|(k, &n)| {
+                let (a, b) = h.edges(k);
+                Rectangle::new([(a, 0.0), (b, n as f64)], BLUE.mix(0.6).filled())
+            }))?;
         }
         Ok(())
     })?;
 
     let signs = dir.join(SIGNS_PNG);
-    png(&signs, size, |root| {
+    png(&signs, size, |root| -> Result<(), PlottersError> {
         let (top, grid) = root.split_vertically(40);
         top.titled(
             &format!("Sign of the object position per camera ({title})"),
             (FONT, 22),
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
         let panels = grid.split_evenly((3, cols as usize));
         for (i, area) in panels.iter().enumerate() {
             let (c, cam) = (i / cols as usize, &stats[i % cols as usize]);
@@ -85,8 +79,7 @@ pub fn write_position_figures(
                 .margin(8)
                 .x_label_area_size(28)
                 .y_label_area_size(48)
-                .build_cartesian_2d(-1.0..1.0, 0.0..top)
-                .map_err(|e| e.to_string())?;
+                .build_cartesian_2d(-1.0..1.0, 0.0..top)?;
             chart
                 .configure_mesh()
                 .label_style((FONT, 12))
@@ -102,41 +95,52 @@ pub fn write_position_figures(
                         String::new()
                     }
                 })
-                .draw()
-                .map_err(|e| e.to_string())?;
-            chart
-                .draw_series([
-                    Rectangle::new([(-0.9, 0.0), (-0.1, neg as f64)], RED.mix(0.6).filled()),
-                    Rectangle::new([(0.1, 0.0), (0.9, pos as f64)], GREEN.mix(0.6).filled()),
-                ])
-                .map_err(|e| e.to_string())?;
+                .draw()?;
+            chart.draw_series([
+                Rectangle::new([(-0.9, 0.0), (-0.1, neg as f64)], RED.mix(0.6).filled()),
+                Rectangle::new([(0.1, 0.0), (0.9, pos as f64)], GREEN.mix(0.6).filled()),
+            ])?;
         }
         Ok(())
     })?;
 
     let hist_csv = dir.join(HISTOGRAM_CSV);
-    h2oca_io::write_atomic(&hist_csv, |w| {
-        writeln!(w, "camera,component,bin_lo_m,bin_hi_m,count")?;
-        for cam in stats {
-            for (c, h) in cam.histograms.iter().enumerate() {
-                for (k, n) in h.counts.iter().enumerate() {
-                    let (a, b) = h.edges(k);
-                    writeln!(w, "{},{},{a:.4},{b:.4},{n}", cam.camera, COMPONENTS[c])?;
-                }
+    let mut rows = Vec::new();
+    for cam in stats {
+        for (c, h) in cam.histograms.iter().enumerate() {
+            for (k, n) in h.counts.iter().enumerate() {
+                let (a, b) = h.edges(k);
+                rows.push([
+                    cam.camera.to_string(),
+                    COMPONENTS[c].to_string(),
+                    format!("{a:.4}"),
+                    format!("{b:.4}"),
+                    n.to_string(),
+                ]);
             }
         }
-        Ok(())
-    })?;
+    }
+    write_records(
+        &hist_csv,
+        &["camera", "component", "bin_lo_m", "bin_hi_m", "count"],
+        rows,
+    )?;
     let signs_csv = dir.join(SIGNS_CSV);
-    h2oca_io::write_atomic(&signs_csv, |w| {
-        writeln!(w, "camera,component,negative,non_negative")?;
-        for cam in stats {
-            for (c, [neg, pos]) in cam.signs.iter().enumerate() {
-                writeln!(w, "{},{},{neg},{pos}", cam.camera, COMPONENTS[c])?;
-            }
-        }
-        Ok(())
-    })?;
+    let rows = stats.iter().flat_map(|cam| {
+        cam.signs.iter().enumerate().map(|(c, [neg, pos])| {
+            [
+                cam.camera.to_string(),
+                COMPONENTS[c].to_string(),
+                neg.to_string(),
+                pos.to_string(),
+            ]
+        })
+    });
+    write_records(
+        &signs_csv,
+        &["camera", "component", "negative", "non_negative"],
+        rows,
+    )?;
     Ok(vec![histograms, signs, hist_csv, signs_csv])
 }
 
@@ -177,15 +181,14 @@ pub fn motion_debug_view(
     };
     let (ix, iy) = pad(lo, hi);
     let (tx, tz) = pad(top_lo, top_hi);
-    png(path, (1200, 640), |root| {
+    png(path, (1200, 640), |root| -> Result<(), PlottersError> {
         let (top, body) = root.split_vertically(40);
-        top.titled(title, (FONT, 20)).map_err(|e| e.to_string())?;
+        top.titled(title, (FONT, 20))?;
         let (left, right) = body.split_horizontally(600);
         let mut view = ChartBuilder::on(&left)
             .caption("seen by the camera", (FONT, 16))
             .margin(10)
-            .build_cartesian_2d(ix.clone(), iy.end..iy.start)
-            .map_err(|e| e.to_string())?;
+            .build_cartesian_2d(ix.clone(), iy.end..iy.start)?;
         for k in 0..6 {
             let t = k * (n - 1) / 5;
             let shade = RGBColor(200 - 35 * k as u8, 200 - 35 * k as u8, 255);
@@ -194,8 +197,7 @@ pub fn motion_debug_view(
                 p.map(|p| {
                     PathElement::new(vec![image(&js[p]), image(&js[j])], shade.stroke_width(2))
                 })
-            }))
-            .map_err(|e| e.to_string())?;
+            }))?;
         }
         let trail =
             |f: &dyn Fn(usize) -> h2oca_geometry::Vec3| (0..track.len()).map(f).collect::<Vec<_>>();
@@ -207,8 +209,7 @@ pub fn motion_debug_view(
             view.draw_series(std::iter::once(PathElement::new(
                 points.iter().map(image).collect::<Vec<_>>(),
                 colour.stroke_width(2),
-            )))
-            .map_err(|e| e.to_string())?;
+            )))?;
         }
         let mut above = ChartBuilder::on(&right)
             .caption(
@@ -218,25 +219,18 @@ pub fn motion_debug_view(
             .margin(10)
             .x_label_area_size(25)
             .y_label_area_size(35)
-            .build_cartesian_2d(tx, tz)
-            .map_err(|e| e.to_string())?;
-        above
-            .configure_mesh()
-            .label_style((FONT, 11))
-            .draw()
-            .map_err(|e| e.to_string())?;
+            .build_cartesian_2d(tx, tz)?;
+        above.configure_mesh().label_style((FONT, 11)).draw()?;
         for (points, colour) in [
             (trail(&|t| track.joints[t][0]), BLACK),
             (trail(&|t| track.joints[t][20]), RED),
             (trail(&|t| track.joints[t][21]), MAGENTA),
             (trail(&|t| track.object_pose[t].translation), GREEN),
         ] {
-            above
-                .draw_series(std::iter::once(PathElement::new(
-                    points.iter().map(|p| (p.x, p.z)).collect::<Vec<_>>(),
-                    colour.stroke_width(2),
-                )))
-                .map_err(|e| e.to_string())?;
+            above.draw_series(std::iter::once(PathElement::new(
+                points.iter().map(|p| (p.x, p.z)).collect::<Vec<_>>(),
+                colour.stroke_width(2),
+            )))?;
         }
         Ok(())
     })

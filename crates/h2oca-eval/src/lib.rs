@@ -1,4 +1,8 @@
-//! Metrics, tables, plots, renders and reports (see `DESIGN.md` §2).
+//! Scoring object trajectories and showing the results (see `DESIGN.md` §2): the metrics (ADD,
+//! ADD-S, AUCs, Chamfer, centre, vertex, translation, rotation and Procrustes-aligned errors),
+//! a trajectory's scores on a simplified template, per-video tables and their summary, plots,
+//! a rasteriser for renders and animations, Markdown/HTML reports, and the trilateration study.
+//! It knows nothing of networks: it scores any tracker's [`h2oca_data::Trajectory`].
 
 mod error;
 pub mod evaluation;
@@ -9,6 +13,7 @@ pub mod render;
 pub mod report;
 pub mod score;
 pub mod simplify;
+pub mod table;
 pub mod trilateration;
 
 pub use error::EvalError;

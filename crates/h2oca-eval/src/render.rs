@@ -11,7 +11,7 @@ use h2oca_geometry::Vec3;
 use plotters::prelude::*;
 
 use crate::EvalError;
-use crate::plot::{FONT, register_fonts};
+use crate::plot::{FONT, PlottersError, register_fonts};
 
 /// The thesis's colours: human blue, ground truth green, prediction red.
 pub const HUMAN: [u8; 3] = [70, 110, 220];
@@ -221,21 +221,19 @@ impl Canvas {
         let longest = lines.iter().map(|l| l.len()).max().unwrap_or(0) as i32;
         let box_w = 8 + longest * font_px as i32 * 11 / 20;
         let box_h = 6 + lines.len() as i32 * (font_px as i32 + 4);
-        let draw = || -> Result<(), String> {
+        let draw = || -> Result<(), PlottersError> {
             area.draw(&Rectangle::new(
                 [(4, 4), (4 + box_w, 4 + box_h)],
                 RGBColor(255, 255, 255).mix(0.8).filled(),
-            ))
-            .map_err(|e| e.to_string())?;
+            ))?;
             for (k, line) in lines.iter().enumerate() {
-                area.draw_text(line, &style, (9, 8 + k as i32 * (font_px as i32 + 4)))
-                    .map_err(|e| e.to_string())?;
+                area.draw_text(line, &style, (9, 8 + k as i32 * (font_px as i32 + 4)))?;
             }
-            area.present().map_err(|e| e.to_string())
+            area.present()
         };
-        draw().map_err(|why| EvalError::Draw {
+        draw().map_err(|why| EvalError::Plot {
             path: "(frame label)".into(),
-            why,
+            why: why.into(),
         })
     }
 }

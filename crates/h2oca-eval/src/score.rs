@@ -1,10 +1,14 @@
 //! A trajectory scored against the ground truth, frame by frame and as a whole, on the object's
 //! template simplified to the thesis's 1500 vertices.
 
+use h2oca_data::Trajectory;
+use h2oca_data::template::Template;
+use h2oca_data::view::Track;
 use h2oca_geometry::Vec3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::metrics;
+use crate::simplify::simplify_to;
 
 /// Vertices the template is simplified to (thesis §4.2).
 pub const VERTEX_BUDGET: usize = 1500;
@@ -12,6 +16,8 @@ pub const VERTEX_BUDGET: usize = 1500;
 pub const AUC_MAX_M: f64 = 0.1;
 /// The long Procrustes window of thesis Table 4.3, in seconds.
 pub const PROCRUSTES_WINDOW_S: f64 = 10.0;
+/// BEHAVE's frame rate (the 30 fps release).
+pub const FPS: f64 = 30.0;
 
 /// The errors of one frame (metres, degrees).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -28,7 +34,7 @@ pub struct FrameErrors {
 /// A trajectory's scores over the frames that count (the predicted ones). The keys are those of
 /// `h2oca metrics --json`; AUCs in percent, `cd_cm` as thesis eq. 4.2, the original's variants
 /// beside them.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Scores {
     pub frames: usize,
     pub add_auc: f64,
@@ -49,6 +55,71 @@ pub struct Scores {
     pub procrustes_w1_cm: f64,
     /// Mean point error after one similarity per 10 s window, in cm.
     pub procrustes_w10s_cm: f64,
+}
+
+impl Scores {
+    /// The metrics by name, in the order of `h2oca metrics --json` and of the per-video table.
+    pub fn columns(&self) -> [(&'static str, f64); 15] {
+        [
+            ("frames", self.frames as f64),
+            ("adds_auc", self.adds_auc),
+            ("add_auc", self.add_auc),
+            ("cd_cm", self.cd_cm),
+            ("add_mean_m", self.add_mean_m),
+            ("adds_mean_m", self.adds_mean_m),
+            ("ec_m", self.ec_m),
+            ("v2v_m", self.v2v_m),
+            ("trans_err_cm", self.trans_err_cm),
+            ("rot_err_deg", self.rot_err_deg),
+            ("add_auc_voc", self.add_auc_voc),
+            ("adds_auc_voc", self.adds_auc_voc),
+            ("cd_original_cm", self.cd_original_cm),
+            ("procrustes_w1_cm", self.procrustes_w1_cm),
+            ("procrustes_w10s_cm", self.procrustes_w10s_cm),
+        ]
+    }
+
+    /// The mean of each metric over `scores` (`frames` summed), summed in the order given.
+    pub fn mean<'a>(scores: impl IntoIterator<Item = &'a Scores>) -> Scores {
+        let mut n = 0usize;
+        let mut total = Scores::default();
+        for s in scores {
+            n += 1;
+            total.frames += s.frames;
+            for (sum, value) in total.averaged_mut().into_iter().zip(s.averaged()) {
+                *sum += value;
+            }
+        }
+        let n = n as f64;
+        for sum in total.averaged_mut() {
+            *sum /= n;
+        }
+        total
+    }
+
+    /// The metrics that are averaged over videos (all but `frames`).
+    fn averaged(&self) -> [f64; 14] {
+        self.clone().averaged_mut().map(|v| *v)
+    }
+
+    fn averaged_mut(&mut self) -> [&mut f64; 14] {
+        [
+            &mut self.add_auc,
+            &mut self.adds_auc,
+            &mut self.add_mean_m,
+            &mut self.adds_mean_m,
+            &mut self.cd_cm,
+            &mut self.ec_m,
+            &mut self.v2v_m,
+            &mut self.trans_err_cm,
+            &mut self.rot_err_deg,
+            &mut self.add_auc_voc,
+            &mut self.adds_auc_voc,
+            &mut self.cd_original_cm,
+            &mut self.procrustes_w1_cm,
+            &mut self.procrustes_w10s_cm,
+        ]
+    }
 }
 
 /// An object's poses per frame: rotation vectors and translations.
@@ -123,6 +194,36 @@ pub fn score(
         procrustes_w10s_cm: procrustes(long_window),
     };
     (scores, per_frame)
+}
+
+/// The template's points the metrics are computed on: centred by its vertex mean and
+/// simplified to [`VERTEX_BUDGET`] vertices.
+pub fn scoring_points(template: &Template) -> Vec<Vec3> {
+    simplify_to(&template.centred(), &template.mesh.faces, VERTEX_BUDGET).0
+}
+
+/// Scores `trajectory`'s predicted frames against `track`'s ground truth on `points` (at
+/// BEHAVE's frame rate), as a whole and frame by frame (`None` for the frames that do not
+/// count).
+pub fn score_trajectory(
+    points: &[Vec3],
+    track: &Track,
+    trajectory: &Trajectory,
+) -> (Scores, Vec<Option<FrameErrors>>) {
+    let (true_r, true_t) = (track.object_axis_angles(), track.object_translations());
+    score(
+        points,
+        Poses {
+            rotation: &true_r,
+            translation: &true_t,
+        },
+        Poses {
+            rotation: &trajectory.rotation,
+            translation: &trajectory.translation,
+        },
+        &trajectory.predicted,
+        FPS,
+    )
 }
 
 #[cfg(test)]

@@ -2,6 +2,8 @@ use std::path::PathBuf;
 
 use thiserror::Error;
 
+use crate::npy_header::HeaderError;
+
 pub type Result<T, E = IoError> = std::result::Result<T, E>;
 
 /// A file that could not be read or written, with what was wrong in it.
@@ -44,6 +46,12 @@ pub enum IoError {
         path: PathBuf,
         key: String,
         why: String,
+    },
+    #[error("{}: key `{key}`: bad .npy header: {header}", path.display())]
+    Header {
+        path: PathBuf,
+        key: String,
+        header: HeaderError,
     },
 }
 

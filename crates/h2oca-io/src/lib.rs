@@ -13,4 +13,5 @@ pub mod ply;
 
 pub use atomic::{check_writable, write_atomic};
 pub use error::{IoError, Result, format_shape};
+pub use npy_header::HeaderError;
 pub use npz::{Array, NpzFile, NpzWriter};

@@ -6,7 +6,8 @@
 
 use std::io::Read;
 
-use npyz::TypeStr;
+use npyz::{ParseTypeStrError, TypeStr};
+use thiserror::Error;
 
 /// What an array's header says.
 #[derive(Debug, Clone, PartialEq)]
@@ -23,44 +24,92 @@ pub enum Descr {
     Other(String),
 }
 
+/// What is wrong with a header. The reasons are in the messages rather than `source`s, as in
+/// [`IoError`](crate::IoError): a chain would say them twice.
+#[derive(Debug, Error)]
+pub enum HeaderError {
+    #[error("no header ({0})")]
+    NoHeader(std::io::Error),
+    #[error("not an .npy array (no \\x93NUMPY magic)")]
+    NoMagic,
+    #[error("format version {major}.{minor} (expected 1 to 3)")]
+    Version { major: u8, minor: u8 },
+    /// The header's length could not be read.
+    #[error("{0}")]
+    NoLength(std::io::Error),
+    #[error("a header of {0} bytes")]
+    TooLong(usize),
+    #[error("truncated header ({0})")]
+    Truncated(std::io::Error),
+    #[error("the header is not text")]
+    NotText,
+    #[error("dtype `{dtype}`: {why}")]
+    DType {
+        dtype: String,
+        why: ParseTypeStrError,
+    },
+    #[error("unknown key `{0}`")]
+    UnknownKey(String),
+    #[error("no `{0}`")]
+    MissingKey(&'static str),
+    /// Something other than the punctuation `expected`; `at` is the text there.
+    #[error("expected `{expected}` at `{at}`")]
+    Expected { expected: char, at: String },
+    #[error("expected a quoted string at `{0}`")]
+    NotAString(String),
+    #[error("an unterminated string")]
+    Unterminated,
+    #[error("an escape in `{0}`")]
+    Escape(String),
+    #[error("expected True or False at `{0}`")]
+    NotABool(String),
+    #[error("expected a dimension at `{0}`")]
+    NotADimension(String),
+    #[error("expected a dtype at `{0}`")]
+    NotADType(String),
+}
+
 const MAGIC: &[u8] = b"\x93NUMPY";
 
 /// The longest header accepted (NumPy itself refuses headers over 10 kB unless asked).
 const MAX_HEADER: usize = 1 << 20;
 
 /// Reads the header from the start of an `.npy` stream, leaving `r` at the first data byte.
-pub fn read(r: &mut impl Read) -> Result<Header, String> {
+pub fn read(r: &mut impl Read) -> Result<Header, HeaderError> {
     let mut start = [0u8; 8];
-    r.read_exact(&mut start)
-        .map_err(|e| format!("no header ({e})"))?;
+    r.read_exact(&mut start).map_err(HeaderError::NoHeader)?;
     if &start[..6] != MAGIC {
-        return Err("not an .npy array (no \\x93NUMPY magic)".into());
+        return Err(HeaderError::NoMagic);
     }
     let len = match start[6] {
         1 => {
             let mut b = [0u8; 2];
-            r.read_exact(&mut b).map_err(|e| e.to_string())?;
+            r.read_exact(&mut b).map_err(HeaderError::NoLength)?;
             usize::from(u16::from_le_bytes(b))
         }
         2 | 3 => {
             let mut b = [0u8; 4];
-            r.read_exact(&mut b).map_err(|e| e.to_string())?;
+            r.read_exact(&mut b).map_err(HeaderError::NoLength)?;
             u32::from_le_bytes(b) as usize
         }
-        v => return Err(format!("format version {v}.{} (expected 1 to 3)", start[7])),
+        major => {
+            return Err(HeaderError::Version {
+                major,
+                minor: start[7],
+            });
+        }
     };
     if len > MAX_HEADER {
-        return Err(format!("a header of {len} bytes"));
+        return Err(HeaderError::TooLong(len));
     }
     let mut text = vec![0u8; len];
-    r.read_exact(&mut text)
-        .map_err(|e| format!("truncated header ({e})"))?;
-    let text = String::from_utf8(text).map_err(|_| "the header is not text".to_string())?;
+    r.read_exact(&mut text).map_err(HeaderError::Truncated)?;
+    let text = String::from_utf8(text).map_err(|_| HeaderError::NotText)?;
     parse(&text)
 }
 
 /// Parses the dict literal, in any key order, quoting and spacing Python allows.
-pub fn parse(text: &str) -> Result<Header, String> {
+pub fn parse(text: &str) -> Result<Header, HeaderError> {
     let mut p = Parser {
         rest: text.trim_start(),
     };
@@ -73,25 +122,27 @@ pub fn parse(text: &str) -> Result<Header, String> {
             "descr" => {
                 descr = Some(if p.peek() == Some('\'') || p.peek() == Some('"') {
                     let s = p.string()?;
-                    Descr::Plain(s.parse().map_err(|e| format!("dtype `{s}`: {e}"))?)
+                    Descr::Plain(
+                        s.parse()
+                            .map_err(|why| HeaderError::DType { dtype: s, why })?,
+                    )
                 } else {
                     Descr::Other(p.balanced()?.to_string())
                 })
             }
             "fortran_order" => fortran_order = Some(p.boolean()?),
             "shape" => shape = Some(p.tuple()?),
-            other => return Err(format!("unknown key `{other}`")),
+            other => return Err(HeaderError::UnknownKey(other.to_string())),
         }
         if !p.eat(',') {
             p.expect('}')?;
             break;
         }
     }
-    let missing = |k: &str| format!("no `{k}`");
     Ok(Header {
-        descr: descr.ok_or_else(|| missing("descr"))?,
-        fortran_order: fortran_order.ok_or_else(|| missing("fortran_order"))?,
-        shape: shape.ok_or_else(|| missing("shape"))?,
+        descr: descr.ok_or(HeaderError::MissingKey("descr"))?,
+        fortran_order: fortran_order.ok_or(HeaderError::MissingKey("fortran_order"))?,
+        shape: shape.ok_or(HeaderError::MissingKey("shape"))?,
     })
 }
 
@@ -116,11 +167,14 @@ impl<'a> Parser<'a> {
         found
     }
 
-    fn expect(&mut self, c: char) -> Result<(), String> {
+    fn expect(&mut self, c: char) -> Result<(), HeaderError> {
         if self.eat(c) {
             Ok(())
         } else {
-            Err(format!("expected `{c}` at `{}`", self.excerpt()))
+            Err(HeaderError::Expected {
+                expected: c,
+                at: self.excerpt(),
+            })
         }
     }
 
@@ -129,42 +183,40 @@ impl<'a> Parser<'a> {
     }
 
     /// A quoted string without escapes (dtype strings and keys have none).
-    fn string(&mut self) -> Result<String, String> {
+    fn string(&mut self) -> Result<String, HeaderError> {
         let quote = self
             .peek()
             .filter(|&c| c == '\'' || c == '"')
-            .ok_or_else(|| format!("expected a quoted string at `{}`", self.excerpt()))?;
+            .ok_or_else(|| HeaderError::NotAString(self.excerpt()))?;
         let body = &self.rest[1..];
-        let end = body
-            .find(quote)
-            .ok_or_else(|| "an unterminated string".to_string())?;
+        let end = body.find(quote).ok_or(HeaderError::Unterminated)?;
         let s = body[..end].to_string();
         if s.contains('\\') {
-            return Err(format!("an escape in `{s}`"));
+            return Err(HeaderError::Escape(s));
         }
         self.advance(end + 2);
         Ok(s)
     }
 
-    fn boolean(&mut self) -> Result<bool, String> {
+    fn boolean(&mut self) -> Result<bool, HeaderError> {
         for (word, value) in [("True", true), ("False", false)] {
             if let Some(after) = self.rest.strip_prefix(word) {
                 self.rest = after.trim_start();
                 return Ok(value);
             }
         }
-        Err(format!("expected True or False at `{}`", self.excerpt()))
+        Err(HeaderError::NotABool(self.excerpt()))
     }
 
     /// A tuple of non-negative integers: `()`, `(3,)`, `(2, 3)`, trailing comma optional.
-    fn tuple(&mut self) -> Result<Vec<usize>, String> {
+    fn tuple(&mut self) -> Result<Vec<usize>, HeaderError> {
         self.expect('(')?;
         let mut dims = Vec::new();
         while !self.eat(')') {
             let digits = self.rest.bytes().take_while(u8::is_ascii_digit).count();
             let dim = self.rest[..digits]
                 .parse()
-                .map_err(|_| format!("expected a dimension at `{}`", self.excerpt()))?;
+                .map_err(|_| HeaderError::NotADimension(self.excerpt()))?;
             dims.push(dim);
             self.advance(digits);
             if !self.eat(',') {
@@ -176,7 +228,7 @@ impl<'a> Parser<'a> {
     }
 
     /// A bracketed value (a structured dtype's list), returned as written.
-    fn balanced(&mut self) -> Result<&'a str, String> {
+    fn balanced(&mut self) -> Result<&'a str, HeaderError> {
         let mut depth = 0usize;
         for (i, c) in self.rest.char_indices() {
             match c {
@@ -193,7 +245,7 @@ impl<'a> Parser<'a> {
                 _ => {}
             }
         }
-        Err(format!("expected a dtype at `{}`", self.excerpt()))
+        Err(HeaderError::NotADType(self.excerpt()))
     }
 }
 
@@ -261,14 +313,20 @@ mod tests {
             ("['descr']", "expected `{`"),
         ];
         for (text, why) in cases {
-            let e = parse(text).unwrap_err();
+            let e = parse(text).unwrap_err().to_string();
             assert!(e.contains(why), "{text}: {e}");
         }
-        let e = read(&mut &b"\x93NUMPY\x04\x00"[..]).unwrap_err();
+        let e = read(&mut &b"\x93NUMPY\x04\x00"[..])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("version 4.0"), "{e}");
-        let e = read(&mut &b"PK\x03\x04 not npy"[..]).unwrap_err();
+        let e = read(&mut &b"PK\x03\x04 not npy"[..])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("magic"), "{e}");
-        let e = read(&mut &b"\x93NUMPY\x01\x00\x40\x00{'descr'"[..]).unwrap_err();
+        let e = read(&mut &b"\x93NUMPY\x01\x00\x40\x00{'descr'"[..])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("truncated header"), "{e}");
     }
 }

@@ -217,8 +217,11 @@ impl NpzFile {
             .by_name(&format!("{key}.npy"))
             .map_err(|e| value_error(e.to_string()))?;
         let member_size = member.size();
-        let header = npy_header::read(&mut member)
-            .map_err(|e| value_error(format!("bad .npy header: {e}")))?;
+        let header = npy_header::read(&mut member).map_err(|header| IoError::Header {
+            path: path.clone(),
+            key: key.into(),
+            header,
+        })?;
         let shape = header.shape;
         let type_str = match header.descr {
             Descr::Plain(t) => t,

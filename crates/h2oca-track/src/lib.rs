@@ -1,5 +1,6 @@
 //! The tracker (see `DESIGN.md` §2): object poses for every frame of a camera's view of a
-//! sequence, from the person's motion and the object's ground truth in the first frames.
+//! sequence, from the person's motion and the object's ground truth in the first frames; the
+//! baselines, the streaming tracker and its WebSocket server, and a load test of the server.
 //!
 //! The network predicts the object's row (in the coordinate system it was trained in) for the
 //! first masked frame of each window: the window starting at `s` predicts frame `s + 8`, from
@@ -17,6 +18,7 @@
 //! coordinate system defines them (offsets summed or composed, cross-offsets uncrossed first).
 
 pub mod baselines;
+pub mod load;
 pub mod neighbour;
 pub mod server;
 pub mod stream;
@@ -24,6 +26,7 @@ pub mod stream;
 use std::fmt;
 use std::str::FromStr;
 
+pub use h2oca_data::Trajectory;
 use h2oca_data::coords::{self, CoordinateSystem, Encoding, Features, HumanRows};
 use h2oca_data::view::Track;
 use h2oca_data::windows::{WindowSet, WindowSpec, Windows};
@@ -65,19 +68,6 @@ impl fmt::Display for Mode {
             Self::Recursive => write!(f, "recursive"),
         }
     }
-}
-
-/// An object trajectory in one camera's frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Trajectory {
-    pub sequence: String,
-    pub camera: usize,
-    pub frame_times: Vec<String>,
-    /// Rotation vectors (principal branch).
-    pub rotation: Vec<Vec3>,
-    pub translation: Vec<Vec3>,
-    /// Whether each frame is the tracker's (else the given ground truth).
-    pub predicted: Vec<bool>,
 }
 
 #[derive(Debug, thiserror::Error)]

@@ -29,7 +29,7 @@ use tungstenite::protocol::frame::CloseFrame;
 use tungstenite::protocol::frame::coding::CloseCode;
 use tungstenite::{Message, WebSocket};
 
-use crate::stream::{HumanFrame, Model, ObjectPose, StartFrame, Stream};
+use crate::stream::{HumanFrame, Model, ObjectPose, StartFrame, Stream, StreamError};
 
 /// What one server allows.
 #[derive(Debug, Clone, Copy)]
@@ -60,7 +60,78 @@ impl Default for Limits {
 }
 
 /// Which object names a session may track (`Err` says why not).
-pub type ObjectCheck = Arc<dyn Fn(&str) -> Result<(), String> + Send + Sync>;
+pub type ObjectCheck = Arc<dyn Fn(&str) -> Result<(), UnknownObject> + Send + Sync>;
+
+/// An object a session may not track, from an [`ObjectCheck`]: its name, and why, which is
+/// what the client is told (after `init: `).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{why}")]
+pub struct UnknownObject {
+    pub name: String,
+    pub why: String,
+}
+
+impl UnknownObject {
+    pub fn new(name: impl Into<String>, why: impl Into<String>) -> Self {
+        Self {
+            name: name.into(),
+            why: why.into(),
+        }
+    }
+}
+
+/// A client's message that does not parse or holds a bad value (see [`Request::parse`]).
+#[derive(Debug, thiserror::Error)]
+pub enum BadMessage {
+    #[error("malformed message: {0}")]
+    Malformed(serde_json::Error),
+    #[error("init: frames[{index}]: {why}")]
+    InitFrame { index: usize, why: BadValue },
+    #[error("frame: {0}")]
+    Frame(BadValue),
+    #[error("observe: {0}")]
+    Observe(BadValue),
+}
+
+/// A field of a message with the wrong number of values, or one that is not a number.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum BadValue {
+    #[error("`{what}` has {found} values, expected {expected}")]
+    Length {
+        what: &'static str,
+        found: usize,
+        expected: usize,
+    },
+    #[error("`{what}`[{index}] is not a finite number")]
+    NotFinite { what: &'static str, index: usize },
+}
+
+/// Why a message was not answered as asked; what the client is sent in an `error` message.
+/// The reasons are in the messages rather than `source`s: a chain would say them twice.
+#[derive(Debug, thiserror::Error)]
+enum Refusal {
+    #[error(transparent)]
+    Message(#[from] BadMessage),
+    #[error("binary messages are not part of the protocol: send JSON text")]
+    Binary,
+    #[error("init: {0}")]
+    Object(UnknownObject),
+    #[error("init: {0}")]
+    Init(StreamError),
+    #[error("frame before init: send an init message first")]
+    FrameBeforeInit,
+    #[error("frame rate over {0} frames per second: frame dropped")]
+    FrameRate(f64),
+    #[error("frame: {0}")]
+    Frame(StreamError),
+    #[error("the server is shutting down")]
+    ShuttingDown,
+    #[error("observe before init: send an init message first")]
+    ObserveBeforeInit,
+    #[error("observe: {0}")]
+    Observe(StreamError),
+}
+
 /// Where the server's lines go.
 pub type Log = Arc<dyn Fn(&str) + Send + Sync>;
 
@@ -339,15 +410,13 @@ impl Session {
             let received = Instant::now();
             let answer = match message {
                 Message::Text(text) => self.handle(&mut state, text.as_str(), received),
-                Message::Binary(_) => {
-                    Err("binary messages are not part of the protocol: send JSON text".into())
-                }
+                Message::Binary(_) => Err(Refusal::Binary),
                 Message::Close(_) => break "closed by the client".to_string(),
                 _ => continue,
             };
-            let reply = answer.unwrap_or_else(|message| {
+            let reply = answer.unwrap_or_else(|refusal| {
                 state.errors += 1;
-                error(&message)
+                error(&refusal.to_string())
             });
             if let Err(e) = ws.send(reply) {
                 break format!("connection lost ({e})");
@@ -369,33 +438,30 @@ impl Session {
     }
 
     /// The answer to one text message.
-    fn handle(&self, state: &mut State, text: &str, received: Instant) -> Result<Message, String> {
+    fn handle(&self, state: &mut State, text: &str, received: Instant) -> Result<Message, Refusal> {
         match Request::parse(text)? {
             Request::Init { object, frames } => {
-                (self.objects)(&object).map_err(|why| format!("init: {why}"))?;
-                let stream = Stream::new(&self.model, &frames).map_err(|e| format!("init: {e}"))?;
+                (self.objects)(&object).map_err(Refusal::Object)?;
+                let stream = Stream::new(&self.model, &frames).map_err(Refusal::Init)?;
                 state.stream = Some(stream);
                 state.object = object;
                 Ok(text_message(json!({"type": "ready", "session": self.id})))
             }
             Request::Frame(human) => {
                 let Some(stream) = state.stream.as_mut() else {
-                    return Err("frame before init: send an init message first".into());
+                    return Err(Refusal::FrameBeforeInit);
                 };
                 if !state.bucket.take() {
-                    return Err(format!(
-                        "frame rate over {} frames per second: frame dropped",
-                        self.limits.max_fps
-                    ));
+                    return Err(Refusal::FrameRate(self.limits.max_fps));
                 }
                 let windows = stream
                     .prepare(&self.model, &human)
-                    .map_err(|e| format!("frame: {e}"))?;
+                    .map_err(Refusal::Frame)?;
                 let rows = self.predict(state, windows);
                 let stream = state.stream.as_mut().expect("checked above");
                 let pose = match rows {
-                    Some((r, t)) => stream.complete(&r, &t).map_err(|e| format!("frame: {e}"))?,
-                    None => return Err("the server is shutting down".into()),
+                    Some((r, t)) => stream.complete(&r, &t).map_err(Refusal::Frame)?,
+                    None => return Err(Refusal::ShuttingDown),
                 };
                 state.frames += 1;
                 self.frames.fetch_add(1, Ordering::Relaxed);
@@ -409,9 +475,9 @@ impl Session {
             }
             Request::Observe(pose) => {
                 let Some(stream) = state.stream.as_mut() else {
-                    return Err("observe before init: send an init message first".into());
+                    return Err(Refusal::ObserveBeforeInit);
                 };
-                stream.observe(&pose).map_err(|e| format!("observe: {e}"))?;
+                stream.observe(&pose).map_err(Refusal::Observe)?;
                 Ok(text_message(
                     json!({"type": "observed", "frame": stream.frame()}),
                 ))
@@ -475,28 +541,28 @@ pub enum Request {
 }
 
 impl Request {
-    /// Parses one text message; the error is the message to send back.
-    pub fn parse(text: &str) -> Result<Self, String> {
-        let incoming: Incoming =
-            serde_json::from_str(text).map_err(|e| format!("malformed message: {e}"))?;
+    /// Parses one text message; the error's text is the message to send back.
+    pub fn parse(text: &str) -> Result<Self, BadMessage> {
+        let incoming: Incoming = serde_json::from_str(text).map_err(BadMessage::Malformed)?;
         Ok(match incoming {
             Incoming::Init { object, frames } => Request::Init {
                 object,
                 frames: frames
                     .iter()
                     .enumerate()
-                    .map(|(k, f)| f.parse().map_err(|why| format!("init: frames[{k}]: {why}")))
+                    .map(|(index, f)| {
+                        f.parse()
+                            .map_err(|why| BadMessage::InitFrame { index, why })
+                    })
                     .collect::<Result<_, _>>()?,
             },
-            Incoming::Frame(frame) => {
-                Request::Frame(frame.parse().map_err(|why| format!("frame: {why}"))?)
-            }
+            Incoming::Frame(frame) => Request::Frame(frame.parse().map_err(BadMessage::Frame)?),
             Incoming::Observe {
                 obj_angle,
                 obj_trans,
-            } => Request::Observe(
-                object_pose(&obj_angle, &obj_trans).map_err(|w| format!("observe: {w}"))?,
-            ),
+            } => {
+                Request::Observe(object_pose(&obj_angle, &obj_trans).map_err(BadMessage::Observe)?)
+            }
         })
     }
 }
@@ -524,7 +590,7 @@ struct FrameMessage {
 }
 
 impl FrameMessage {
-    fn parse(&self) -> Result<HumanFrame, String> {
+    fn parse(&self) -> Result<HumanFrame, BadValue> {
         human_frame(&self.pose, &self.betas, &self.trans)
     }
 }
@@ -540,7 +606,7 @@ struct InitFrame {
 }
 
 impl InitFrame {
-    fn parse(&self) -> Result<StartFrame, String> {
+    fn parse(&self) -> Result<StartFrame, BadValue> {
         Ok(StartFrame {
             human: human_frame(&self.pose, &self.betas, &self.trans)?,
             object: object_pose(&self.obj_angle, &self.obj_trans)?,
@@ -548,7 +614,7 @@ impl InitFrame {
     }
 }
 
-fn human_frame(pose: &[f64], betas: &[f64], trans: &[f64]) -> Result<HumanFrame, String> {
+fn human_frame(pose: &[f64], betas: &[f64], trans: &[f64]) -> Result<HumanFrame, BadValue> {
     Ok(HumanFrame {
         pose: fixed(pose, "pose")?,
         betas: fixed(betas, "betas")?,
@@ -556,24 +622,26 @@ fn human_frame(pose: &[f64], betas: &[f64], trans: &[f64]) -> Result<HumanFrame,
     })
 }
 
-fn object_pose(angle: &[f64], trans: &[f64]) -> Result<ObjectPose, String> {
+fn object_pose(angle: &[f64], trans: &[f64]) -> Result<ObjectPose, BadValue> {
     Ok(ObjectPose {
         rotation: vec3(angle, "obj_angle")?,
         translation: vec3(trans, "obj_trans")?,
     })
 }
 
-fn fixed<const N: usize>(values: &[f64], what: &str) -> Result<[f64; N], String> {
-    let array: [f64; N] = values
-        .try_into()
-        .map_err(|_| format!("`{what}` has {} values, expected {N}", values.len()))?;
-    if let Some(k) = array.iter().position(|x| !x.is_finite()) {
-        return Err(format!("`{what}`[{k}] is not a finite number"));
+fn fixed<const N: usize>(values: &[f64], what: &'static str) -> Result<[f64; N], BadValue> {
+    let array: [f64; N] = values.try_into().map_err(|_| BadValue::Length {
+        what,
+        found: values.len(),
+        expected: N,
+    })?;
+    if let Some(index) = array.iter().position(|x| !x.is_finite()) {
+        return Err(BadValue::NotFinite { what, index });
     }
     Ok(array)
 }
 
-fn vec3(values: &[f64], what: &str) -> Result<Vec3, String> {
+fn vec3(values: &[f64], what: &'static str) -> Result<Vec3, BadValue> {
     fixed::<3>(values, what).map(Vec3::from)
 }
 

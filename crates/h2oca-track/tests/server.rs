@@ -64,7 +64,10 @@ fn start(limits: Limits) -> Running {
         if name == "backpack" {
             Ok(())
         } else {
-            Err(format!("unknown object `{name}`"))
+            Err(server::UnknownObject::new(
+                name,
+                format!("unknown object `{name}`"),
+            ))
         }
     });
     let sink: server::Log = Arc::new(move |line: &str| lines.lock().unwrap().push(line.into()));

@@ -4,11 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use h2oca_body::skeleton::pose_for_model;
-use h2oca_body::{BodyModel, builtin};
-use h2oca_geometry::Vec3;
-use h2oca_io::NpzFile;
-use serde::Serialize;
+use h2oca_pipeline::posing::{PoseSettings, PosedBody, pose_body};
 
 #[derive(Args)]
 #[command(
@@ -55,191 +51,44 @@ pub struct BodyArgs {
     json: bool,
 }
 
-#[derive(Serialize)]
-struct Joint {
-    index: usize,
-    name: String,
-    position: [f64; 3],
-}
-
-#[derive(Serialize)]
-struct Report {
-    model: String,
-    vertices: usize,
-    faces: usize,
-    joints: Vec<Joint>,
-    betas: Vec<f64>,
-    trans: [f64; 3],
-    /// Extent of the posed mesh along the model's y axis (metres).
-    height_y: f64,
-    mesh: Option<PathBuf>,
-    saved_model: Option<PathBuf>,
-}
-
-/// Parameters read from --pose-npz.
-#[derive(Default)]
-struct FileParams {
-    pose: Option<Vec<f64>>,
-    betas: Option<Vec<f64>>,
-    trans: Option<Vec<f64>>,
-}
-
-pub fn load_model(spec: &str) -> Result<BodyModel> {
-    if spec == "builtin" {
-        Ok(builtin::model())
-    } else {
-        BodyModel::from_npz(spec).with_context(|| format!("loading body model {spec}"))
-    }
-}
-
-/// Row `frame` of `key` (or the whole array when it is one-dimensional).
-fn row(npz: &mut NpzFile, key: &str, frame: usize) -> Result<Vec<f64>> {
-    let array = npz.f64(key)?;
-    match array.shape.as_slice() {
-        [_] => Ok(array.data),
-        [frames, width] => {
-            if frame >= *frames {
-                bail!(
-                    "{}: --frame {frame} is out of range: `{key}` has {frames} frames",
-                    npz.path().display()
-                );
-            }
-            Ok(array.data[frame * width..(frame + 1) * width].to_vec())
-        }
-        other => bail!(
-            "{}: key `{key}` has shape {}, expected (N,) or (frames, N)",
-            npz.path().display(),
-            h2oca_io::format_shape(other)
-        ),
-    }
-}
-
-fn read_params(path: &PathBuf, frame: usize) -> Result<FileParams> {
-    let mut npz = NpzFile::open(path)?;
-    let Some(pose_key) = npz.find_key(&["pose", "poses"]) else {
-        bail!(
-            "{}: missing key `pose` or `poses` (the file has: {})",
-            path.display(),
-            npz.keys().join(", ")
-        );
-    };
-    let mut params = FileParams {
-        pose: Some(row(&mut npz, pose_key, frame)?),
-        ..FileParams::default()
-    };
-    if npz.contains("betas") {
-        params.betas = Some(row(&mut npz, "betas", frame)?);
-    }
-    if npz.contains("trans") {
-        params.trans = Some(row(&mut npz, "trans", frame)?);
-    }
-    Ok(params)
-}
-
-/// Parses `NAME=x,y,z` against the model's joints.
-fn parse_rotation(model: &BodyModel, spec: &str) -> Result<(usize, [f64; 3])> {
+/// `NAME=x,y,z`: a joint (name or index) and a finite rotation vector.
+fn parse_rotation(spec: &str) -> Result<(String, [f64; 3])> {
     let usage = || format!("--rotate {spec:?}: expected JOINT=X,Y,Z, e.g. left_elbow=0,1.5,0");
     let (name, values) = spec.split_once('=').with_context(usage)?;
-    let joint = model
-        .joint_index(name)
-        .or_else(|| {
-            name.parse()
-                .ok()
-                .filter(|&j: &usize| j < model.num_joints())
-        })
-        .with_context(|| {
-            format!(
-                "--rotate: no joint {name:?} in {} (joints: {})",
-                model.source,
-                model.joint_names.join(", ")
-            )
-        })?;
     let v: Vec<f64> = values
         .split(',')
         .map(|x| x.trim().parse::<f64>())
         .collect::<Result<_, _>>()
         .with_context(usage)?;
     match v.as_slice() {
-        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok((joint, [*x, *y, *z])),
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok((name.to_string(), [*x, *y, *z])),
         _ => bail!(usage()),
     }
 }
 
-fn vec3(values: &[f64], what: &str) -> Result<Vec3> {
-    match values {
-        [x, y, z] => Ok(Vec3::new(*x, *y, *z)),
-        _ => bail!("{what}: expected 3 values x,y,z, got {}", values.len()),
-    }
-}
-
 pub fn run(args: BodyArgs) -> Result<()> {
-    if let Some(path) = &args.mesh_out {
-        h2oca_io::check_writable(path)?;
-    }
-    let model = load_model(&args.model)?;
-    let file = match &args.pose_npz {
-        Some(path) => read_params(path, args.frame)?,
-        None => FileParams::default(),
-    };
-    let betas = args.betas.or(file.betas).unwrap_or_default();
-    let trans = match args.trans.or(file.trans) {
-        Some(t) => vec3(&t, "trans")?,
-        None => Vec3::zeros(),
-    };
-    let mut pose = match &file.pose {
-        Some(p) => pose_for_model(p, model.num_joints())?.into_owned(),
-        None => model.rest_pose(),
-    };
-    for spec in &args.rotate {
-        let (joint, aa) = parse_rotation(&model, spec)?;
-        pose[3 * joint..3 * joint + 3].copy_from_slice(&aa);
-    }
-
-    let shaped = model.shape(&betas)?;
-    let posed = model.pose(&shaped, &pose, &trans)?;
-
-    if let Some(path) = &args.mesh_out {
-        let vertices: Vec<[f64; 3]> = posed.vertices.iter().map(|v| [v.x, v.y, v.z]).collect();
-        h2oca_io::ply::write_mesh(path, &vertices, &model.faces)?;
-    }
-    if let Some(path) = &args.save_model {
-        model.save_npz(path)?;
-    }
-
-    let (lo, hi) = posed
-        .vertices
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v.y), hi.max(v.y))
-        });
-    let report = Report {
-        model: model.source.clone(),
-        vertices: model.num_vertices(),
-        faces: model.faces.len(),
-        joints: posed
-            .joints
+    let settings = PoseSettings {
+        model: args.model,
+        betas: args.betas,
+        pose_file: args.pose_npz.map(|p| (p, args.frame)),
+        rotations: args
+            .rotate
             .iter()
-            .enumerate()
-            .map(|(index, p)| Joint {
-                index,
-                name: model.joint_names[index].clone(),
-                position: [p.x, p.y, p.z],
-            })
-            .collect(),
-        betas,
-        trans: [trans.x, trans.y, trans.z],
-        height_y: hi - lo,
-        mesh: args.mesh_out,
-        saved_model: args.save_model,
+            .map(|s| parse_rotation(s))
+            .collect::<Result<_>>()?,
+        trans: args.trans,
+        mesh_out: args.mesh_out,
+        save_model: args.save_model,
     };
+    let report = pose_body(&settings)?;
     if args.json {
-        crate::emit(&serde_json::to_string_pretty(&report)?)
+        crate::print::emit(&serde_json::to_string_pretty(&report)?)
     } else {
-        crate::emit(&table(&report))
+        crate::print::emit(&table(&report))
     }
 }
 
-fn table(r: &Report) -> String {
+fn table(r: &PosedBody) -> String {
     use std::fmt::Write;
     let mut out = String::new();
     let _ = writeln!(

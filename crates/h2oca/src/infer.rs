@@ -1,14 +1,12 @@
 //! `h2oca infer`: the raw network on raw input tensors, in eval mode.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
-use h2oca_io::{NpzFile, NpzWriter};
-use h2oca_model::burn::prelude::*;
-use h2oca_model::train::Trainer;
-use h2oca_model::weights::{self, ModelSource};
-use h2oca_model::{Network, backend};
+use h2oca_model::backend;
+use h2oca_pipeline::infer::infer;
+use h2oca_pipeline::tracker::load_network;
 
 #[derive(Args)]
 #[command(
@@ -43,101 +41,13 @@ pub struct InferArgs {
     device: String,
 }
 
-/// The network a model argument names, for inference.
-pub fn load_network(path: &Path, heads: Option<usize>, device: &Device) -> Result<Network> {
-    match ModelSource::find(path)? {
-        ModelSource::Checkpoint(dir) => Ok(Trainer::resume(&dir, device)?.network()),
-        ModelSource::Weights(file) => {
-            let description = weights::describe(&file)?;
-            let (network, _) = match heads {
-                Some(h) if !description.from_metadata => {
-                    let mut config = description.config.clone();
-                    config.heads = h;
-                    weights::load_with(&file, description.architecture, &config, device)?
-                }
-                Some(_) => bail!(
-                    "{}: --heads is for PyTorch state_dicts; this file records its own",
-                    file.display()
-                ),
-                None => weights::load(&file, device)?,
-            };
-            Ok(network)
-        }
-    }
-}
-
-/// Input `key` of shape `[B, window, width]` (B taken from the first key read).
-fn input(
-    npz: &mut NpzFile,
-    key: &str,
-    window: usize,
-    width: usize,
-    batch: &mut Option<usize>,
-) -> Result<Vec<f32>> {
-    let array = npz.f64(key)?;
-    let ok = match array.shape.as_slice() {
-        &[b, w, c] => w == window && c == width && batch.is_none_or(|n| n == b),
-        _ => false,
-    };
-    if !ok {
-        bail!(
-            "{}: `{key}` has shape {}, expected ({}, {window}, {width})",
-            npz.path().display(),
-            h2oca_io::format_shape(&array.shape),
-            batch.map_or("B".to_string(), |b| b.to_string())
-        );
-    }
-    *batch = Some(array.shape[0]);
-    if let Some(i) = array.data.iter().position(|x| !x.is_finite()) {
-        bail!(
-            "{}: `{key}` has a non-finite value at flat index {i}",
-            npz.path().display()
-        );
-    }
-    Ok(array.data.iter().map(|&x| x as f32).collect())
-}
-
 pub fn run(args: InferArgs) -> Result<()> {
     h2oca_io::check_writable(&args.out)?;
-    let device = backend::device(&args.device).map_err(anyhow::Error::msg)?;
+    let device = backend::device(&args.device)?;
     let network = load_network(&args.model, args.heads, &device)
         .with_context(|| format!("loading the model {}", args.model.display()))?;
-    let c = network.config().clone();
-    let mut npz = NpzFile::open(&args.windows)?;
-    let mut batch = None;
-    let (pose, joints) = match network.architecture() {
-        h2oca_model::Architecture::H2oca => (
-            input(&mut npz, "smpl_pose", c.window, c.pose_dim, &mut batch)?,
-            input(&mut npz, "smpl_joints", c.window, c.joint_dim, &mut batch)?,
-        ),
-        h2oca_model::Architecture::EncoderOnly => (Vec::new(), Vec::new()),
-    };
-    let rotation = input(&mut npz, "obj_pose", c.window, 3, &mut batch)?;
-    let translation = input(&mut npz, "obj_trans", c.window, 3, &mut batch)?;
-    let b = batch.unwrap_or(0);
-    let t = |v: &[f32], width: usize| {
-        if v.is_empty() {
-            Tensor::<3>::zeros([b, c.window, width], &device)
-        } else {
-            Tensor::<1>::from_floats(v, &device).reshape([b, c.window, width])
-        }
-    };
-    let out = network.forward(
-        t(&pose, c.pose_dim),
-        t(&joints, c.joint_dim),
-        t(&rotation, 3),
-        t(&translation, 3),
-    );
-    let values = |x: Tensor<3>| -> Result<Vec<f32>> {
-        x.into_data()
-            .try_to_vec::<f32>()
-            .map_err(|e| anyhow::anyhow!("reading the output: {e:?}"))
-    };
-    let mut writer = NpzWriter::new(false);
-    writer.add("obj_pose", &[b, c.window, 3], &values(out.rotation)?);
-    writer.add("obj_trans", &[b, c.window, 3], &values(out.translation)?);
-    writer.write(&args.out)?;
-    crate::emit(&format!(
+    let b = infer(&network, &args.windows, &args.out)?;
+    crate::print::emit(&format!(
         "{b} windows through the {} network ({}) -> {}",
         network.architecture().name(),
         backend::describe(&args.device),

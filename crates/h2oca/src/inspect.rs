@@ -32,9 +32,9 @@ pub fn run(args: InspectArgs) -> Result<()> {
     let data = Dataset::open(&args.data)?;
     let report = data.inspect();
     if args.json {
-        crate::emit(&serde_json::to_string_pretty(&report)?)
+        crate::print::emit(&serde_json::to_string_pretty(&report)?)
     } else {
-        crate::emit(&table(&report))
+        crate::print::emit(&table(&report))
     }
 }
 

@@ -2,6 +2,7 @@
 
 mod ablate;
 mod allocator;
+mod args;
 mod bench;
 mod body;
 mod demo;
@@ -9,9 +10,9 @@ mod eval;
 mod infer;
 mod inspect;
 mod metrics;
+mod print;
 mod render;
 mod serve;
-mod split_choice;
 mod stats;
 mod study;
 mod synth;
@@ -32,13 +33,13 @@ use clap::{Parser, Subcommand};
                   frame from the motion of the person handling it.\n\nResults go to stdout \
                   (JSON with --json), progress and messages to stderr."
 )]
-pub(crate) struct Cli {
+struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
 #[derive(Subcommand)]
-pub(crate) enum Command {
+enum Command {
     Ablate(ablate::AblateArgs),
     Bench(bench::BenchArgs),
     BenchServe(serve::BenchServeArgs),
@@ -58,33 +59,8 @@ pub(crate) enum Command {
     Windows(windows::WindowsArgs),
 }
 
-/// Makes a command's output folder, before the command does any work: an output that cannot
-/// be written is refused first, not after hours of training.
-fn output_folder(path: &std::path::Path) -> anyhow::Result<()> {
-    use anyhow::Context;
-    std::fs::create_dir_all(path)
-        .with_context(|| format!("creating the output folder {}", path.display()))
-}
-
-/// Writes a result to stdout; a reader that went away (`| head`) is not an error.
-fn emit(text: &str) -> anyhow::Result<()> {
-    use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    let written = out.write_all(text.as_bytes()).and_then(|()| {
-        if text.ends_with('\n') {
-            Ok(())
-        } else {
-            out.write_all(b"\n")
-        }
-    });
-    match written.and_then(|()| out.flush()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
-        _ => Ok(()),
-    }
-}
-
 /// Runs one subcommand.
-pub(crate) fn dispatch(command: Command) -> anyhow::Result<()> {
+fn dispatch(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Ablate(args) => ablate::run(args),
         Command::Bench(args) => bench::run(args),

@@ -1,21 +1,13 @@
 //! `h2oca metrics`: any trajectory scored against a sequence's ground truth in one camera.
 
-use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
-use h2oca_data::template::Template;
-use h2oca_data::view::Track;
-use h2oca_eval::score::{FrameErrors, Poses, Scores, VERTEX_BUDGET, score};
-use h2oca_eval::simplify::simplify_to;
-use h2oca_geometry::Vec3;
-use h2oca_io::NpzFile;
+use h2oca_eval::score::{score_trajectory, scoring_points};
+use h2oca_pipeline::trajectory_file::read_trajectory;
 
-use crate::track::VideoArgs;
-
-/// BEHAVE's frame rate (the 30 fps release).
-const FPS: f64 = 30.0;
+use crate::args::VideoArgs;
 
 #[derive(Args)]
 #[command(
@@ -43,143 +35,11 @@ pub struct MetricsArgs {
     json: bool,
 }
 
-/// `[T, 3]` rows of `key` as vectors.
-fn triples(npz: &mut NpzFile, key: &str) -> Result<Vec<Vec3>> {
-    let a = npz.f64(key)?;
-    if a.shape.len() != 2 || a.shape[1] != 3 {
-        bail!(
-            "{}: `{key}` has shape {}, expected (T, 3)",
-            npz.path().display(),
-            h2oca_io::format_shape(&a.shape)
-        );
-    }
-    if let Some(i) = a.data.iter().position(|x| !x.is_finite()) {
-        bail!(
-            "{}: `{key}` has a non-finite value in row {}",
-            npz.path().display(),
-            i / 3
-        );
-    }
-    Ok(a.data
-        .chunks_exact(3)
-        .map(|c| Vec3::new(c[0], c[1], c[2]))
-        .collect())
-}
-
-/// A trajectory file matched to a track's frames: per frame of the track, the predicted pose
-/// (zero where the file has no row for it) and whether the frame counts.
-pub struct Prediction {
-    pub rotation: Vec<Vec3>,
-    pub translation: Vec<Vec3>,
-    pub counted: Vec<bool>,
-}
-
-/// Reads `path` (BEHAVE's object layout, `predicted` and `frame_times` optional) against
-/// `track`'s frames: by frame_times when the file has them, else by position.
-pub fn read_prediction(path: &Path, track: &Track) -> Result<Prediction> {
-    let mut npz = NpzFile::open(path)?;
-    let rotation = triples(&mut npz, "angles")?;
-    let translation = triples(&mut npz, "trans")?;
-    if rotation.len() != translation.len() {
-        bail!(
-            "{}: `angles` has {} rows and `trans` {}",
-            path.display(),
-            rotation.len(),
-            translation.len()
-        );
-    }
-    let flags: Option<Vec<bool>> = if npz.contains("predicted") {
-        Some(
-            npz.f64("predicted")?
-                .data
-                .iter()
-                .map(|&x| x != 0.0)
-                .collect(),
-        )
-    } else {
-        None
-    };
-    // Each ground-truth frame's row in the file.
-    let rows: Vec<Option<usize>> = if npz.contains("frame_times") {
-        let times = npz.strings("frame_times")?.data;
-        let at: HashMap<&str, usize> = times
-            .iter()
-            .enumerate()
-            .map(|(i, t)| (t.as_str(), i))
-            .collect();
-        track
-            .frame_times
-            .iter()
-            .map(|t| at.get(t.as_str()).copied())
-            .collect()
-    } else if rotation.len() == track.len() {
-        (0..track.len()).map(Some).collect()
-    } else {
-        bail!(
-            "{}: {} rows for {} frames, and no frame_times to match them by",
-            path.display(),
-            rotation.len(),
-            track.len()
-        );
-    };
-    let counted = rows
-        .iter()
-        .map(|r| r.is_some_and(|i| flags.as_ref().is_none_or(|f| f.get(i) == Some(&true))))
-        .collect();
-    let pick = |v: &[Vec3]| -> Vec<Vec3> {
-        rows.iter()
-            .map(|r| r.map_or(Vec3::zeros(), |i| v[i]))
-            .collect()
-    };
-    Ok(Prediction {
-        rotation: pick(&rotation),
-        translation: pick(&translation),
-        counted,
-    })
-}
-
-/// The template's points the metrics are computed on: centred by its vertex mean and
-/// simplified to [`VERTEX_BUDGET`] vertices.
-pub fn scoring_points(template: &Template) -> Vec<Vec3> {
-    simplify_to(&template.centred(), &template.mesh.faces, VERTEX_BUDGET).0
-}
-
-/// Scores an object trajectory (`rotation`, `translation`, the frames `counted`) against
-/// `track`'s ground truth on `points`.
-pub fn score_track(
-    points: &[Vec3],
-    track: &Track,
-    rotation: &[Vec3],
-    translation: &[Vec3],
-    counted: &[bool],
-) -> (Scores, Vec<Option<FrameErrors>>) {
-    let (true_r, true_t) = (track.object_axis_angles(), track.object_translations());
-    score(
-        points,
-        Poses {
-            rotation: &true_r,
-            translation: &true_t,
-        },
-        Poses {
-            rotation,
-            translation,
-        },
-        counted,
-        FPS,
-    )
-}
-
 pub fn run(args: MetricsArgs) -> Result<()> {
     let (data, track) = args.video.open()?;
-    let prediction = read_prediction(&args.pred, &track)?;
+    let prediction = read_trajectory(&args.pred, &track)?;
     let points = scoring_points(&data.template(&track.object)?);
-    let (scores, _) = score_track(
-        &points,
-        &track,
-        &prediction.rotation,
-        &prediction.translation,
-        &prediction.counted,
-    );
+    let (scores, _) = score_trajectory(&points, &track, &prediction);
     let points = points.len();
     if scores.frames == 0 {
         bail!(
@@ -188,9 +48,9 @@ pub fn run(args: MetricsArgs) -> Result<()> {
         );
     }
     if args.json {
-        return crate::emit(&serde_json::to_string_pretty(&scores)?);
+        return crate::print::emit(&serde_json::to_string_pretty(&scores)?);
     }
-    crate::emit(&format!(
+    crate::print::emit(&format!(
         "{} camera {}: {} frames scored on {} template vertices\n\
          ADD   AUC {:.2} % (VOC {:.2} %), mean {:.2} cm\n\
          ADD-S AUC {:.2} % (VOC {:.2} %), mean {:.2} cm\n\

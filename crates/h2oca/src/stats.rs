@@ -1,16 +1,12 @@
 //! `h2oca stats`: dataset statistics (thesis Figures 3.1 and 3.2).
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
+use h2oca_pipeline::stats::{PositionSettings, positions};
 
-use crate::split_choice::SplitChoice;
-use h2oca_data::Dataset;
-use h2oca_data::stats::{CameraPositions, object_positions};
-use h2oca_geometry::Vec3;
-use serde::Serialize;
+use crate::args::SplitChoice;
 
 #[derive(Args)]
 #[command(
@@ -38,63 +34,23 @@ pub struct StatsArgs {
     json: bool,
 }
 
-#[derive(Serialize)]
-struct Report {
-    split: &'static str,
-    sequences: Vec<String>,
-    cameras: Vec<CameraPositions>,
-    files: Vec<PathBuf>,
-    problems: Vec<String>,
-}
-
 pub fn run(args: StatsArgs) -> Result<()> {
     if args.bins == 0 || args.bins > 10_000 {
         bail!("--bins must be between 1 and 10000");
     }
-    crate::output_folder(&args.out)?;
-    let data = Dataset::open(&args.data)?;
-    let names: Vec<String> = data
-        .sequence_names()
-        .into_iter()
-        .filter(|n| args.split.accepts(data.split_part(n)))
-        .collect();
-    let split = args.split.name();
-    if names.is_empty() {
-        bail!(
-            "{}: no sequence in the {split} split (use --split all for every sequence)",
-            args.data.display()
-        );
-    }
-    let mut problems = data.problems.clone();
-    let mut per_camera: BTreeMap<usize, Vec<Vec3>> = BTreeMap::new();
-    for name in &names {
-        let seq = data.read_sequence(name, &mut problems)?;
-        let rig = data.rig(&seq.date, &mut problems)?;
-        for camera in &rig.cameras {
-            let camera_from_world = camera.world_from_camera.inverse();
-            per_camera
-                .entry(camera.index)
-                .or_default()
-                .extend(seq.object_trans.iter().map(|t| camera_from_world.apply(t)));
-        }
-    }
-    let per_camera: Vec<(usize, Vec<Vec3>)> = per_camera.into_iter().collect();
-    let stats = object_positions(&per_camera, args.bins);
-    let files =
-        h2oca_eval::figures::write_position_figures(&args.out, &stats, &format!("{split} split"))?;
-    let report = Report {
-        split,
-        sequences: names,
-        cameras: stats,
-        files,
-        problems: problems.iter().map(|p| p.to_string()).collect(),
-    };
+    let report = positions(&PositionSettings {
+        data: args.data,
+        out: args.out,
+        split: args.split.part(),
+        bins: args.bins,
+    })?;
     if args.json {
-        return crate::emit(&serde_json::to_string_pretty(&report)?);
+        return crate::print::emit(&serde_json::to_string_pretty(&report)?);
     }
     let mut text = format!(
-        "{} sequences of the {split} split\n",
-        report.sequences.len()
+        "{} sequences of the {} split\n",
+        report.sequences.len(),
+        report.split
     );
     for cam in &report.cameras {
         let ranges: Vec<String> = cam
@@ -116,5 +72,5 @@ pub fn run(args: StatsArgs) -> Result<()> {
     for p in &report.problems {
         eprintln!("warning: {p}");
     }
-    crate::emit(&text)
+    crate::print::emit(&text)
 }

@@ -5,8 +5,9 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use clap::Args;
 use h2oca_data::synth::scenario::Interaction;
-use h2oca_data::synth::{AvatarNoise, SynthConfig, generate};
-use indicatif::{ProgressBar, ProgressStyle};
+use h2oca_data::synth::{AvatarNoise, SynthConfig};
+use h2oca_pipeline::Progress;
+use h2oca_pipeline::synth::{Existing, SynthSettings, synthesize};
 
 #[derive(Args)]
 #[command(
@@ -103,30 +104,24 @@ pub fn run(args: SynthArgs) -> Result<()> {
         seed: args.seed,
         noise,
     };
-    if args.overwrite && args.out.exists() {
-        let made_here = args.out.join(h2oca_data::synth::BODY_MODEL_FILE).is_file()
-            && args.out.join(h2oca_data::dataset::SPLIT_FILE).is_file();
-        if !made_here {
-            bail!(
-                "{}: --overwrite only replaces a dataset made by h2oca synth, and this folder is not one",
-                args.out.display()
-            );
-        }
-        std::fs::remove_dir_all(&args.out)?;
-    }
-    let bar = ProgressBar::new(config.sequences as u64).with_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} sequences, {per_sec}, ETA {eta}")
-            .expect("a valid template"),
-    );
-    let summary = generate(&config, &args.out, args.resume, &|| bar.inc(1))?;
-    bar.finish_and_clear();
-    if args.debug_view {
-        write_debug_views(&args.out)?;
-    }
+    let existing = match (args.overwrite, args.resume) {
+        (true, _) => Existing::Overwrite,
+        (_, true) => Existing::Resume,
+        _ => Existing::Refuse,
+    };
+    let summary = synthesize(
+        &SynthSettings {
+            config,
+            out: args.out.clone(),
+            existing,
+            debug_view: args.debug_view,
+        },
+        Progress::stderr(),
+    )?;
     if args.json {
-        return crate::emit(&serde_json::to_string_pretty(&summary)?);
+        return crate::print::emit(&serde_json::to_string_pretty(&summary)?);
     }
-    crate::emit(&format!(
+    crate::print::emit(&format!(
         "wrote {} sequences ({} frames, {} objects) to {}: {} train, {} val, {} test\n",
         summary.sequences.len(),
         summary.frames,
@@ -136,25 +131,4 @@ pub fn run(args: SynthArgs) -> Result<()> {
         summary.val,
         summary.test
     ))
-}
-
-/// Reads the dataset back through the BEHAVE reader and draws each sequence's motion.
-fn write_debug_views(root: &std::path::Path) -> Result<()> {
-    let data = h2oca_data::Dataset::open(root)?;
-    let model = crate::body::load_model(
-        &root
-            .join(h2oca_data::synth::BODY_MODEL_FILE)
-            .display()
-            .to_string(),
-    )?;
-    let dir = root.join("debug");
-    std::fs::create_dir_all(&dir)?;
-    for name in data.sequence_names() {
-        let seq = data.read_sequence(&name, &mut Vec::new())?;
-        let rig = data.rig(&seq.date, &mut Vec::new())?;
-        let camera = rig.camera(1).unwrap_or(&rig.cameras[0]);
-        let track = h2oca_data::view::view(&seq, camera, &model)?;
-        h2oca_eval::figures::motion_debug_view(&dir.join(format!("{name}.png")), &track, &name)?;
-    }
-    Ok(())
 }

@@ -2,17 +2,14 @@
 //! reporting counts and how long each stage took.
 
 use std::path::PathBuf;
-use std::time::Instant;
 
 use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
-use h2oca_data::Dataset;
 use h2oca_data::coords::{CoordinateSystem, Encoding, RotationOffsetKind};
 use h2oca_data::windows::WindowSpec;
-use serde::Serialize;
+use h2oca_pipeline::windows::{WindowsSettings, build_windows};
 
-use crate::body::load_model;
-use crate::split_choice::SplitChoice;
+use crate::args::SplitChoice;
 
 #[derive(Clone, Copy, ValueEnum)]
 enum System {
@@ -64,27 +61,10 @@ pub struct WindowsArgs {
     json: bool,
 }
 
-#[derive(Serialize)]
-struct Report {
-    sequences: usize,
-    threads: usize,
-    tracks: usize,
-    frames: usize,
-    windows: usize,
-    bytes_read: u64,
-    /// Reading, camera views, coordinates and window index, all sequences in parallel.
-    read_and_view_s: f64,
-    /// Cutting every window once, in batches of 256.
-    windows_s: f64,
-    problems: Vec<String>,
-}
-
 pub fn run(args: WindowsArgs) -> Result<()> {
     if args.width < 2 || args.stride == 0 {
         bail!("--width must be at least 2 and --stride at least 1");
     }
-    let data = Dataset::open(&args.data)?;
-    let model = load_model(&args.body)?;
     let encoding = Encoding {
         system: match args.system {
             System::Absolute => CoordinateSystem::Absolute,
@@ -96,54 +76,20 @@ pub fn run(args: WindowsArgs) -> Result<()> {
             RotationOffsets::Geodesic => RotationOffsetKind::Geodesic,
         },
     };
-    let mut problems = data.problems.clone();
-    let names: Vec<String> = data
-        .sequence_names()
-        .into_iter()
-        .filter(|name| args.split.accepts(data.split_part(name)))
-        .collect();
-    let spec = WindowSpec {
-        width: args.width,
-        masked: 4.min(args.width - 1),
-        stride: args.stride,
-    };
-
-    let started = Instant::now();
-    let loaded = h2oca_data::load::windows(
-        &data,
-        &names,
-        &model,
-        args.camera.as_deref(),
+    let report = build_windows(&WindowsSettings {
+        data: args.data,
+        body: args.body,
+        cameras: args.camera,
+        split: args.split.part(),
         encoding,
-        spec,
-    )?;
-    problems.extend(loaded.problems);
-    let (set, bytes_read) = (loaded.set, loaded.bytes_read);
-    let (frames, tracks) = (set.frames(), set.tracks());
-    let read_and_view_s = started.elapsed().as_secs_f64();
-
-    // Cut every window once, as a training epoch would.
-    let started = Instant::now();
-    let mut cut = 0;
-    let indices: Vec<usize> = (0..set.len()).collect();
-    for batch in indices.chunks(256) {
-        cut += set.batch(batch).len();
-    }
-    let windows_s = started.elapsed().as_secs_f64();
-
-    let report = Report {
-        sequences: names.len(),
-        threads: rayon::current_num_threads(),
-        tracks,
-        frames,
-        windows: cut,
-        bytes_read,
-        read_and_view_s,
-        windows_s,
-        problems: problems.iter().map(|p| p.to_string()).collect(),
-    };
+        spec: WindowSpec {
+            width: args.width,
+            masked: 4.min(args.width - 1),
+            stride: args.stride,
+        },
+    })?;
     if args.json {
-        crate::emit(&serde_json::to_string_pretty(&report)?)
+        crate::print::emit(&serde_json::to_string_pretty(&report)?)
     } else {
         let text = format!(
             "{} sequences, {} tracks (sequence x camera), {} frames -> {} windows of {}\n\
@@ -162,6 +108,6 @@ pub fn run(args: WindowsArgs) -> Result<()> {
         for p in &report.problems {
             eprintln!("warning: {p}");
         }
-        crate::emit(&text)
+        crate::print::emit(&text)
     }
 }

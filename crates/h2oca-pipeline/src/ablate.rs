@@ -1,0 +1,192 @@
+//! The ablation of thesis Table 4.1: H2O-CA trained with the next-frame loss, with the next-4
+//! loss and chained, and the encoder-only baseline, each on the same data with the same
+//! settings, scored at n=1, n=4 and recursively.
+
+use std::path::PathBuf;
+
+use h2oca_eval::report::{self, Block};
+use h2oca_model::train::Variant;
+use h2oca_track::Mode;
+use serde::Serialize;
+
+use crate::evaluate::{Baselines, EvalSettings, Evaluation, evaluate};
+use crate::train::train_or_resume;
+use crate::training::SharedTraining;
+use crate::{PipelineError, Progress, Result, output_folder};
+use h2oca_eval::table::write_csv;
+
+/// One setup of Table 4.1: its run folder, how it trains, the thesis's name for it.
+#[derive(Debug, Clone, Copy)]
+pub struct Setup {
+    pub folder: &'static str,
+    pub variant: Variant,
+    pub label: &'static str,
+}
+
+pub const SETUPS: [Setup; 4] = [
+    Setup {
+        folder: "next-frame-loss",
+        variant: Variant::NextFrame,
+        label: "H2O-CA w/ next-frame loss",
+    },
+    Setup {
+        folder: "next-4-loss",
+        variant: Variant::H2oca,
+        label: "H2O-CA (next-4 loss)",
+    },
+    Setup {
+        folder: "chain",
+        variant: Variant::Chain,
+        label: "H2O-CA chain",
+    },
+    Setup {
+        folder: "encoder-only",
+        variant: Variant::Encoder,
+        label: "H2O-Encoder",
+    },
+];
+
+/// The modes scored, with the table's name for each.
+const MODES: [(Mode, &str); 3] = [
+    (Mode::Next(1), "1"),
+    (Mode::Next(4), "4"),
+    (Mode::Recursive, "recursive"),
+];
+
+/// What to ablate: a dataset, the shared training settings, the cameras, the output folder.
+#[derive(Debug, Clone)]
+pub struct AblateSettings {
+    pub data: PathBuf,
+    pub out: PathBuf,
+    pub training: SharedTraining,
+    /// The cameras trained and scored on (all when `None`; the thesis used camera 3 alone).
+    pub cameras: Option<Vec<usize>>,
+}
+
+/// One row of the table: a setup in a mode (`ablation.csv`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AblationRow {
+    pub setup: String,
+    pub next_n: String,
+    pub add_auc: f64,
+    pub adds_auc: f64,
+    pub cd_cm: f64,
+    pub trans_err_cm: f64,
+    pub rot_err_deg: f64,
+}
+
+/// What the ablation measured.
+#[derive(Debug, Clone)]
+pub struct Ablation {
+    pub rows: Vec<AblationRow>,
+    pub evaluation: Evaluation,
+    pub markdown: PathBuf,
+    pub csv: PathBuf,
+}
+
+/// Trains every setup (resuming the runs already in `out/runs`), scores them on the test split
+/// and writes `ablation.md` and `ablation.csv`.
+pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation> {
+    output_folder(&settings.out)?;
+    let runs = settings.out.join("runs");
+    let mut models = Vec::new();
+    for setup in SETUPS {
+        let run = runs.join(setup.folder);
+        let config = settings
+            .training
+            .run_config(setup.variant, settings.cameras.as_deref())?;
+        progress.note(format_args!(
+            "training {} in {}",
+            setup.label,
+            run.display()
+        ));
+        train_or_resume(&settings.data, &run, &config, progress)?;
+        models.push(run);
+    }
+    let eval = EvalSettings {
+        baselines: Baselines::none(),
+        modes: MODES.iter().map(|m| m.0).collect(),
+        renders: false,
+        cameras: settings.cameras.clone(),
+        ..EvalSettings::new(&settings.data, models, settings.out.join("eval"))
+    };
+    let evaluation = evaluate(&eval, progress)?;
+
+    let mut rows = Vec::new();
+    for (setup, method) in SETUPS.iter().zip(&evaluation.networks) {
+        for (mode, n) in MODES {
+            let s = evaluation
+                .summary
+                .get(method, &mode.to_string())
+                .ok_or_else(|| {
+                    PipelineError::unusable(&eval.out, format!("no scores for {method} in {mode}"))
+                })?;
+            rows.push(AblationRow {
+                setup: setup.label.to_string(),
+                next_n: n.to_string(),
+                add_auc: s.add_auc,
+                adds_auc: s.adds_auc,
+                cd_cm: s.cd_cm,
+                trans_err_cm: s.trans_err_cm,
+                rot_err_deg: s.rot_err_deg,
+            });
+        }
+    }
+    let csv = settings.out.join("ablation.csv");
+    write_csv(&csv, &rows)?;
+    let markdown = settings.out.join("ablation.md");
+    let text = report::markdown(&blocks(settings, &rows));
+    h2oca_io::write_atomic(&markdown, |w| std::io::Write::write_all(w, text.as_bytes()))?;
+    Ok(Ablation {
+        rows,
+        evaluation,
+        markdown,
+        csv,
+    })
+}
+
+/// The Markdown page: the table (metrics to two decimals) and the settings.
+fn blocks(settings: &AblateSettings, rows: &[AblationRow]) -> Vec<Block> {
+    let head = [
+        "setup",
+        "next-n",
+        "ADD AUC %",
+        "ADD-S AUC %",
+        "CD cm",
+        "trans cm",
+        "rot deg",
+    ];
+    let cells = rows
+        .iter()
+        .map(|r| {
+            let mut row = vec![r.setup.clone(), r.next_n.clone()];
+            row.extend(
+                [
+                    r.add_auc,
+                    r.adds_auc,
+                    r.cd_cm,
+                    r.trans_err_cm,
+                    r.rot_err_deg,
+                ]
+                .map(|v| format!("{v:.2}")),
+            );
+            row
+        })
+        .collect();
+    let cameras = settings.cameras.as_ref().map_or(String::new(), |c| {
+        let c: Vec<String> = c.iter().map(usize::to_string).collect();
+        format!(" (cameras {})", c.join(","))
+    });
+    vec![
+        Block::Heading(1, "Ablation (thesis Table 4.1)".into()),
+        Block::Paragraph(format!(
+            "Each setup trained on the training split of `{}` with the settings below and \
+             scored on its test split{cameras}: n=1 and n=4 reset the object to the ground truth \
+             every n frames, recursive never does. Measured by this run; per video: \
+             eval/per_video.md.",
+            settings.data.display(),
+        )),
+        Block::Table(head.map(String::from).to_vec(), cells),
+        Block::Code(settings.training.toml.clone()),
+    ]
+}

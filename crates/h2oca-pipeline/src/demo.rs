@@ -1,0 +1,331 @@
+//! The demo: the whole job on the built-in dataset (synthesize it, train H2O-CA and the
+//! encoder-only baseline, evaluate them with the other baselines) and a report of what the
+//! run measured.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use h2oca_data::Dataset;
+use h2oca_data::split::SplitPart;
+use h2oca_data::synth::{self, SynthConfig};
+use h2oca_eval::evaluation::{History, Summary, write_training_curves};
+use h2oca_eval::report::{self, Block};
+use h2oca_eval::score::Scores;
+use h2oca_model::train::Variant;
+
+use crate::evaluate::{EvalSettings, Evaluation, RenderedVideo, evaluate};
+use crate::run::RunFolder;
+use crate::synth::{Existing, SynthSettings, synthesize};
+use crate::train::train_or_resume;
+use crate::training::SharedTraining;
+use crate::{Progress, Result, output_folder};
+
+/// Where the demo works and what it adds to the built-in dataset.
+#[derive(Debug, Clone)]
+pub struct DemoSettings {
+    pub out: PathBuf,
+    /// Smaller networks and fewer epochs (minutes instead of most of an hour on 2 cores).
+    pub quick: bool,
+    /// A BEHAVE dataset also tracked and scored (every sequence) with the network trained here.
+    pub behave: Option<PathBuf>,
+}
+
+/// What the demo did.
+#[derive(Debug, Clone)]
+pub struct Demo {
+    pub evaluation: Evaluation,
+    pub behave: Option<Evaluation>,
+    pub report_md: PathBuf,
+    pub report_html: PathBuf,
+    pub seconds: f64,
+}
+
+/// The networks the demo trains: the method name (and run folder) and the variant.
+const NETWORKS: [(&str, Variant); 2] = [
+    ("h2oca", Variant::H2oca),
+    ("encoder-only", Variant::Encoder),
+];
+
+/// Runs the demo in `settings.out` (`data/`, `runs/`, `eval/`, `eval-behave/`, the report);
+/// run again, it resumes the trainings and keeps the dataset.
+pub fn demo(settings: &DemoSettings, progress: Progress) -> Result<Demo> {
+    let started = Instant::now();
+    let out = &settings.out;
+    output_folder(out)?;
+    let data = out.join("data");
+    let training = SharedTraining::demo(
+        settings.quick,
+        out.join(if settings.quick {
+            "demo-quick.toml"
+        } else {
+            "demo.toml"
+        }),
+    );
+    training.save()?;
+
+    if !data.join(synth::CONFIG_FILE).is_file() {
+        progress.note(format_args!(
+            "making the built-in dataset in {}",
+            data.display()
+        ));
+        let settings = SynthSettings {
+            config: SynthConfig::default(),
+            out: data.clone(),
+            existing: Existing::Refuse,
+            debug_view: false,
+        };
+        synthesize(&settings, progress)?;
+    }
+    let mut runs = Vec::new();
+    for (name, variant) in NETWORKS {
+        let run = out.join("runs").join(name);
+        progress.note(format_args!("training {name} in {}", run.display()));
+        train_or_resume(&data, &run, &training.run_config(variant, None)?, progress)?;
+        runs.push((name, RunFolder::new(run)));
+    }
+    let models = runs.iter().map(|(_, r)| r.path().to_path_buf()).collect();
+    progress.note("evaluating the networks and the baselines on the test split");
+    let evaluation = evaluate(
+        &EvalSettings::new(&data, models, out.join("eval")),
+        progress,
+    )?;
+    let behave = match &settings.behave {
+        Some(behave) => {
+            progress.note(format_args!("scoring {}", behave.display()));
+            let eval = EvalSettings {
+                split: None,
+                train_data: Some(data.clone()),
+                ..EvalSettings::new(
+                    behave,
+                    vec![runs[0].1.path().to_path_buf()],
+                    out.join("eval-behave"),
+                )
+            };
+            Some(evaluate(&eval, progress)?)
+        }
+        None => None,
+    };
+
+    let curves: Vec<(String, History)> = runs
+        .iter()
+        .map(|(name, run)| {
+            let rows = run.history()?;
+            Ok((
+                name.to_string(),
+                rows.iter()
+                    .map(|r| (r.epoch, r.train_loss, r.validation_loss))
+                    .collect(),
+            ))
+        })
+        .collect::<Result<_>>()?;
+    write_training_curves(&out.join("training.png"), &curves)?;
+    let training_seconds = runs
+        .iter()
+        .map(|(_, run)| run.training_seconds())
+        .sum::<Result<f64>>()?;
+    let mut blocks = vec![Block::Paragraph(format!(
+        "Made by `h2oca demo{}`: this invocation took {:.0} s; the networks' training took \
+         {training_seconds:.0} s in all, by their history.csv (a network an earlier invocation \
+         trained is resumed, not trained again). Every number below was measured by these runs.",
+        if settings.quick { " --quick" } else { "" },
+        started.elapsed().as_secs_f64(),
+    ))];
+    blocks.extend(dataset_blocks(&data)?);
+    blocks.extend(training_blocks(&curves, &training));
+    blocks.extend(result_blocks(&evaluation));
+    if let Some(b) = &behave {
+        blocks.push(Block::Heading(2, "Real data (BEHAVE)".into()));
+        blocks.push(Block::Paragraph(
+            "The network trained on synthetic data above, tracking real BEHAVE sequences as they \
+             are; the nearest neighbour searches the synthetic training split."
+                .into(),
+        ));
+        blocks.push(results_table(&b.summary));
+    }
+    report::write(out, "h2oca demo report", &blocks)?;
+    Ok(Demo {
+        evaluation,
+        behave,
+        report_md: out.join("report.md"),
+        report_html: out.join("report.html"),
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// The dataset's size and split.
+fn dataset_blocks(data: &Path) -> Result<Vec<Block>> {
+    let dataset = Dataset::open(data)?.inspect();
+    let count = |part: SplitPart| dataset.sequences.iter().filter(|q| q.split == part).count();
+    let frames: usize = dataset.sequences.iter().map(|q| q.frames).sum();
+    let mut objects: Vec<&str> = dataset
+        .sequences
+        .iter()
+        .map(|q| q.object.as_str())
+        .collect();
+    objects.sort();
+    objects.dedup();
+    Ok(vec![
+        Block::Heading(2, "Dataset".into()),
+        Block::Paragraph(format!(
+            "The built-in synthetic dataset in `{}`: {} sequences ({} training, {} validation, \
+             {} test), {frames} frames at 30 fps, {} objects, four cameras.",
+            data.display(),
+            dataset.sequences.len(),
+            count(SplitPart::Train),
+            count(SplitPart::Val),
+            count(SplitPart::Test),
+            objects.len()
+        )),
+    ])
+}
+
+/// Each network's epochs and best validation loss, the settings and the curves.
+fn training_blocks(curves: &[(String, History)], training: &SharedTraining) -> Vec<Block> {
+    let rows = curves
+        .iter()
+        .map(|(name, h)| {
+            let best = h
+                .iter()
+                .filter_map(|r| r.2.map(|v| (r.0, v)))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            vec![
+                name.clone(),
+                h.len().to_string(),
+                best.map_or("-".into(), |b| b.0.to_string()),
+                best.map_or("-".into(), |b| format!("{:.3e}", b.1)),
+            ]
+        })
+        .collect();
+    vec![
+        Block::Heading(2, "Training".into()),
+        Block::Table(
+            ["network", "epochs", "best epoch", "validation loss"]
+                .map(String::from)
+                .to_vec(),
+            rows,
+        ),
+        Block::Code(training.toml.clone()),
+        Block::Image("training.png".into(), "training and validation loss".into()),
+    ]
+}
+
+/// The test split's table, the verdicts, the plots and the animations.
+fn result_blocks(evaluation: &Evaluation) -> Vec<Block> {
+    let summary = &evaluation.summary;
+    let mut blocks = vec![
+        Block::Heading(2, "Results on the test split".into()),
+        Block::Paragraph(
+            "Means over the test videos (sequence x camera); the first 8 frames of each are \
+             given, the rest predicted. next-N resets to the ground truth every N frames; \
+             recursive never does. Best per mode in bold. Per video: eval/per_video.md."
+                .into(),
+        ),
+        results_table(summary),
+    ];
+    let verdicts: Vec<String> = ["next-1", "next-4"]
+        .iter()
+        .flat_map(|mode| {
+            ["constant-velocity", "encoder-only"]
+                .iter()
+                .filter_map(|other| comparison(summary, other, mode))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    blocks.push(Block::Paragraph(verdicts.join(" ")));
+    for mode in ["next-1", "next-4", "recursive"] {
+        blocks.push(Block::Image(
+            format!("eval/add_recall_{mode}.png"),
+            format!("ADD recall, {mode}"),
+        ));
+        blocks.push(Block::Image(
+            format!("eval/add_over_time_{mode}.png"),
+            format!("mean ADD over time, {mode}"),
+        ));
+    }
+    blocks.extend(render_blocks(&evaluation.renders));
+    blocks
+}
+
+/// One metric of a score.
+type Metric = fn(&Scores) -> f64;
+
+/// One row per method and mode, the best of each mode in bold.
+fn results_table(summary: &Summary) -> Block {
+    let columns: [(&str, Metric, bool); 5] = [
+        ("ADD AUC %", |s| s.add_auc, true),
+        ("ADD-S AUC %", |s| s.adds_auc, true),
+        ("CD cm", |s| s.cd_cm, false),
+        ("trans cm", |s| s.trans_err_cm, false),
+        ("rot deg", |s| s.rot_err_deg, false),
+    ];
+    let mut rows = Vec::new();
+    for mode in summary.modes() {
+        let of_mode: Vec<(&String, &Scores)> = summary
+            .methods
+            .iter()
+            .filter_map(|(name, modes)| Some((name, modes.get(mode)?)))
+            .collect();
+        for &(name, scores) in &of_mode {
+            let mut row = vec![mode.to_string(), name.clone()];
+            for (_, value, higher) in columns {
+                let values = of_mode.iter().map(|(_, s)| value(s));
+                let best = if higher {
+                    values.fold(f64::MIN, f64::max)
+                } else {
+                    values.fold(f64::MAX, f64::min)
+                };
+                let v = value(scores);
+                let cell = format!("{v:.2}");
+                row.push(if v == best {
+                    format!("**{cell}**")
+                } else {
+                    cell
+                });
+            }
+            rows.push(row);
+        }
+    }
+    let mut head = vec!["mode".to_string(), "method".to_string()];
+    head.extend(columns.iter().map(|c| c.0.to_string()));
+    Block::Table(head, rows)
+}
+
+/// The evaluation's animations as report blocks.
+fn render_blocks(renders: &[RenderedVideo]) -> Vec<Block> {
+    if renders.is_empty() {
+        return Vec::new();
+    }
+    let mut blocks = vec![
+        Block::Heading(2, "What the tracker did".into()),
+        Block::Paragraph(
+            "The test videos where H2O-CA scored best, median and worst (ADD AUC), every second \
+             frame: the human blue, the ground-truth object green, the prediction red (hidden \
+             where it lies on the truth), each frame's ADD and centre error in the corner."
+                .into(),
+        ),
+    ];
+    for r in renders {
+        blocks.push(Block::Image(
+            format!("eval/{}", r.file.display()),
+            format!(
+                "{} video: {}, {} (ADD AUC {:.2} %)",
+                r.which, r.video, r.mode, r.add_auc
+            ),
+        ));
+    }
+    blocks
+}
+
+/// Whether H2O-CA beats `other` on ADD AUC in `mode`, as a sentence with the numbers.
+fn comparison(summary: &Summary, other: &str, mode: &str) -> Option<String> {
+    let ours = summary.get("h2oca", mode)?.add_auc;
+    let theirs = summary.get(other, mode)?.add_auc;
+    let verdict = if ours > theirs {
+        "beats"
+    } else {
+        "does not beat"
+    };
+    Some(format!(
+        "In {mode}, H2O-CA {verdict} {other} on ADD AUC: {ours:.2} % against {theirs:.2} %."
+    ))
+}

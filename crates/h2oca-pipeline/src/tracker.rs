@@ -1,0 +1,83 @@
+//! Trained networks loaded for tracking or for raw inference.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use h2oca_data::template::{is_known_object, load_template};
+use h2oca_model::burn::prelude::Device;
+use h2oca_model::train::Trainer;
+use h2oca_model::weights::{self, ModelSource};
+use h2oca_model::{Network, backend};
+use h2oca_track::Tracker;
+use h2oca_track::server::{ObjectCheck, UnknownObject};
+
+use crate::run::model_file;
+use crate::{PipelineError, Result};
+
+/// A trained network and its inputs' preparation, from a run folder or its model file.
+pub fn load_tracker(path: &Path, device_name: &str) -> Result<Tracker> {
+    let device = backend::device(device_name)?;
+    let file = model_file(path);
+    let (network, description) = weights::load(&file, &device)?;
+    let inputs = description.inputs.ok_or_else(|| {
+        PipelineError::unusable(
+            &file,
+            "the file does not record how its inputs were made (coordinate system and \
+             normalisation); track with a model written by `h2oca train`",
+        )
+    })?;
+    Ok(Tracker::new(network, inputs)?)
+}
+
+/// The network a model argument names, for inference: a run folder, a checkpoint folder, or
+/// a safetensors file (ours, or a PyTorch `state_dict` of the original, whose attention heads
+/// `heads` gives).
+pub fn load_network(path: &Path, heads: Option<usize>, device: &Device) -> Result<Network> {
+    match ModelSource::find(path)? {
+        ModelSource::Checkpoint(dir) => Ok(Trainer::resume(&dir, device)?.network()),
+        ModelSource::Weights(file) => {
+            let description = weights::describe(&file)?;
+            let (network, _) = match heads {
+                Some(h) if !description.from_metadata => {
+                    let mut config = description.config.clone();
+                    config.heads = h;
+                    weights::load_with(&file, description.architecture, &config, device)?
+                }
+                Some(_) => {
+                    return Err(PipelineError::unusable(
+                        &file,
+                        "--heads is for PyTorch state_dicts; this file records its own",
+                    ));
+                }
+                None => weights::load(&file, device)?,
+            };
+            Ok(network)
+        }
+    }
+}
+
+/// Which objects a streaming server's sessions may track: those with a template in `objects`
+/// (a folder in BEHAVE's layout), or BEHAVE's 20 without one.
+pub fn object_check(objects: Option<PathBuf>) -> Result<ObjectCheck> {
+    match objects {
+        None => Ok(Arc::new(|name: &str| {
+            if is_known_object(name) {
+                Ok(())
+            } else {
+                Err(UnknownObject::new(
+                    name,
+                    format!("unknown object `{name}` (not one of BEHAVE's 20)"),
+                ))
+            }
+        })),
+        Some(dir) if !dir.is_dir() => Err(PipelineError::unusable(
+            &dir,
+            "not a folder (--objects expects BEHAVE's objects folder)",
+        )),
+        Some(dir) => Ok(Arc::new(move |name: &str| {
+            load_template(&dir, name)
+                .map(|_| ())
+                .map_err(|e| UnknownObject::new(name, e.to_string()))
+        })),
+    }
+}

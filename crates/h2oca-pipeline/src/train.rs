@@ -1,0 +1,261 @@
+//! Training a network into a run folder, resumably.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use h2oca_data::Dataset;
+use h2oca_data::normalise::Normaliser;
+use h2oca_data::split::SplitPart;
+use h2oca_data::windows::{WindowSet, WindowSpec};
+use h2oca_model::train::Trainer;
+use h2oca_model::{backend, weights};
+
+use crate::body::load_body;
+use crate::run::{EpochRow, RunConfig, RunFolder};
+use crate::{PipelineError, Progress, Result, output_folder};
+
+/// How a training starts.
+#[derive(Debug, Clone)]
+pub enum Start {
+    /// A new run with these settings (the folder must not hold one).
+    New(Box<RunConfig>),
+    /// Go on from the run's newest checkpoint, with its own settings; `epochs` may extend it.
+    Resume { epochs: Option<usize> },
+}
+
+/// What to train: a dataset, a run folder, how it starts, the device's name.
+#[derive(Debug, Clone)]
+pub struct TrainSettings {
+    pub data: PathBuf,
+    pub out: PathBuf,
+    pub start: Start,
+    pub device: String,
+}
+
+/// What a training did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trained {
+    pub epochs: usize,
+    /// The best epoch (from 1; 0 when none was trained) and its validation loss.
+    pub best_epoch: usize,
+    pub best_validation: Option<f64>,
+    pub model: PathBuf,
+}
+
+impl RunConfig {
+    /// The configuration, checked; `origin` names where it came from in the error.
+    pub fn validated(self, origin: &str) -> Result<Self> {
+        self.train
+            .model
+            .validate()
+            .map_err(|why| PipelineError::ModelSettings {
+                origin: origin.to_string(),
+                why: why.to_string(),
+            })?;
+        Ok(self)
+    }
+}
+
+/// The windows of one part of the split, as the run's settings cut them.
+fn split_windows(
+    data: &Dataset,
+    run: &RunConfig,
+    part: SplitPart,
+    progress: Progress,
+) -> Result<WindowSet> {
+    let model = load_body(&run.body)?;
+    let names: Vec<String> = data
+        .sequence_names()
+        .into_iter()
+        .filter(|n| data.split_part(n) == part)
+        .collect();
+    let spec = WindowSpec {
+        width: run.train.model.window,
+        masked: run.train.model.masked,
+        stride: 1,
+    };
+    let loaded = h2oca_data::load::windows(
+        data,
+        &names,
+        &model,
+        run.cameras.as_deref(),
+        run.encoding,
+        spec,
+    )?;
+    for p in &loaded.problems {
+        progress.warn(p);
+    }
+    Ok(loaded.set)
+}
+
+/// Trains on the dataset's training split, validating on its validation split (never the
+/// test split), into the run folder: `config.toml`, `normaliser.json`, `history.csv`, the best
+/// epoch's `model.safetensors` and a checkpoint per epoch. An interrupted run resumed ends
+/// with the weights it would have had.
+pub fn train(settings: &TrainSettings, progress: Progress) -> Result<Trained> {
+    let device = backend::device(&settings.device)?;
+    let folder = RunFolder::new(&settings.out);
+    let (run, resume_from) = match &settings.start {
+        Start::Resume { epochs } => {
+            let mut run = folder.config()?;
+            if let Some(e) = epochs {
+                run.train.epochs = *e;
+            }
+            (run, folder.newest_checkpoint())
+        }
+        Start::New(run) => {
+            if folder.exists() {
+                return Err(PipelineError::unusable(
+                    &settings.out,
+                    "already holds a run: pass --resume to go on with it, or choose another --out",
+                ));
+            }
+            (run.as_ref().clone(), None)
+        }
+    };
+    output_folder(&settings.out)?;
+    folder.write_config(&run)?;
+
+    let data = Dataset::open(&settings.data)?;
+    let train = split_windows(&data, &run, SplitPart::Train, progress)?;
+    let val = split_windows(&data, &run, SplitPart::Val, progress)?;
+    if train.is_empty() {
+        return Err(PipelineError::unusable(
+            &settings.data,
+            format!(
+                "the training split has no windows of {} frames (check split.json and --cameras)",
+                run.train.model.window
+            ),
+        ));
+    }
+    if val.is_empty() {
+        progress.warn(
+            "the validation split has no windows: the best model is the one with the lowest \
+             training loss",
+        );
+    }
+    let mut history = Vec::new();
+    let mut trainer = match &resume_from {
+        Some(dir) => {
+            let mut t = Trainer::resume(dir, &device)?;
+            t.config.epochs = run.train.epochs;
+            let done = t.state.epochs_done;
+            history = folder.history()?;
+            history.retain(|r| r.epoch <= done);
+            progress.note(format_args!(
+                "resuming {} after epoch {done}",
+                settings.out.display()
+            ));
+            t
+        }
+        None => {
+            if matches!(settings.start, Start::Resume { .. }) {
+                progress.note(format_args!(
+                    "no checkpoint in {}: starting from the beginning",
+                    settings.out.display()
+                ));
+            }
+            Trainer::new(run.train.clone(), Normaliser::fit(&train), &device)
+        }
+    };
+    trainer.normaliser.save(&folder.normaliser_path())?;
+    progress.note(format_args!(
+        "{} training windows, {} validation windows, {} parameters, {} on {}",
+        train.len(),
+        val.len(),
+        h2oca_model::burn::module::Module::num_params(trainer.model()),
+        trainer.model().architecture().name(),
+        backend::describe(&settings.device)
+    ));
+
+    let bar = progress.bar(
+        (run.train.epochs * train.len()) as u64,
+        "{msg} [{bar:30}] {percent}% {per_sec} ETA {eta}",
+    );
+    bar.set_position((trainer.state.epochs_done * train.len()) as u64);
+    bar.reset_eta();
+    while trainer.state.epochs_done < run.train.epochs {
+        let epoch = trainer.state.epochs_done;
+        let lr = trainer.learning_rate();
+        let started = Instant::now();
+        let (mut sum, mut steps) = (0.0, 0usize);
+        let train_loss = trainer.epoch(&train, |windows, loss| {
+            sum += loss;
+            steps += 1;
+            bar.set_message(format!(
+                "epoch {}/{} loss {:.3e}",
+                epoch + 1,
+                run.train.epochs,
+                sum / steps as f64
+            ));
+            bar.inc(windows as u64);
+        });
+        let train_loss = train_loss.map_err(|why| {
+            bar.abandon();
+            let kept = folder
+                .newest_checkpoint()
+                .map(|p| format!("; the last good checkpoint is {}", p.display()))
+                .unwrap_or_default();
+            PipelineError::TrainingStopped { why, kept }
+        })?;
+        let validation = (!val.is_empty()).then(|| trainer.evaluate(&val));
+        let improved = trainer.end_epoch(validation.unwrap_or(train_loss));
+        if improved {
+            let inputs = weights::Inputs {
+                encoding: run.encoding,
+                normaliser: trainer.normaliser.clone(),
+            };
+            weights::save(&trainer.network(), Some(&inputs), &folder.model_path())?;
+        }
+        history.push(EpochRow {
+            epoch: epoch + 1,
+            train_loss,
+            validation_loss: validation,
+            lr,
+            seconds: started.elapsed().as_secs_f64(),
+        });
+        folder.write_history(&history)?;
+        trainer.save_checkpoint(&folder.checkpoint_dir(epoch + 1))?;
+        folder.prune_checkpoints()?;
+        progress.above(
+            &bar,
+            format_args!(
+                "epoch {}: train {train_loss:.4e}, validation {}{}",
+                epoch + 1,
+                validation.map(|v| format!("{v:.4e}")).unwrap_or("-".into()),
+                if improved { " (best)" } else { "" }
+            ),
+        );
+    }
+    bar.finish_and_clear();
+    Ok(Trained {
+        epochs: run.train.epochs,
+        best_epoch: trainer.state.best_epoch.map(|e| e + 1).unwrap_or(0),
+        best_validation: trainer.state.best_validation,
+        model: folder.model_path(),
+    })
+}
+
+/// Trains `config` into `out`, or resumes the run already there (an interrupted pipeline
+/// goes on where it stopped).
+pub fn train_or_resume(
+    data: &std::path::Path,
+    out: &std::path::Path,
+    config: &RunConfig,
+    progress: Progress,
+) -> Result<Trained> {
+    let start = if RunFolder::new(out).exists() {
+        Start::Resume { epochs: None }
+    } else {
+        Start::New(Box::new(config.clone()))
+    };
+    train(
+        &TrainSettings {
+            data: data.to_path_buf(),
+            out: out.to_path_buf(),
+            start,
+            device: "cpu".into(),
+        },
+        progress,
+    )
+}

@@ -1,0 +1,62 @@
+//! Training settings shared by the runs of a pipeline (the demo's, an ablation's).
+
+use std::path::{Path, PathBuf};
+
+use h2oca_model::train::Variant;
+
+use crate::Result;
+use crate::run::RunConfig;
+
+/// A TOML text in the layout of a run's `config.toml` (missing fields take their defaults),
+/// and the file it is kept in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SharedTraining {
+    pub toml: String,
+    pub path: PathBuf,
+}
+
+impl SharedTraining {
+    /// The demo's settings (the quick demo's smaller networks and fewer epochs), kept at `path`.
+    pub fn demo(quick: bool, path: impl Into<PathBuf>) -> Self {
+        // The full run's feed-forward width is a quarter of the original's 2048, which holds
+        // 3.1M of its 3.7M parameters: 12 epochs then fit in the 45 minutes the demo is allowed.
+        let (d_model, ff, epochs) = if quick { (64, 256, 4) } else { (128, 512, 12) };
+        Self {
+            toml: format!(
+                "[train]\nepochs = {epochs}\nbatch_size = 64\nlearning_rate = 5e-4\n\
+                 [train.model]\nd_model = {d_model}\nheads = 4\nfeed_forward = {ff}\n"
+            ),
+            path: path.into(),
+        }
+    }
+
+    /// The settings in the file at `path`.
+    pub fn load(path: &Path) -> Result<Self> {
+        let toml = std::fs::read_to_string(path).map_err(|source| crate::PipelineError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Ok(Self {
+            toml,
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Writes the settings to their file (atomically).
+    pub fn save(&self) -> Result<()> {
+        Ok(h2oca_io::write_atomic(&self.path, |w| {
+            std::io::Write::write_all(w, self.toml.as_bytes())
+        })?)
+    }
+
+    /// A run's configuration: these settings, then the original's `variant`, then `cameras`.
+    pub fn run_config(&self, variant: Variant, cameras: Option<&[usize]>) -> Result<RunConfig> {
+        let mut run = RunConfig::parse(&self.toml, &self.path)?;
+        run.variant = variant;
+        variant.apply(&mut run.train);
+        if let Some(c) = cameras {
+            run.cameras = Some(c.to_vec());
+        }
+        run.validated(&self.path.display().to_string())
+    }
+}

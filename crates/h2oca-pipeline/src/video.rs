@@ -1,0 +1,95 @@
+//! Videos: a dataset's sequences seen from its cameras.
+
+use h2oca_data::Dataset;
+use h2oca_data::split::SplitPart;
+use h2oca_data::view::{Track, views};
+
+use crate::body::load_body;
+use crate::{PipelineError, Progress, Result};
+
+/// The name of a split selection (`None`: every sequence).
+pub fn split_name(split: Option<SplitPart>) -> &'static str {
+    match split {
+        None => "all",
+        Some(SplitPart::Train) => "train",
+        Some(SplitPart::Val) => "val",
+        Some(SplitPart::Test) => "test",
+        Some(SplitPart::None) => "none",
+    }
+}
+
+/// The dataset's sequences in `split` (`None`: all), in name order.
+pub fn split_sequences(data: &Dataset, split: Option<SplitPart>) -> Vec<String> {
+    data.sequence_names()
+        .into_iter()
+        .filter(|n| split.is_none_or(|part| data.split_part(n) == part))
+        .collect()
+}
+
+/// One sequence of `data` seen from `camera`, with `body` (`builtin` or a file) for J0 and
+/// the joints; the problems found are reported as warnings.
+pub fn camera_track(
+    data: &Dataset,
+    sequence: &str,
+    camera: usize,
+    body: &str,
+    progress: Progress,
+) -> Result<Track> {
+    let root = &data.root;
+    if !data.sequence_names().iter().any(|n| n == sequence) {
+        return Err(PipelineError::unusable(
+            root,
+            format!(
+                "no sequence `{sequence}` (`h2oca inspect --data {}` lists them)",
+                root.display()
+            ),
+        ));
+    }
+    let mut problems = Vec::new();
+    let seq = data.read_sequence(sequence, &mut problems)?;
+    let rig = data.rig(&seq.date, &mut problems)?;
+    for p in &problems {
+        progress.warn(p);
+    }
+    let Some(camera) = rig.cameras.iter().find(|c| c.index == camera) else {
+        let have: Vec<String> = rig.cameras.iter().map(|c| c.index.to_string()).collect();
+        return Err(PipelineError::unusable(
+            root,
+            format!(
+                "camera {camera} is not in {}'s calibration (cameras: {})",
+                seq.date,
+                have.join(", ")
+            ),
+        ));
+    };
+    let body = load_body(body)?;
+    Ok(views(&seq, std::slice::from_ref(camera), &body)?.remove(0))
+}
+
+/// Every sequence of `split` seen from each of `cameras` (all of each date's when `None`).
+pub fn split_tracks(
+    data: &Dataset,
+    split: Option<SplitPart>,
+    cameras: Option<&[usize]>,
+    body: &str,
+    progress: Progress,
+) -> Result<Vec<Track>> {
+    let body = load_body(body)?;
+    let mut tracks = Vec::new();
+    for name in split_sequences(data, split) {
+        let mut problems = Vec::new();
+        let seq = data.read_sequence(&name, &mut problems)?;
+        let rig = data.rig(&seq.date, &mut problems)?;
+        for p in problems {
+            progress.warn(p);
+        }
+        let chosen: Vec<_> = rig
+            .cameras
+            .iter()
+            .filter(|c| cameras.is_none_or(|w| w.contains(&c.index)))
+            .cloned()
+            .collect();
+        tracks.extend(views(&seq, &chosen, &body)?);
+    }
+    Ok(tracks)
+}

@@ -11,9 +11,11 @@ pub mod dataset;
 mod error;
 #[cfg(feature = "fixtures")]
 pub mod fixtures;
+pub mod human_noise;
 pub mod layout;
 pub mod load;
 pub mod mesh;
+pub mod motion_stats;
 pub mod normalise;
 pub mod sequence;
 pub mod split;

@@ -218,6 +218,12 @@ impl Sequence {
     pub fn pose(&self, t: usize) -> &[f64] {
         &self.poses[t * self.pose_width..(t + 1) * self.pose_width]
     }
+
+    /// Frame `t`'s pose (as stored) and translation, to change in place.
+    pub fn human_mut(&mut self, t: usize) -> (&mut [f64], &mut Vec3) {
+        let w = self.pose_width;
+        (&mut self.poses[t * w..(t + 1) * w], &mut self.trans[t])
+    }
 }
 
 #[derive(Deserialize)]

@@ -317,6 +317,7 @@ fn avatar_noise_perturbs_the_human_only() {
         jitter_deg: 3.0,
         bias_cm: 4.0,
         bias_deg: 2.0,
+        ..AvatarNoise::default()
     };
     make(
         noisy.path(),

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use plotters::prelude::*;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 use crate::EvalError;
 use crate::plot::{FONT, png};
@@ -18,6 +18,8 @@ pub struct VideoScore {
     pub video: String,
     pub method: String,
     pub mode: String,
+    /// The human input the tracker saw (`clean`, `regressor`).
+    pub input: String,
     pub scores: Scores,
     /// ADD of every scored frame, with the frame's index in its video.
     pub add_by_frame: Vec<(usize, f64)>,
@@ -47,25 +49,31 @@ pub fn write_per_video(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError>
     };
     let names: Vec<&str> = first.scores.columns().iter().map(|c| c.0).collect();
     let mut md = format!(
-        "| video | method | mode | {} |\n|---|---|---|{}\n",
+        "| video | method | mode | input | {} |\n|---|---|---|---|{}\n",
         names.join(" | "),
         "---:|".repeat(names.len())
     );
     let mut records = Vec::new();
     for r in rows {
         let values = r.scores.columns().map(|c| c.1);
-        let mut record = vec![r.video.clone(), r.method.clone(), r.mode.clone()];
+        let mut record = vec![
+            r.video.clone(),
+            r.method.clone(),
+            r.mode.clone(),
+            r.input.clone(),
+        ];
         record.extend(values.iter().map(|v| v.to_string()));
         records.push(record);
         md += &format!(
-            "| {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} |\n",
             r.video,
             r.method,
             r.mode,
+            r.input,
             values.map(cell).join(" | ")
         );
     }
-    let header: Vec<&str> = ["video", "method", "mode"]
+    let header: Vec<&str> = ["video", "method", "mode", "input"]
         .into_iter()
         .chain(names)
         .collect();
@@ -73,36 +81,110 @@ pub fn write_per_video(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError>
     write_text(&dir.join("per_video.md"), &md)
 }
 
-/// Means over videos of every metric, per method and mode (`frames` summed): what
-/// `summary.json` holds.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+/// One method's scores in one mode: the mean of each metric over its videos and the mean's
+/// 95 % bootstrap interval.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Means {
+    pub videos: usize,
+    pub mean: Scores,
+    /// The interval's low and high ends, metric by metric ([`Scores::ci95`]).
+    pub ci95: (Scores, Scores),
+}
+
+impl Means {
+    pub fn of(scores: &[Scores]) -> Self {
+        Self {
+            videos: scores.len(),
+            mean: Scores::mean(scores),
+            ci95: Scores::ci95(scores),
+        }
+    }
+}
+
+impl Serialize for Means {
+    /// `{"videos": N, metric: mean, ..., metric_ci95: [low, high], ...}` (no interval for the
+    /// summed `frames`).
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let columns = self.mean.columns();
+        let (low, high) = (self.ci95.0.columns(), self.ci95.1.columns());
+        let mut map = serializer.serialize_map(Some(2 * columns.len()))?;
+        map.serialize_entry("videos", &self.videos)?;
+        for (name, value) in columns {
+            map.serialize_entry(name, &value)?;
+        }
+        for ((name, lo), (_, hi)) in low.into_iter().zip(high).filter(|c| c.0.0 != "frames") {
+            map.serialize_entry(&format!("{name}_ci95"), &[lo, hi])?;
+        }
+        map.end()
+    }
+}
+
+/// Every method's [`Means`] in every mode, for the first human input scored, and the same
+/// for each other input: what `summary.json` holds.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct Summary {
+    /// The human input these means were scored with.
+    pub input: String,
     /// `{method: {mode: means}}`.
-    pub methods: BTreeMap<String, BTreeMap<String, Scores>>,
+    pub methods: BTreeMap<String, BTreeMap<String, Means>>,
+    /// The other inputs' summaries, by input.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub other_inputs: BTreeMap<String, Summary>,
 }
 
 impl Summary {
-    /// The means of `rows`, each over the videos of its method and mode.
+    /// The means of `rows`, each over the videos of its method, mode and input; the first
+    /// input of the rows leads.
     pub fn of(rows: &[VideoScore]) -> Self {
-        let mut groups: BTreeMap<(&str, &str), Vec<&Scores>> = BTreeMap::new();
+        let mut inputs: Vec<&str> = Vec::new();
         for r in rows {
-            groups
-                .entry((r.method.as_str(), r.mode.as_str()))
-                .or_default()
-                .push(&r.scores);
+            if !inputs.contains(&r.input.as_str()) {
+                inputs.push(&r.input);
+            }
         }
-        let mut methods: BTreeMap<String, BTreeMap<String, Scores>> = BTreeMap::new();
-        for ((method, mode), scores) in groups {
-            methods
-                .entry(method.to_string())
-                .or_default()
-                .insert(mode.to_string(), Scores::mean(scores));
+        let mut summaries = inputs.iter().map(|input| {
+            let mut groups: BTreeMap<(&str, &str), Vec<Scores>> = BTreeMap::new();
+            for r in rows.iter().filter(|r| r.input == *input) {
+                groups
+                    .entry((r.method.as_str(), r.mode.as_str()))
+                    .or_default()
+                    .push(r.scores.clone());
+            }
+            let mut methods: BTreeMap<String, BTreeMap<String, Means>> = BTreeMap::new();
+            for ((method, mode), scores) in groups {
+                methods
+                    .entry(method.to_string())
+                    .or_default()
+                    .insert(mode.to_string(), Means::of(&scores));
+            }
+            Summary {
+                input: input.to_string(),
+                methods,
+                other_inputs: BTreeMap::new(),
+            }
+        });
+        let mut first = summaries.next().unwrap_or_default();
+        first.other_inputs = summaries.map(|s| (s.input.clone(), s)).collect();
+        first
+    }
+
+    /// The summary of the human input `input`, when it was scored.
+    pub fn input(&self, input: &str) -> Option<&Summary> {
+        if self.input == input {
+            Some(self)
+        } else {
+            self.other_inputs.get(input)
         }
-        Self { methods }
+    }
+
+    /// Every input's summary, the leading one first.
+    pub fn inputs(&self) -> impl Iterator<Item = &Summary> {
+        std::iter::once(self).chain(self.other_inputs.values())
     }
 
     /// The means of `method` in `mode`.
-    pub fn get(&self, method: &str, mode: &str) -> Option<&Scores> {
+    pub fn get(&self, method: &str, mode: &str) -> Option<&Means> {
         self.methods.get(method)?.get(mode)
     }
 
@@ -181,8 +263,15 @@ pub fn line_chart(
 
 /// For each mode, `add_recall_<mode>.png` (the fraction of frames with ADD under each threshold,
 /// 0-10 cm, one line per method, every video's frames pooled) and `add_over_time_<mode>.png`
-/// (the mean ADD over videos at each frame).
-pub fn write_plots(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError> {
+/// (the mean ADD over videos at each frame), of the rows of human input `input`; `suffix` ends
+/// the file names (before `.png`) and the titles.
+pub fn write_plots(
+    dir: &Path,
+    rows: &[VideoScore],
+    input: &str,
+    suffix: &str,
+) -> Result<(), EvalError> {
+    let rows: Vec<&VideoScore> = rows.iter().filter(|r| r.input == input).collect();
     let mut modes: Vec<&str> = rows.iter().map(|r| r.mode.as_str()).collect();
     modes.sort();
     modes.dedup();
@@ -202,6 +291,7 @@ pub fn write_plots(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError> {
             let of: Vec<&VideoScore> = rows
                 .iter()
                 .filter(|r| r.mode == mode && r.method == method)
+                .copied()
                 .collect();
             let mut errors: Vec<f64> = of
                 .iter()
@@ -234,15 +324,15 @@ pub fn write_plots(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError> {
             over_time.push((method.to_string(), line));
         }
         line_chart(
-            &dir.join(format!("add_recall_{mode}.png")),
-            &format!("ADD recall, {mode}"),
+            &dir.join(format!("add_recall_{mode}{suffix}.png")),
+            &format!("ADD recall, {mode}{suffix}"),
             ("ADD threshold (cm)", "frames under it (%)"),
             (100.0 * AUC_MAX_M, 100.0),
             &recall,
         )?;
         line_chart(
-            &dir.join(format!("add_over_time_{mode}.png")),
-            &format!("mean ADD over time, {mode}"),
+            &dir.join(format!("add_over_time_{mode}{suffix}.png")),
+            &format!("mean ADD over time, {mode}{suffix}"),
             ("frame", "ADD (cm)"),
             (longest, worst * 1.05),
             &over_time,
@@ -287,4 +377,70 @@ pub fn write_training_curves(path: &Path, runs: &[(String, History)]) -> Result<
         (epochs, (top - floor) * 1.05),
         &lines,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(method: &str, input: &str, add_auc: f64) -> VideoScore {
+        VideoScore {
+            video: "Date03_Sub03_boxlarge.1".into(),
+            method: method.into(),
+            mode: "next-4".into(),
+            input: input.into(),
+            scores: Scores {
+                frames: 10,
+                add_auc,
+                ..Scores::default()
+            },
+            add_by_frame: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn per_video_rows_and_the_summary_keep_each_input_apart() {
+        let rows = [
+            row("hold", "clean", 40.0),
+            row("hold", "clean", 60.0),
+            row("hold", "regressor", 20.0),
+        ];
+        let dir = tempfile::tempdir().unwrap();
+        write_per_video(dir.path(), &rows).unwrap();
+        let text = std::fs::read_to_string(dir.path().join("per_video.csv")).unwrap();
+        let mut reader = csv::Reader::from_reader(text.as_bytes());
+        let header = reader.headers().unwrap().clone();
+        let first: Vec<&str> = header.iter().take(4).collect();
+        assert_eq!(first, ["video", "method", "mode", "input"]);
+        assert_eq!(header.len(), 4 + Scores::default().columns().len());
+        let records: Vec<csv::StringRecord> = reader.records().map(|r| r.unwrap()).collect();
+        assert_eq!(records.len(), 3);
+        assert_eq!(&records[2][3], "regressor");
+
+        let summary = Summary::of(&rows);
+        assert_eq!(summary.input, "clean");
+        let clean = summary.get("hold", "next-4").unwrap();
+        assert_eq!(
+            (clean.videos, clean.mean.add_auc, clean.mean.frames),
+            (2, 50.0, 20)
+        );
+        let (lo, hi) = (clean.ci95.0.add_auc, clean.ci95.1.add_auc);
+        assert!(
+            (40.0..=50.0).contains(&lo) && (50.0..=60.0).contains(&hi),
+            "{lo} {hi}"
+        );
+        let regressor = summary.input("regressor").unwrap();
+        assert_eq!(regressor.get("hold", "next-4").unwrap().mean.add_auc, 20.0);
+        let json = serde_json::to_value(&summary).unwrap();
+        assert_eq!(json["methods"]["hold"]["next-4"]["add_auc_ci95"][0], lo);
+        assert_eq!(
+            json["other_inputs"]["regressor"]["methods"]["hold"]["next-4"]["videos"],
+            1
+        );
+        assert!(
+            json["methods"]["hold"]["next-4"]
+                .get("frames_ci95")
+                .is_none()
+        );
+    }
 }

@@ -2,18 +2,24 @@
 //! template simplified to the thesis's 1500 vertices.
 
 use h2oca_data::Trajectory;
+use h2oca_data::motion_stats::percentile;
 use h2oca_data::template::Template;
 use h2oca_data::view::Track;
 use h2oca_geometry::Vec3;
 use serde::{Deserialize, Serialize};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use crate::metrics;
 use crate::simplify::simplify_to;
 
 /// Vertices the template is simplified to (thesis §4.2).
 pub const VERTEX_BUDGET: usize = 1500;
-/// The largest threshold of the AUCs, in metres.
+/// The largest threshold of the AUCs, in metres (BOP's and YCB-Video's 10 cm).
 pub const AUC_MAX_M: f64 = 0.1;
+/// The largest threshold of the wide ADD AUC, in metres (thesis Table A.2: 0 to 0.5 m).
+pub const AUC_WIDE_MAX_M: f64 = 0.5;
 /// The long Procrustes window of thesis Table 4.3, in seconds.
 pub const PROCRUSTES_WINDOW_S: f64 = 10.0;
 /// BEHAVE's frame rate (the 30 fps release).
@@ -39,6 +45,8 @@ pub struct Scores {
     pub frames: usize,
     pub add_auc: f64,
     pub adds_auc: f64,
+    /// ADD's AUC over 0-50 cm (thesis Table A.2's caption).
+    pub add_auc_50cm: f64,
     pub add_mean_m: f64,
     pub adds_mean_m: f64,
     pub cd_cm: f64,
@@ -59,11 +67,12 @@ pub struct Scores {
 
 impl Scores {
     /// The metrics by name, in the order of `h2oca metrics --json` and of the per-video table.
-    pub fn columns(&self) -> [(&'static str, f64); 15] {
+    pub fn columns(&self) -> [(&'static str, f64); 16] {
         [
             ("frames", self.frames as f64),
             ("adds_auc", self.adds_auc),
             ("add_auc", self.add_auc),
+            ("add_auc_50cm", self.add_auc_50cm),
             ("cd_cm", self.cd_cm),
             ("add_mean_m", self.add_mean_m),
             ("adds_mean_m", self.adds_mean_m),
@@ -97,14 +106,44 @@ impl Scores {
         total
     }
 
+    /// The 95 % bootstrap interval of the mean of each metric over `scores` (one per video):
+    /// the 2.5th and 97.5th percentiles of the means of [`BOOTSTRAP_RESAMPLES`] resamples with
+    /// replacement, as `(low, high)` (`frames` is the total in both). The resamples are drawn
+    /// from a fixed seed, so methods scored on the same videos are resampled alike and their
+    /// intervals can be compared pair by pair.
+    pub fn ci95(scores: &[Scores]) -> (Scores, Scores) {
+        let n = scores.len();
+        let mut rng = ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
+        let means: Vec<[f64; 15]> = (0..if n == 0 { 0 } else { BOOTSTRAP_RESAMPLES })
+            .map(|_| Scores::mean((0..n).map(|_| &scores[rng.random_range(0..n)])).averaged())
+            .collect();
+        let total = Scores::mean(scores);
+        let (mut low, mut high) = (total.clone(), total);
+        for k in 0..15 {
+            let mut values: Vec<f64> = means.iter().map(|m| m[k]).collect();
+            values.sort_by(f64::total_cmp);
+            let q = |q| {
+                if values.is_empty() {
+                    f64::NAN
+                } else {
+                    percentile(&values, q)
+                }
+            };
+            *low.averaged_mut()[k] = q(0.025);
+            *high.averaged_mut()[k] = q(0.975);
+        }
+        (low, high)
+    }
+
     /// The metrics that are averaged over videos (all but `frames`).
-    fn averaged(&self) -> [f64; 14] {
+    fn averaged(&self) -> [f64; 15] {
         self.clone().averaged_mut().map(|v| *v)
     }
 
-    fn averaged_mut(&mut self) -> [&mut f64; 14] {
+    fn averaged_mut(&mut self) -> [&mut f64; 15] {
         [
             &mut self.add_auc,
+            &mut self.add_auc_50cm,
             &mut self.adds_auc,
             &mut self.add_mean_m,
             &mut self.adds_mean_m,
@@ -121,6 +160,10 @@ impl Scores {
         ]
     }
 }
+
+/// Resamples of a bootstrap interval.
+pub const BOOTSTRAP_RESAMPLES: usize = 2000;
+const BOOTSTRAP_SEED: u64 = 0x5eed;
 
 /// An object's poses per frame: rotation vectors and translations.
 #[derive(Debug, Clone, Copy)]
@@ -179,6 +222,7 @@ pub fn score(
     let scores = Scores {
         frames: errors.len(),
         add_auc: metrics::auc(&add, AUC_MAX_M),
+        add_auc_50cm: metrics::auc(&add, AUC_WIDE_MAX_M),
         adds_auc: metrics::auc(&add_s, AUC_MAX_M),
         add_mean_m: mean(&add),
         adds_mean_m: mean(&add_s),
@@ -266,9 +310,40 @@ mod tests {
         assert!((s.ec_m - 0.05).abs() < 1e-12);
         assert!((s.v2v_m - 0.05).abs() < 1e-12);
         assert!((s.add_auc - 50.0).abs() < 1e-9);
+        // 5 cm of 50: nine tenths of the wide curve's area.
+        assert!((s.add_auc_50cm - 90.0).abs() < 1e-9);
         assert!(s.rot_err_deg.abs() < 1e-9);
         // A pure shift is what Procrustes removes.
         assert!(s.procrustes_w1_cm < 1e-6 && s.procrustes_w10s_cm < 1e-6);
         assert!((s.cd_original_cm * 2.0 - s.cd_cm).abs() < 1e-12);
+    }
+
+    fn with_add_auc(v: f64) -> Scores {
+        Scores {
+            frames: 10,
+            add_auc: v,
+            ..Scores::default()
+        }
+    }
+
+    #[test]
+    fn the_bootstrap_interval_holds_the_mean_and_narrows_with_more_videos() {
+        let few: Vec<Scores> = [10.0, 20.0, 30.0, 40.0].map(with_add_auc).to_vec();
+        let (lo, hi) = Scores::ci95(&few);
+        let mean = Scores::mean(&few).add_auc;
+        assert!(lo.add_auc < mean && mean < hi.add_auc, "{lo:?} {hi:?}");
+        assert!(lo.add_auc >= 10.0 && hi.add_auc <= 40.0);
+        assert_eq!((lo.frames, hi.frames), (40, 40));
+        // The same values sixteen times over: the interval of the mean shrinks (about 4x).
+        let many: Vec<Scores> = (0..64)
+            .map(|i| with_add_auc(10.0 * (1 + i % 4) as f64))
+            .collect();
+        let (lo2, hi2) = Scores::ci95(&many);
+        assert!(hi2.add_auc - lo2.add_auc < 0.4 * (hi.add_auc - lo.add_auc));
+        // Seeded: the same videos give the same interval; one video gives a point.
+        assert_eq!(Scores::ci95(&few), (lo, hi));
+        let (a, b) = Scores::ci95(&few[..1]);
+        assert_eq!((a.add_auc, b.add_auc), (10.0, 10.0));
+        assert!(Scores::ci95(&[]).0.add_auc.is_nan());
     }
 }

@@ -12,6 +12,7 @@ use serde::Serialize;
 use crate::evaluate::{Baselines, EvalSettings, Evaluation, evaluate};
 use crate::train::train_or_resume;
 use crate::training::SharedTraining;
+use crate::video::HumanInput;
 use crate::{PipelineError, Progress, Result, output_folder};
 use h2oca_eval::table::write_csv;
 
@@ -107,6 +108,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         baselines: Baselines::none(),
         modes: MODES.iter().map(|m| m.0).collect(),
         renders: false,
+        inputs: vec![HumanInput::Clean],
         cameras: settings.cameras.clone(),
         ..EvalSettings::new(&settings.data, models, settings.out.join("eval"))
     };
@@ -115,12 +117,13 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
     let mut rows = Vec::new();
     for (setup, method) in SETUPS.iter().zip(&evaluation.networks) {
         for (mode, n) in MODES {
-            let s = evaluation
+            let means = evaluation
                 .summary
                 .get(method, &mode.to_string())
                 .ok_or_else(|| {
                     PipelineError::unusable(&eval.out, format!("no scores for {method} in {mode}"))
                 })?;
+            let s = &means.mean;
             rows.push(AblationRow {
                 setup: setup.label.to_string(),
                 next_n: n.to_string(),

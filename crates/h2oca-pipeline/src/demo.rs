@@ -215,9 +215,12 @@ fn result_blocks(evaluation: &Evaluation) -> Vec<Block> {
     let mut blocks = vec![
         Block::Heading(2, "Results on the test split".into()),
         Block::Paragraph(
-            "Means over the test videos (sequence x camera); the first 8 frames of each are \
-             given, the rest predicted. next-N resets to the ground truth every N frames; \
-             recursive never does. Best per mode in bold. Per video: eval/per_video.md."
+            "Means over the test videos (sequence x camera), with the human input as the dataset \
+             has it (clean) and with an avatar regressor's error added (regressor: TRACE's 3.67 \
+             cm Chamfer on BEHAVE); the first 8 frames of each are given, the rest predicted. \
+             next-N resets to the ground truth every N frames; recursive never does. Best per \
+             mode and column in bold; 95 % intervals by bootstrap over videos. Per video: \
+             eval/per_video.md."
                 .into(),
         ),
         results_table(summary),
@@ -249,44 +252,60 @@ fn result_blocks(evaluation: &Evaluation) -> Vec<Block> {
 /// One metric of a score.
 type Metric = fn(&Scores) -> f64;
 
-/// One row per method and mode, the best of each mode in bold.
+/// One row per method and mode, a column per metric and human input (clean, then
+/// regressor-like), the best mean of each column in bold, the ADD AUCs with their 95 %
+/// intervals over videos.
 fn results_table(summary: &Summary) -> Block {
-    let columns: [(&str, Metric, bool); 5] = [
-        ("ADD AUC %", |s| s.add_auc, true),
-        ("ADD-S AUC %", |s| s.adds_auc, true),
-        ("CD cm", |s| s.cd_cm, false),
-        ("trans cm", |s| s.trans_err_cm, false),
-        ("rot deg", |s| s.rot_err_deg, false),
+    let metrics: [(&str, Metric, bool, bool); 5] = [
+        ("ADD AUC % [95 % CI]", |s| s.add_auc, true, true),
+        ("ADD-S AUC %", |s| s.adds_auc, true, false),
+        ("ADD AUC 0-50 cm %", |s| s.add_auc_50cm, true, false),
+        ("CD cm", |s| s.cd_cm, false, false),
+        ("rot deg", |s| s.rot_err_deg, false, false),
     ];
+    let inputs: Vec<&Summary> = summary.inputs().collect();
     let mut rows = Vec::new();
     for mode in summary.modes() {
-        let of_mode: Vec<(&String, &Scores)> = summary
+        let names: Vec<&String> = summary
             .methods
             .iter()
-            .filter_map(|(name, modes)| Some((name, modes.get(mode)?)))
+            .filter(|(_, modes)| modes.contains_key(mode))
+            .map(|(name, _)| name)
             .collect();
-        for &(name, scores) in &of_mode {
-            let mut row = vec![mode.to_string(), name.clone()];
-            for (_, value, higher) in columns {
-                let values = of_mode.iter().map(|(_, s)| value(s));
-                let best = if higher {
-                    values.fold(f64::MIN, f64::max)
-                } else {
-                    values.fold(f64::MAX, f64::min)
-                };
-                let v = value(scores);
-                let cell = format!("{v:.2}");
-                row.push(if v == best {
-                    format!("**{cell}**")
-                } else {
-                    cell
-                });
+        for name in &names {
+            let mut row = vec![mode.to_string(), name.to_string()];
+            for (_, value, higher, interval) in metrics {
+                for input in &inputs {
+                    let of = |n: &str| input.get(n, mode);
+                    let values = names.iter().filter_map(|n| of(n)).map(|m| value(&m.mean));
+                    let best = if higher {
+                        values.fold(f64::MIN, f64::max)
+                    } else {
+                        values.fold(f64::MAX, f64::min)
+                    };
+                    let Some(means) = of(name) else {
+                        row.push("-".into());
+                        continue;
+                    };
+                    let v = value(&means.mean);
+                    let mut cell = format!("{v:.2}");
+                    if v == best {
+                        cell = format!("**{cell}**");
+                    }
+                    if interval {
+                        let (lo, hi) = (value(&means.ci95.0), value(&means.ci95.1));
+                        cell += &format!(" [{lo:.2}, {hi:.2}]");
+                    }
+                    row.push(cell);
+                }
             }
             rows.push(row);
         }
     }
     let mut head = vec!["mode".to_string(), "method".to_string()];
-    head.extend(columns.iter().map(|c| c.0.to_string()));
+    for (metric, ..) in metrics {
+        head.extend(inputs.iter().map(|i| format!("{metric}, {}", i.input)));
+    }
     Block::Table(head, rows)
 }
 
@@ -318,8 +337,8 @@ fn render_blocks(renders: &[RenderedVideo]) -> Vec<Block> {
 
 /// Whether H2O-CA beats `other` on ADD AUC in `mode`, as a sentence with the numbers.
 fn comparison(summary: &Summary, other: &str, mode: &str) -> Option<String> {
-    let ours = summary.get("h2oca", mode)?.add_auc;
-    let theirs = summary.get(other, mode)?.add_auc;
+    let ours = summary.get("h2oca", mode)?.mean.add_auc;
+    let theirs = summary.get(other, mode)?.mean.add_auc;
     let verdict = if ours > theirs {
         "beats"
     } else {

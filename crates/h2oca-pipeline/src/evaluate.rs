@@ -20,7 +20,7 @@ use serde::Serialize;
 use crate::body::load_body;
 use crate::render::{RenderOptions, render_sequence};
 use crate::tracker::load_tracker;
-use crate::video::{split_name, split_tracks};
+use crate::video::{HumanInput, split_name, split_tracks};
 use crate::{PipelineError, Progress, Result, output_folder};
 use h2oca_eval::score::{score_trajectory, scoring_points};
 
@@ -100,7 +100,9 @@ pub struct EvalSettings {
     /// `builtin`, or an SMPL / SMPL-H file, for J0, the joints and the rigid attachment.
     pub body: String,
     pub device: String,
-    /// Animations of the first network's best, median and worst video.
+    /// The human inputs each method is scored with (the first leads the summary).
+    pub inputs: Vec<HumanInput>,
+    /// Animations of the first network's best, median and worst video (first input).
     pub renders: bool,
 }
 
@@ -118,6 +120,7 @@ impl EvalSettings {
             train_data: None,
             body: "builtin".into(),
             device: "cpu".into(),
+            inputs: HumanInput::ALL.to_vec(),
             renders: true,
         }
     }
@@ -283,13 +286,28 @@ pub fn evaluate(settings: &EvalSettings, progress: Progress) -> Result<Evaluatio
     let architectures: Vec<&str> = trackers.iter().map(|t| t.architecture().name()).collect();
     let names = method_names(&settings.models, &architectures);
     let data = Dataset::open(&settings.data)?;
-    let tracks = split_tracks(
-        &data,
-        settings.split,
-        settings.cameras.as_deref(),
-        &settings.body,
-        progress,
-    )?;
+    if settings.inputs.is_empty() {
+        return Err(PipelineError::setting(
+            "--inputs",
+            "needs at least one input",
+        ));
+    }
+    let inputs = settings
+        .inputs
+        .iter()
+        .map(|&input| {
+            let tracks = split_tracks(
+                &data,
+                settings.split,
+                settings.cameras.as_deref(),
+                &settings.body,
+                input,
+                progress,
+            )?;
+            Ok((input, tracks))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let tracks = &inputs[0].1;
     if tracks.is_empty() {
         return Err(PipelineError::unusable(
             &settings.data,
@@ -304,12 +322,12 @@ pub fn evaluate(settings: &EvalSettings, progress: Progress) -> Result<Evaluatio
         .first()
         .map_or((8, 4), |t| (t.visible(), t.masked()));
     let nearest = match (settings.baselines.nearest_neighbour, trackers.first()) {
-        (true, Some(tracker)) => Some(nearest_neighbour(settings, &tracks, tracker)?),
+        (true, Some(tracker)) => Some(nearest_neighbour(settings, tracks, tracker)?),
         _ => None,
     };
     let methods = trackers.len() + settings.baselines.count();
     let bar = progress.bar(
-        (tracks.len() * methods * settings.modes.len()) as u64,
+        (tracks.len() * methods * settings.modes.len() * inputs.len()) as u64,
         "{msg} [{bar:30}] {pos}/{len} videos {per_sec} ETA {eta}",
     );
     let mut templates: HashMap<String, Vec<Vec3>> = HashMap::new();
@@ -317,53 +335,57 @@ pub fn evaluate(settings: &EvalSettings, progress: Progress) -> Result<Evaluatio
     let shown = render_mode(&settings.modes).filter(|_| settings.renders && !names.is_empty());
     let mut shown_runs = Vec::new();
     let mut speeds = Vec::new();
-    for &mode in &settings.modes {
-        let mut runs: Vec<(String, Vec<Trajectory>)> = Vec::new();
-        for (tracker, name) in trackers.iter().zip(&names) {
-            bar.set_message(format!("{name} {mode}"));
-            let started = Instant::now();
-            let trajectories = tracker.track(&tracks, mode);
-            let seconds = started.elapsed().as_secs_f64();
-            speeds.push(TrackingSpeed::of(name, mode, &trajectories, seconds));
-            runs.push((name.clone(), trajectories));
-        }
-        if shown == Some(mode) {
-            shown_runs = runs[0].1.clone();
-        }
-        for &b in &settings.baselines.closed_form {
-            let trajectories = tracks
-                .iter()
-                .map(|t| baselines::track(b, t, mode, visible, masked, &body))
-                .collect::<Result<Vec<_>, _>>()?;
-            runs.push((b.name().to_string(), trajectories));
-        }
-        if let Some(nn) = &nearest {
-            bar.set_message(format!("{NEAREST} {mode}"));
-            runs.push((
-                NEAREST.to_string(),
-                nn.track(&tracks, mode, visible, masked),
-            ));
-        }
-        for (method, trajectories) in runs {
-            bar.set_message(format!("scoring {method} {mode}"));
-            for (track, traj) in tracks.iter().zip(&trajectories) {
-                if !templates.contains_key(&track.object) {
-                    let points = scoring_points(&data.template(&track.object)?);
-                    templates.insert(track.object.clone(), points);
+    for (k, (input, tracks)) in inputs.iter().enumerate() {
+        let leading = k == 0;
+        for &mode in &settings.modes {
+            let mut runs: Vec<(String, Vec<Trajectory>)> = Vec::new();
+            for (tracker, name) in trackers.iter().zip(&names) {
+                bar.set_message(format!("{name} {mode}"));
+                let started = Instant::now();
+                let trajectories = tracker.track(tracks, mode);
+                let seconds = started.elapsed().as_secs_f64();
+                if leading {
+                    speeds.push(TrackingSpeed::of(name, mode, &trajectories, seconds));
                 }
-                let (scores, per_frame) = score_trajectory(&templates[&track.object], track, traj);
-                rows.push(VideoScore {
-                    video: format!("{}.{}", track.sequence, track.camera),
-                    method: method.clone(),
-                    mode: mode.to_string(),
-                    scores,
-                    add_by_frame: per_frame
-                        .iter()
-                        .enumerate()
-                        .filter_map(|(t, e)| e.map(|e| (t, e.add)))
-                        .collect(),
-                });
-                bar.inc(1);
+                runs.push((name.clone(), trajectories));
+            }
+            if leading && shown == Some(mode) {
+                shown_runs = runs[0].1.clone();
+            }
+            for &b in &settings.baselines.closed_form {
+                let trajectories = tracks
+                    .iter()
+                    .map(|t| baselines::track(b, t, mode, visible, masked, &body))
+                    .collect::<Result<Vec<_>, _>>()?;
+                runs.push((b.name().to_string(), trajectories));
+            }
+            if let Some(nn) = &nearest {
+                bar.set_message(format!("{NEAREST} {mode}"));
+                runs.push((NEAREST.to_string(), nn.track(tracks, mode, visible, masked)));
+            }
+            for (method, trajectories) in runs {
+                bar.set_message(format!("scoring {method} {mode}"));
+                for (track, traj) in tracks.iter().zip(&trajectories) {
+                    if !templates.contains_key(&track.object) {
+                        let points = scoring_points(&data.template(&track.object)?);
+                        templates.insert(track.object.clone(), points);
+                    }
+                    let (scores, per_frame) =
+                        score_trajectory(&templates[&track.object], track, traj);
+                    rows.push(VideoScore {
+                        video: format!("{}.{}", track.sequence, track.camera),
+                        method: method.clone(),
+                        mode: mode.to_string(),
+                        input: input.name().to_string(),
+                        scores,
+                        add_by_frame: per_frame
+                            .iter()
+                            .enumerate()
+                            .filter_map(|(t, e)| e.map(|e| (t, e.add)))
+                            .collect(),
+                    });
+                    bar.inc(1);
+                }
             }
         }
     }
@@ -371,7 +393,14 @@ pub fn evaluate(settings: &EvalSettings, progress: Progress) -> Result<Evaluatio
     let summary = Summary::of(&rows);
     write_per_video(&settings.out, &rows)?;
     summary.write(&settings.out)?;
-    write_plots(&settings.out, &rows)?;
+    for (k, (input, _)) in inputs.iter().enumerate() {
+        let suffix = if k == 0 {
+            String::new()
+        } else {
+            format!("_{}", input.name())
+        };
+        write_plots(&settings.out, &rows, input.name(), &suffix)?;
+    }
     let renders = match shown {
         Some(mode) => {
             progress.note(format_args!(
@@ -381,16 +410,16 @@ pub fn evaluate(settings: &EvalSettings, progress: Progress) -> Result<Evaluatio
             write_renders(
                 settings,
                 &data,
-                &tracks,
+                tracks,
                 &shown_runs,
                 &rows,
-                (&names[0], mode),
+                (&names[0], mode, inputs[0].0.name()),
             )?
         }
         None => Vec::new(),
     };
     Ok(Evaluation {
-        videos: tracks.len(),
+        videos: inputs[0].1.len(),
         networks: names,
         rows,
         summary,
@@ -407,7 +436,7 @@ fn write_renders(
     tracks: &[Track],
     trajectories: &[Trajectory],
     rows: &[VideoScore],
-    (method, mode): (&str, Mode),
+    (method, mode, input): (&str, Mode, &str),
 ) -> Result<Vec<RenderedVideo>> {
     let mut scored: Vec<(usize, f64)> = tracks
         .iter()
@@ -415,7 +444,12 @@ fn write_renders(
         .filter_map(|(i, t)| {
             let video = format!("{}.{}", t.sequence, t.camera);
             rows.iter()
-                .find(|r| r.video == video && r.method == method && r.mode == mode.to_string())
+                .find(|r| {
+                    r.video == video
+                        && r.method == method
+                        && r.mode == mode.to_string()
+                        && r.input == input
+                })
                 .map(|r| (i, r.scores.add_auc))
         })
         .filter(|(_, auc)| auc.is_finite())

@@ -1,6 +1,7 @@
 //! Videos: a dataset's sequences seen from its cameras.
 
 use h2oca_data::Dataset;
+use h2oca_data::human_noise::HumanNoise;
 use h2oca_data::split::SplitPart;
 use h2oca_data::view::{Track, views};
 
@@ -66,19 +67,70 @@ pub fn camera_track(
     Ok(views(&seq, std::slice::from_ref(camera), &body)?.remove(0))
 }
 
-/// Every sequence of `split` seen from each of `cameras` (all of each date's when `None`).
+/// The human parameters a tracker is given: as the dataset has them, or with an avatar
+/// regressor's error added.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HumanInput {
+    Clean,
+    /// [`HumanNoise::regressor`], seeded by [`NOISE_SEED`] and each sequence's name.
+    Regressor,
+}
+
+/// The seed of the regressor-like noise of an evaluation.
+pub const NOISE_SEED: u64 = 0;
+
+impl HumanInput {
+    pub const ALL: [HumanInput; 2] = [HumanInput::Clean, HumanInput::Regressor];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            HumanInput::Clean => "clean",
+            HumanInput::Regressor => "regressor",
+        }
+    }
+
+    pub fn noise(self) -> Option<HumanNoise> {
+        match self {
+            HumanInput::Clean => None,
+            HumanInput::Regressor => Some(HumanNoise::regressor()),
+        }
+    }
+}
+
+impl std::str::FromStr for HumanInput {
+    type Err = PipelineError;
+
+    fn from_str(s: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|i| i.name() == s)
+            .ok_or_else(|| {
+                PipelineError::setting(
+                    "--inputs",
+                    format!("unknown input `{s}` (expected clean or regressor)"),
+                )
+            })
+    }
+}
+
+/// Every sequence of `split` seen from each of `cameras` (all of each date's when `None`),
+/// with the human parameters of `input`.
 pub fn split_tracks(
     data: &Dataset,
     split: Option<SplitPart>,
     cameras: Option<&[usize]>,
     body: &str,
+    input: HumanInput,
     progress: Progress,
 ) -> Result<Vec<Track>> {
     let body = load_body(body)?;
     let mut tracks = Vec::new();
     for name in split_sequences(data, split) {
         let mut problems = Vec::new();
-        let seq = data.read_sequence(&name, &mut problems)?;
+        let mut seq = data.read_sequence(&name, &mut problems)?;
+        if let Some(noise) = input.noise() {
+            noise.apply_to(&mut seq, NOISE_SEED);
+        }
         let rig = data.rig(&seq.date, &mut problems)?;
         for p in problems {
             progress.warn(p);

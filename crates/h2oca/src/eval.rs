@@ -7,6 +7,7 @@ use anyhow::Result;
 use clap::Args;
 use h2oca_pipeline::Progress;
 use h2oca_pipeline::evaluate::{Baselines, EvalSettings, evaluate};
+use h2oca_pipeline::video::HumanInput;
 use h2oca_track::Mode;
 
 use crate::args::SplitChoice;
@@ -56,6 +57,10 @@ pub struct EvalArgs {
     /// `cpu`, or a GPU backend built in (`cuda`, `wgpu`).
     #[arg(long, default_value = "cpu")]
     device: String,
+    /// The human inputs scored: `clean` (as the dataset has them) and `regressor` (with an
+    /// avatar regressor's error: TRACE's 3.67 cm on BEHAVE).
+    #[arg(long, value_delimiter = ',', default_value = "clean,regressor")]
+    inputs: Vec<HumanInput>,
     /// Leave out the animations.
     #[arg(long)]
     no_renders: bool,
@@ -73,6 +78,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         train_data: args.train_data,
         body: args.body,
         device: args.device,
+        inputs: args.inputs,
         renders: !args.no_renders,
     };
     let evaluation = evaluate(&settings, Progress::stderr())?;

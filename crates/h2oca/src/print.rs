@@ -24,13 +24,23 @@ pub fn emit(text: &str) -> anyhow::Result<()> {
 /// An evaluation's means per method and mode, and the networks' tracking speeds.
 pub fn evaluation(e: &Evaluation, out: &Path) -> String {
     let mut text = format!("{} videos -> {}\n", e.videos, out.display());
-    text += "method              mode        ADD AUC %  ADD-S AUC %  CD cm   trans cm  rot deg\n";
-    for (method, modes) in &e.summary.methods {
-        for (mode, m) in modes {
-            text += &format!(
-                "{method:<19} {mode:<11} {:>9.2}  {:>11.2}  {:>6.2}  {:>8.2}  {:>7.2}\n",
-                m.add_auc, m.adds_auc, m.cd_cm, m.trans_err_cm, m.rot_err_deg
-            );
+    for summary in e.summary.inputs() {
+        text += &format!(
+            "{} human input\n\
+             method              mode        ADD AUC % [95 % CI]     ADD-S AUC %  \
+             AUC 50cm %  CD cm   trans cm  rot deg\n",
+            summary.input
+        );
+        for (method, modes) in &summary.methods {
+            for (mode, means) in modes {
+                let (m, lo, hi) = (&means.mean, &means.ci95.0, &means.ci95.1);
+                let interval = format!("[{:.2}, {:.2}]", lo.add_auc, hi.add_auc);
+                text += &format!(
+                    "{method:<19} {mode:<11} {:>9.2} {interval:<14} {:>11.2}  {:>10.2}  \
+                     {:>6.2}  {:>8.2}  {:>7.2}\n",
+                    m.add_auc, m.adds_auc, m.add_auc_50cm, m.cd_cm, m.trans_err_cm, m.rot_err_deg
+                );
+            }
         }
     }
     text += "tracking speed (the networks, every video batched)\n";

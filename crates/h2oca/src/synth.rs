@@ -90,6 +90,7 @@ pub fn run(args: SynthArgs) -> Result<()> {
                 jitter_deg: *jd,
                 bias_cm: *bc,
                 bias_deg: *bd,
+                ..AvatarNoise::default()
             })
         }
         Some(_) => bail!(

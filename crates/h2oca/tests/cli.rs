@@ -607,3 +607,103 @@ fn render_draws_the_human_and_the_objects_frame_by_frame() {
         assert!(stderr(&o).contains(message), "{}", stderr(&o));
     }
 }
+
+#[test]
+fn stats_motion_measures_the_behave_sample_and_compares() {
+    let Some(sample) = h2oca_data::fixtures::behave_sample_dir() else {
+        return;
+    };
+    let d = sample.to_str().unwrap();
+    let m = json(&h2oca(&["stats", "--motion", "--json", "--data", d]));
+    assert_eq!(m["data"], d);
+    for key in [
+        "frames",
+        "sequences",
+        "seconds",
+        "moving_fraction",
+        "grasps_per_minute",
+        "releases_per_minute",
+        "contact_fraction",
+        "occlusion_mean",
+        "by_interaction",
+    ] {
+        assert!(m.get(key).is_some(), "no `{key}` in {m}");
+    }
+    for key in [
+        "object_speed_m_s",
+        "object_angular_speed_deg_s",
+        "human_speed_m_s",
+        "hand_distance_m",
+    ] {
+        for p in ["p10", "p50", "p90", "p99"] {
+            assert!(m[key][p].is_number(), "{key}.{p} in {m}");
+        }
+    }
+    // Date01_Sub01_backpack_back: 1408 frames at 30 fps, t0003.000 to t0049.900.
+    assert_eq!(
+        (m["sequences"].as_u64(), m["frames"].as_u64()),
+        (Some(1), Some(1408))
+    );
+    assert!((m["seconds"].as_f64().unwrap() - 46.9).abs() < 1e-6, "{m}");
+    // A person picking a backpack up and carrying it: the object nearly always moves.
+    let moving = m["moving_fraction"].as_f64().unwrap();
+    assert!(moving > 0.9, "moving fraction {moving}");
+    let speed = m["object_speed_m_s"]["p50"].as_f64().unwrap();
+    assert!((0.3..1.0).contains(&speed), "median speed {speed} m/s");
+    let angular = m["object_angular_speed_deg_s"]["p50"].as_f64().unwrap();
+    assert!((50.0..150.0).contains(&angular), "median {angular} deg/s");
+    let hand = m["hand_distance_m"]["p50"].as_f64().unwrap();
+    assert!(hand > 0.0 && hand < 1.0, "median hand distance {hand} m");
+    // No annotations.npz in BEHAVE.
+    assert!(m["contact_fraction"].is_null() && m["occlusion_mean"].is_null());
+    // One interaction type, `back`, which is the whole dataset.
+    let by = m["by_interaction"].as_object().unwrap();
+    assert_eq!(by.keys().collect::<Vec<_>>(), ["back"]);
+    assert_eq!(by["back"]["moving_fraction"], m["moving_fraction"]);
+    assert_eq!(by["back"]["object_speed_m_s"], m["object_speed_m_s"]);
+
+    // Against itself: two equal datasets, each what the single run gives.
+    let c = json(&h2oca(&[
+        "stats",
+        "--motion",
+        "--json",
+        "--data",
+        d,
+        "--compare",
+        d,
+    ]));
+    let sets = c["datasets"].as_array().unwrap();
+    assert_eq!(sets.len(), 2);
+    assert_eq!(sets[0], m);
+    assert_eq!(sets[1], m);
+    // As text: one row per statistic, both columns equal.
+    let o = h2oca(&["stats", "--motion", "--data", d, "--compare", d]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let rows: Vec<&str> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("statistic"))
+        .skip(1)
+        .take_while(|l| !l.is_empty())
+        .collect();
+    assert_eq!(rows.len(), 26, "{text}");
+    for row in &rows {
+        let cells: Vec<&str> = row.split_whitespace().rev().take(2).collect();
+        assert_eq!(cells[0], cells[1], "{row}");
+    }
+    assert!(
+        rows.iter().any(|r| r.starts_with("moving fraction %")),
+        "{text}"
+    );
+    let back = text
+        .lines()
+        .find(|l| l.starts_with("back "))
+        .expect("a `back` row");
+    let cells: Vec<&str> = back.split('|').map(str::trim).collect();
+    assert!(cells.len() == 6, "{back}");
+
+    // Without --motion the figures need --out.
+    let e = h2oca(&["stats", "--data", d]);
+    assert!(!e.status.success());
+    assert!(stderr(&e).contains("--out is required"), "{}", stderr(&e));
+}

@@ -244,7 +244,17 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
     }
     let videos = 2; // one test sequence, two cameras
     let csv = std::fs::read_to_string(eval_dir.join("per_video.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + videos * 4 * 2);
+    // Four methods, two modes, and the clean and regressor-like human inputs.
+    assert_eq!(csv.lines().count(), 1 + videos * 4 * 2 * 2);
+    assert!(csv.starts_with("video,method,mode,input,"), "{csv}");
+    let regressor = &summary["other_inputs"]["regressor"]["methods"]["h2oca"]["next-1"];
+    assert!(regressor["add_auc"].as_f64().is_some(), "{summary}");
+    let interval = summary["methods"]["h2oca"]["next-1"]["add_auc_ci95"].clone();
+    let (lo, hi) = (interval[0].as_f64().unwrap(), interval[1].as_f64().unwrap());
+    let auc = summary["methods"]["h2oca"]["next-1"]["add_auc"]
+        .as_f64()
+        .unwrap();
+    assert!(lo <= auc && auc <= hi, "{interval} around {auc}");
     for png in [
         "add_recall_next-1.png",
         "add_over_time_recursive.png",

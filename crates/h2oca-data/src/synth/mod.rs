@@ -16,7 +16,7 @@ use std::f64::consts::TAU;
 use std::path::Path;
 
 use h2oca_body::{BodyModel, builtin};
-use h2oca_geometry::{Mat3, RigidTransform, Vec3, rotation};
+use h2oca_geometry::{Mat3, RigidTransform, Vec3};
 use h2oca_io::NpzWriter;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -24,6 +24,7 @@ use rayon::prelude::*;
 
 use crate::calib::{Intrinsics, extrinsic_path, intrinsics_path};
 use crate::dataset::{PARAMS_DIR, SPLIT_FILE};
+use crate::human_noise::{Drift, HumanNoise, normal};
 use crate::layout::{
     frame_names_30fps, write_extrinsic, write_info, write_intrinsics, write_object_fit_all,
     write_smpl_fit_all, write_split,
@@ -42,15 +43,8 @@ pub use crate::sequence::ANNOTATIONS_FILE;
 pub const BODY_MODEL_FILE: &str = "body_models/builtin.npz";
 pub const CONFIG_FILE: &str = "synth.toml";
 
-/// Noise that makes the human parameters look like an avatar regressor's output
-/// (thesis §3.2, Table A.1): white jitter plus a slowly drifting bias.
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
-pub struct AvatarNoise {
-    pub jitter_cm: f64,
-    pub jitter_deg: f64,
-    pub bias_cm: f64,
-    pub bias_deg: f64,
-}
+/// Noise on the generated human parameters (the avatar-regressor option).
+pub type AvatarNoise = HumanNoise;
 
 /// What to generate; saved as `synth.toml` in the dataset, so that an interrupted run can be
 /// resumed and a run repeated exactly.
@@ -119,12 +113,6 @@ fn shuffle<T>(items: &mut [T], rng: &mut impl Rng) {
     for i in (1..items.len()).rev() {
         items.swap(i, rng.random_range(0..=i));
     }
-}
-
-fn normal(rng: &mut impl Rng) -> f64 {
-    let u1: f64 = rng.random_range(f64::EPSILON..1.0);
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (TAU * u2).cos()
 }
 
 /// Camera k of the ring: 2 to 3.5 m from the scene centre, 1 to 1.6 m high, looking at it
@@ -479,42 +467,4 @@ fn write_sequence(
     w.add("floor", &[4], &[up.x, up.y, up.z, d]);
     w.write(&dir.join(ANNOTATIONS_FILE))?;
     Ok(())
-}
-
-/// Avatar-regressor-like noise: per frame, white jitter; over the sequence, a bias drifting
-/// as a slow sinusoid with a random phase.
-struct Drift {
-    noise: AvatarNoise,
-    phase: f64,
-    axis: Vec3,
-    direction: Vec3,
-}
-
-impl Drift {
-    fn new(noise: AvatarNoise, rng: &mut impl Rng) -> Self {
-        let phase = rng.random_range(0.0..TAU);
-        let axis = Vec3::new(normal(rng), normal(rng), normal(rng)).normalize();
-        let direction = Vec3::new(normal(rng), normal(rng), normal(rng)).normalize();
-        Self {
-            noise,
-            phase,
-            axis,
-            direction,
-        }
-    }
-
-    fn apply(&self, t: usize, pose: &mut [f64], trans: &mut Vec3, rng: &mut impl Rng) {
-        let slow = (TAU * t as f64 / 90.0 + self.phase).sin();
-        let n = &self.noise;
-        *trans += self.direction * (n.bias_cm / 100.0 * slow);
-        *trans += Vec3::new(normal(rng), normal(rng), normal(rng)) * (n.jitter_cm / 100.0);
-        for j in 0..pose.len() / 3 {
-            let jitter =
-                Vec3::new(normal(rng), normal(rng), normal(rng)) * n.jitter_deg.to_radians();
-            let bias = self.axis * (n.bias_deg.to_radians() * slow);
-            let a = Vec3::new(pose[3 * j], pose[3 * j + 1], pose[3 * j + 2]);
-            let noisy = rotation::compose(&(jitter + bias), &a);
-            pose[3 * j..3 * j + 3].copy_from_slice(noisy.as_slice());
-        }
-    }
 }

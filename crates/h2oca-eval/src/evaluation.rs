@@ -25,6 +25,13 @@ pub struct VideoScore {
     pub add_by_frame: Vec<(usize, f64)>,
 }
 
+impl VideoScore {
+    /// The sequence of the video (`<sequence>.<camera>`).
+    pub fn sequence(&self) -> &str {
+        self.video.rsplit_once('.').map_or(&self.video, |(s, _)| s)
+    }
+}
+
 fn write_text(path: &Path, text: &str) -> Result<(), EvalError> {
     Ok(h2oca_io::write_atomic(path, |w| {
         std::io::Write::write_all(w, text.as_bytes())
@@ -82,7 +89,7 @@ pub fn write_per_video(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError>
 }
 
 /// One method's scores in one mode: the mean of each metric over its videos and the mean's
-/// 95 % bootstrap interval.
+/// 95 % bootstrap interval, resampling sequences (a sequence's cameras together).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Means {
     pub videos: usize,
@@ -92,11 +99,12 @@ pub struct Means {
 }
 
 impl Means {
-    pub fn of(scores: &[Scores]) -> Self {
+    /// The means of `scores`, one per video, `sequences[i]` being video `i`'s sequence.
+    pub fn of(scores: &[Scores], sequences: &[&str]) -> Self {
         Self {
             videos: scores.len(),
             mean: Scores::mean(scores),
-            ci95: Scores::ci95(scores),
+            ci95: Scores::ci95(scores, sequences),
         }
     }
 }
@@ -144,19 +152,21 @@ impl Summary {
             }
         }
         let mut summaries = inputs.iter().map(|input| {
-            let mut groups: BTreeMap<(&str, &str), Vec<Scores>> = BTreeMap::new();
+            let mut groups: BTreeMap<(&str, &str), Vec<&VideoScore>> = BTreeMap::new();
             for r in rows.iter().filter(|r| r.input == *input) {
                 groups
                     .entry((r.method.as_str(), r.mode.as_str()))
                     .or_default()
-                    .push(r.scores.clone());
+                    .push(r);
             }
             let mut methods: BTreeMap<String, BTreeMap<String, Means>> = BTreeMap::new();
-            for ((method, mode), scores) in groups {
+            for ((method, mode), videos) in groups {
+                let scores: Vec<Scores> = videos.iter().map(|r| r.scores.clone()).collect();
+                let sequences: Vec<&str> = videos.iter().map(|r| r.sequence()).collect();
                 methods
                     .entry(method.to_string())
                     .or_default()
-                    .insert(mode.to_string(), Means::of(&scores));
+                    .insert(mode.to_string(), Means::of(&scores, &sequences));
             }
             Summary {
                 input: input.to_string(),

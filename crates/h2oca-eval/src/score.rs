@@ -106,16 +106,35 @@ impl Scores {
         total
     }
 
-    /// The 95 % bootstrap interval of the mean of each metric over `scores` (one per video):
-    /// the 2.5th and 97.5th percentiles of the means of [`BOOTSTRAP_RESAMPLES`] resamples with
-    /// replacement, as `(low, high)` (`frames` is the total in both). The resamples are drawn
-    /// from a fixed seed, so methods scored on the same videos are resampled alike and their
-    /// intervals can be compared pair by pair.
-    pub fn ci95(scores: &[Scores]) -> (Scores, Scores) {
-        let n = scores.len();
+    /// The 95 % bootstrap interval of the mean of each metric over `scores` (one per video),
+    /// resampling whole clusters: `cluster[i]` names video `i`'s cluster (its sequence, whose
+    /// cameras see one motion and so are not independent samples); distinct clusters give the
+    /// plain bootstrap over videos. The interval is the 2.5th and 97.5th percentiles of the means
+    /// of [`BOOTSTRAP_RESAMPLES`] resamples of the clusters with replacement, as `(low, high)`
+    /// (`frames` is the total in both). The resamples are drawn from a fixed seed, so methods
+    /// scored on the same videos are resampled alike and their intervals compare pair by pair.
+    pub fn ci95<C: Eq>(scores: &[Scores], cluster: &[C]) -> (Scores, Scores) {
+        assert_eq!(scores.len(), cluster.len(), "one cluster per score");
+        let mut groups: Vec<Vec<&Scores>> = Vec::new();
+        let mut names: Vec<&C> = Vec::new();
+        for (s, c) in scores.iter().zip(cluster) {
+            match names.iter().position(|n| *n == c) {
+                Some(k) => groups[k].push(s),
+                None => {
+                    names.push(c);
+                    groups.push(vec![s]);
+                }
+            }
+        }
+        let n = groups.len();
         let mut rng = ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
         let means: Vec<[f64; 15]> = (0..if n == 0 { 0 } else { BOOTSTRAP_RESAMPLES })
-            .map(|_| Scores::mean((0..n).map(|_| &scores[rng.random_range(0..n)])).averaged())
+            .map(|_| {
+                let picked: Vec<&Scores> = (0..n)
+                    .flat_map(|_| groups[rng.random_range(0..n)].iter().copied())
+                    .collect();
+                Scores::mean(picked).averaged()
+            })
             .collect();
         let total = Scores::mean(scores);
         let (mut low, mut high) = (total.clone(), total);
@@ -329,7 +348,8 @@ mod tests {
     #[test]
     fn the_bootstrap_interval_holds_the_mean_and_narrows_with_more_videos() {
         let few: Vec<Scores> = [10.0, 20.0, 30.0, 40.0].map(with_add_auc).to_vec();
-        let (lo, hi) = Scores::ci95(&few);
+        let videos = |n: usize| (0..n).collect::<Vec<_>>();
+        let (lo, hi) = Scores::ci95(&few, &videos(4));
         let mean = Scores::mean(&few).add_auc;
         assert!(lo.add_auc < mean && mean < hi.add_auc, "{lo:?} {hi:?}");
         assert!(lo.add_auc >= 10.0 && hi.add_auc <= 40.0);
@@ -338,12 +358,25 @@ mod tests {
         let many: Vec<Scores> = (0..64)
             .map(|i| with_add_auc(10.0 * (1 + i % 4) as f64))
             .collect();
-        let (lo2, hi2) = Scores::ci95(&many);
+        let (lo2, hi2) = Scores::ci95(&many, &videos(64));
         assert!(hi2.add_auc - lo2.add_auc < 0.4 * (hi.add_auc - lo.add_auc));
         // Seeded: the same videos give the same interval; one video gives a point.
-        assert_eq!(Scores::ci95(&few), (lo, hi));
-        let (a, b) = Scores::ci95(&few[..1]);
+        assert_eq!(Scores::ci95(&few, &videos(4)), (lo.clone(), hi.clone()));
+        let (a, b) = Scores::ci95(&few[..1], &videos(1));
         assert_eq!((a.add_auc, b.add_auc), (10.0, 10.0));
-        assert!(Scores::ci95(&[]).0.add_auc.is_nan());
+        assert!(Scores::ci95(&[], &videos(0)).0.add_auc.is_nan());
+        // Two sequences seen by four cameras each, which agree: resampled as two sequences the
+        // interval is wider than that of eight independent videos, and the same as that of the
+        // two sequences seen once.
+        let eight: Vec<Scores> = [10.0, 10.0, 10.0, 10.0, 40.0, 40.0, 40.0, 40.0]
+            .map(with_add_auc)
+            .to_vec();
+        let (clo, chi) = Scores::ci95(&eight, &["a", "a", "a", "a", "b", "b", "b", "b"]);
+        let (ilo, ihi) = Scores::ci95(&eight, &videos(8));
+        assert!(chi.add_auc - clo.add_auc > ihi.add_auc - ilo.add_auc);
+        let pairs: Vec<Scores> = [10.0, 10.0, 40.0, 40.0].map(with_add_auc).to_vec();
+        let (plo, phi) = Scores::ci95(&pairs, &["a", "a", "b", "b"]);
+        let (slo, shi) = Scores::ci95(&pairs[1..3], &["a", "b"]);
+        assert_eq!((plo.add_auc, phi.add_auc), (slo.add_auc, shi.add_auc));
     }
 }

@@ -43,14 +43,7 @@ pub struct Positions {
 pub fn positions(settings: &PositionSettings) -> Result<Positions> {
     output_folder(&settings.out)?;
     let data = Dataset::open(&settings.data)?;
-    let names = split_sequences(&data, settings.split);
-    let split = split_name(settings.split);
-    if names.is_empty() {
-        return Err(PipelineError::unusable(
-            &settings.data,
-            format!("no sequence in the {split} split (use --split all for every sequence)"),
-        ));
-    }
+    let (names, split) = chosen_sequences(&data, settings.split)?;
     let mut problems = data.problems.clone();
     let mut per_camera: BTreeMap<usize, Vec<Vec3>> = BTreeMap::new();
     for name in &names {
@@ -114,14 +107,7 @@ pub struct MotionComparison {
 /// [`h2oca_data::motion_stats`]).
 pub fn motion(settings: &MotionSettings, progress: Progress) -> Result<MotionStats> {
     let data = Dataset::open(&settings.data)?;
-    let names = split_sequences(&data, settings.split);
-    let split = split_name(settings.split);
-    if names.is_empty() {
-        return Err(PipelineError::unusable(
-            &settings.data,
-            format!("no sequence in the {split} split (use --split all for every sequence)"),
-        ));
-    }
+    let (names, split) = chosen_sequences(&data, settings.split)?;
     let body = load_body(&settings.body)?;
     data.prefetch(&names);
     let bar = progress.bar(
@@ -164,4 +150,20 @@ pub fn compare_motion(settings: &[MotionSettings], progress: Progress) -> Result
             .map(|s| motion(s, progress))
             .collect::<Result<_>>()?,
     })
+}
+
+/// The sequences of `split` (refused when there are none) and the split's name.
+fn chosen_sequences(
+    data: &Dataset,
+    split: Option<SplitPart>,
+) -> Result<(Vec<String>, &'static str)> {
+    let names = split_sequences(data, split);
+    let name = split_name(split);
+    if names.is_empty() {
+        return Err(PipelineError::unusable(
+            &data.root,
+            format!("no sequence in the {name} split (use --split all for every sequence)"),
+        ));
+    }
+    Ok((names, name))
 }

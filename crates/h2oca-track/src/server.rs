@@ -21,7 +21,7 @@ use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
 
 use h2oca_data::windows::Windows;
-use h2oca_geometry::Vec3;
+use h2oca_geometry::{Vec3, rotation};
 use serde::Deserialize;
 use serde_json::json;
 use tungstenite::protocol::WebSocketConfig;
@@ -94,7 +94,7 @@ pub enum BadMessage {
 }
 
 /// A field of a message with the wrong number of values, or one that is not a number.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BadValue {
     #[error("`{what}` has {found} values, expected {expected}")]
     Length {
@@ -104,7 +104,21 @@ pub enum BadValue {
     },
     #[error("`{what}`[{index}] is not a finite number")]
     NotFinite { what: &'static str, index: usize },
+    #[error("`{what}`[{index}] is {value}: no {kind} is beyond {bound} in magnitude")]
+    OutOfRange {
+        what: &'static str,
+        index: usize,
+        value: f64,
+        kind: &'static str,
+        bound: f64,
+    },
 }
+
+/// The largest translation a frame may hold, in metres: a person or object this far from the
+/// camera cannot be seen.
+pub const MAX_TRANSLATION_M: f64 = 100.0;
+/// The largest shape coefficient, in standard deviations of the body model's shape space.
+pub const MAX_BETA: f64 = 10.0;
 
 /// Why a message was not answered as asked; what the client is sent in an `error` message.
 /// The reasons are in the messages rather than `source`s: a chain would say them twice.
@@ -614,19 +628,63 @@ impl InitFrame {
     }
 }
 
+/// A person's frame as sent, checked, with every joint's rotation vector on the principal
+/// branch (any finite rotation vector names a rotation; the network was trained on angles of
+/// at most pi).
 fn human_frame(pose: &[f64], betas: &[f64], trans: &[f64]) -> Result<HumanFrame, BadValue> {
+    let mut pose: [f64; 72] = fixed(pose, "pose")?;
+    for joint in pose.chunks_exact_mut(3) {
+        let wrapped = rotation::principal(&Vec3::new(joint[0], joint[1], joint[2]));
+        joint.copy_from_slice(wrapped.as_slice());
+    }
     Ok(HumanFrame {
-        pose: fixed(pose, "pose")?,
-        betas: fixed(betas, "betas")?,
-        trans: vec3(trans, "trans")?,
+        pose,
+        betas: bounded(
+            fixed(betas, "betas")?,
+            "betas",
+            "shape coefficient",
+            MAX_BETA,
+        )?,
+        trans: translation(trans, "trans")?,
     })
 }
 
+/// An object's pose as sent, checked, its rotation vector on the principal branch.
 fn object_pose(angle: &[f64], trans: &[f64]) -> Result<ObjectPose, BadValue> {
     Ok(ObjectPose {
-        rotation: vec3(angle, "obj_angle")?,
-        translation: vec3(trans, "obj_trans")?,
+        rotation: rotation::principal(&vec3(angle, "obj_angle")?),
+        translation: translation(trans, "obj_trans")?,
     })
+}
+
+/// `values`, each at most `bound` in magnitude.
+fn bounded<const N: usize>(
+    values: [f64; N],
+    what: &'static str,
+    kind: &'static str,
+    bound: f64,
+) -> Result<[f64; N], BadValue> {
+    match values.iter().position(|x| x.abs() > bound) {
+        Some(index) => Err(BadValue::OutOfRange {
+            what,
+            index,
+            value: values[index],
+            kind,
+            bound,
+        }),
+        None => Ok(values),
+    }
+}
+
+/// A translation within [`MAX_TRANSLATION_M`].
+fn translation(values: &[f64], what: &'static str) -> Result<Vec3, BadValue> {
+    bounded(
+        fixed::<3>(values, what)?,
+        what,
+        "translation",
+        MAX_TRANSLATION_M,
+    )
+    .map(Vec3::from)
 }
 
 fn fixed<const N: usize>(values: &[f64], what: &'static str) -> Result<[f64; N], BadValue> {

@@ -26,9 +26,14 @@ pub struct VideoScore {
 }
 
 impl VideoScore {
-    /// The sequence of the video (`<sequence>.<camera>`).
-    pub fn sequence(&self) -> &str {
-        self.video.rsplit_once('.').map_or(&self.video, |(s, _)| s)
+    /// The recording the video is of: its sequence (`<sequence>.<camera>`), a 30 fps part
+    /// (`..._part2`) counting as its base sequence.
+    pub fn recording(&self) -> &str {
+        let sequence = self
+            .video
+            .rsplit_once('.')
+            .map_or(self.video.as_str(), |(s, _)| s);
+        h2oca_data::split::base_sequence_name(sequence)
     }
 }
 
@@ -49,7 +54,7 @@ fn cell(v: f64) -> String {
     }
 }
 
-/// `per_video.csv` and `per_video.md`: one row per video, method and mode.
+/// `per_video.csv` and `per_video.md`: one row per video, method, mode and human input.
 pub fn write_per_video(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError> {
     let Some(first) = rows.first() else {
         return Ok(());
@@ -89,7 +94,7 @@ pub fn write_per_video(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError>
 }
 
 /// One method's scores in one mode: the mean of each metric over its videos and the mean's
-/// 95 % bootstrap interval, resampling sequences (a sequence's cameras together).
+/// 95 % bootstrap interval, resampling recordings (a sequence's cameras together).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Means {
     pub videos: usize,
@@ -99,12 +104,12 @@ pub struct Means {
 }
 
 impl Means {
-    /// The means of `scores`, one per video, `sequences[i]` being video `i`'s sequence.
-    pub fn of(scores: &[Scores], sequences: &[&str]) -> Self {
+    /// The means of `scores`, one per video, `recordings[i]` being video `i`'s recording.
+    pub fn of(scores: &[Scores], recordings: &[&str]) -> Self {
         Self {
             videos: scores.len(),
             mean: Scores::mean(scores),
-            ci95: Scores::ci95(scores, sequences),
+            ci95: Scores::ci95(scores, recordings),
         }
     }
 }
@@ -162,11 +167,11 @@ impl Summary {
             let mut methods: BTreeMap<String, BTreeMap<String, Means>> = BTreeMap::new();
             for ((method, mode), videos) in groups {
                 let scores: Vec<Scores> = videos.iter().map(|r| r.scores.clone()).collect();
-                let sequences: Vec<&str> = videos.iter().map(|r| r.sequence()).collect();
+                let recordings: Vec<&str> = videos.iter().map(|r| r.recording()).collect();
                 methods
                     .entry(method.to_string())
                     .or_default()
-                    .insert(mode.to_string(), Means::of(&scores, &sequences));
+                    .insert(mode.to_string(), Means::of(&scores, &recordings));
             }
             Summary {
                 input: input.to_string(),
@@ -210,7 +215,8 @@ impl Summary {
         modes
     }
 
-    /// `dir/summary.json`: `{"methods": {NAME: {MODE: {metric: value}}}}`.
+    /// `dir/summary.json`: `{"input", "methods": {NAME: {MODE: {"videos", metric: mean,
+    /// metric_ci95: [lo, hi]}}}, "other_inputs": {INPUT: {...}}}`.
     pub fn write(&self, dir: &Path) -> Result<(), EvalError> {
         write_text(
             &dir.join("summary.json"),
@@ -393,9 +399,9 @@ pub fn write_training_curves(path: &Path, runs: &[(String, History)]) -> Result<
 mod tests {
     use super::*;
 
-    fn row(method: &str, input: &str, add_auc: f64) -> VideoScore {
+    fn row(video: &str, method: &str, input: &str, add_auc: f64) -> VideoScore {
         VideoScore {
-            video: "Date03_Sub03_boxlarge.1".into(),
+            video: video.into(),
             method: method.into(),
             mode: "next-4".into(),
             input: input.into(),
@@ -411,9 +417,9 @@ mod tests {
     #[test]
     fn per_video_rows_and_the_summary_keep_each_input_apart() {
         let rows = [
-            row("hold", "clean", 40.0),
-            row("hold", "clean", 60.0),
-            row("hold", "regressor", 20.0),
+            row("Date03_Sub03_boxlarge.1", "hold", "clean", 40.0),
+            row("Date03_Sub04_boxlarge.1", "hold", "clean", 60.0),
+            row("Date03_Sub03_boxlarge.1", "hold", "regressor", 20.0),
         ];
         let dir = tempfile::tempdir().unwrap();
         write_per_video(dir.path(), &rows).unwrap();
@@ -443,6 +449,18 @@ mod tests {
         assert_eq!(regressor.get("hold", "next-4").unwrap().mean.add_auc, 20.0);
         let json = serde_json::to_value(&summary).unwrap();
         assert_eq!(json["methods"]["hold"]["next-4"]["add_auc_ci95"][0], lo);
+        // One recording: no interval.
+        assert!(
+            regressor
+                .get("hold", "next-4")
+                .unwrap()
+                .ci95
+                .0
+                .add_auc
+                .is_nan()
+        );
+        let parts = row("Date02_Sub02_toolbox_part2.0", "hold", "clean", 1.0);
+        assert_eq!(parts.recording(), "Date02_Sub02_toolbox");
         assert_eq!(
             json["other_inputs"]["regressor"]["methods"]["hold"]["next-4"]["videos"],
             1

@@ -66,7 +66,7 @@ pub struct Scores {
 }
 
 impl Scores {
-    /// The metrics by name, in the order of `h2oca metrics --json` and of the per-video table.
+    /// The metrics by name, in the order of the per-video table's columns.
     pub fn columns(&self) -> [(&'static str, f64); 16] {
         [
             ("frames", self.frames as f64),
@@ -107,12 +107,13 @@ impl Scores {
     }
 
     /// The 95 % bootstrap interval of the mean of each metric over `scores` (one per video),
-    /// resampling whole clusters: `cluster[i]` names video `i`'s cluster (its sequence, whose
+    /// resampling whole clusters: `cluster[i]` names video `i`'s cluster (its recording, whose
     /// cameras see one motion and so are not independent samples); distinct clusters give the
     /// plain bootstrap over videos. The interval is the 2.5th and 97.5th percentiles of the means
-    /// of [`BOOTSTRAP_RESAMPLES`] resamples of the clusters with replacement, as `(low, high)`
-    /// (`frames` is the total in both). The resamples are drawn from a fixed seed, so methods
-    /// scored on the same videos are resampled alike and their intervals compare pair by pair.
+    /// of [`BOOTSTRAP_RESAMPLES`] resamples of the clusters with replacement, from a fixed seed,
+    /// as `(low, high)` (`frames` is the total in both). It is NaN for a metric with a value that
+    /// is not finite, and for every metric when there are fewer than two clusters (no spread to
+    /// resample). With few clusters the percentile interval covers less than 95 %.
     pub fn ci95<C: Eq>(scores: &[Scores], cluster: &[C]) -> (Scores, Scores) {
         assert_eq!(scores.len(), cluster.len(), "one cluster per score");
         let mut groups: Vec<Vec<&Scores>> = Vec::new();
@@ -127,8 +128,19 @@ impl Scores {
             }
         }
         let n = groups.len();
+        let total = Scores::mean(scores);
+        let (mut low, mut high) = (total.clone(), total);
+        if n < 2 {
+            for v in low.averaged_mut().into_iter().chain(high.averaged_mut()) {
+                *v = f64::NAN;
+            }
+            return (low, high);
+        }
+        let finite: Vec<bool> = (0..15)
+            .map(|k| scores.iter().all(|s| s.averaged()[k].is_finite()))
+            .collect();
         let mut rng = ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
-        let means: Vec<[f64; 15]> = (0..if n == 0 { 0 } else { BOOTSTRAP_RESAMPLES })
+        let means: Vec<[f64; 15]> = (0..BOOTSTRAP_RESAMPLES)
             .map(|_| {
                 let picked: Vec<&Scores> = (0..n)
                     .flat_map(|_| groups[rng.random_range(0..n)].iter().copied())
@@ -136,16 +148,14 @@ impl Scores {
                 Scores::mean(picked).averaged()
             })
             .collect();
-        let total = Scores::mean(scores);
-        let (mut low, mut high) = (total.clone(), total);
         for k in 0..15 {
             let mut values: Vec<f64> = means.iter().map(|m| m[k]).collect();
             values.sort_by(f64::total_cmp);
             let q = |q| {
-                if values.is_empty() {
-                    f64::NAN
-                } else {
+                if finite[k] {
                     percentile(&values, q)
+                } else {
+                    f64::NAN
                 }
             };
             *low.averaged_mut()[k] = q(0.025);
@@ -362,9 +372,15 @@ mod tests {
         assert!(hi2.add_auc - lo2.add_auc < 0.4 * (hi.add_auc - lo.add_auc));
         // Seeded: the same videos give the same interval; one video gives a point.
         assert_eq!(Scores::ci95(&few, &videos(4)), (lo.clone(), hi.clone()));
-        let (a, b) = Scores::ci95(&few[..1], &videos(1));
-        assert_eq!((a.add_auc, b.add_auc), (10.0, 10.0));
+        // One recording has no spread to resample; a value that is not finite spoils its metric.
+        let (a, b) = Scores::ci95(&few[..2], &["a", "a"]);
+        assert!(a.add_auc.is_nan() && b.add_auc.is_nan());
         assert!(Scores::ci95(&[], &videos(0)).0.add_auc.is_nan());
+        let mut spoilt = few.clone();
+        spoilt[1].cd_cm = f64::NAN;
+        let (a, b) = Scores::ci95(&spoilt, &videos(4));
+        assert!(a.cd_cm.is_nan() && b.cd_cm.is_nan());
+        assert_eq!((a.add_auc, b.add_auc), (lo.add_auc, hi.add_auc));
         // Two sequences seen by four cameras each, which agree: resampled as two sequences the
         // interval is wider than that of eight independent videos, and the same as that of the
         // two sequences seen once.

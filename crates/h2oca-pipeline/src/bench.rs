@@ -14,7 +14,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::Result;
+use crate::{PipelineError, Result};
 
 /// How many runs each figure takes, and on which device.
 #[derive(Debug, Clone)]
@@ -122,6 +122,12 @@ fn identity_normaliser(config: &H2ocaConfig) -> Normaliser {
 
 /// Times the network with its default sizes on the current rayon pool's threads.
 pub fn bench(settings: &BenchSettings) -> Result<NetworkBench> {
+    if settings.steps == 0 || settings.inferences == 0 {
+        return Err(PipelineError::setting(
+            "bench",
+            "steps and inferences must be at least 1",
+        ));
+    }
     let device = backend::device(&settings.device)?;
     let config = TrainConfig::default();
     let mut rng = ChaCha8Rng::seed_from_u64(0);

@@ -219,8 +219,8 @@ fn result_blocks(evaluation: &Evaluation) -> Vec<Block> {
              has it (clean) and with an avatar regressor's error added (regressor: TRACE's 3.67 \
              cm Chamfer on BEHAVE); the first 8 frames of each are given, the rest predicted. \
              next-N resets to the ground truth every N frames; recursive never does. Best per \
-             mode and column in bold; 95 % intervals by bootstrap over videos. Per video: \
-             eval/per_video.md."
+             mode and column in bold; 95 % intervals by bootstrap, resampling whole recordings. Per \
+             video: eval/per_video.md."
                 .into(),
         ),
         results_table(summary),
@@ -254,7 +254,7 @@ type Metric = fn(&Scores) -> f64;
 
 /// One row per method and mode, a column per metric and human input (clean, then
 /// regressor-like), the best mean of each column in bold, the ADD AUCs with their 95 %
-/// intervals over videos.
+/// bootstrap intervals (resampling recordings).
 fn results_table(summary: &Summary) -> Block {
     let metrics: [(&str, Metric, bool, bool); 5] = [
         ("ADD AUC % [95 % CI]", |s| s.add_auc, true, true),
@@ -292,8 +292,8 @@ fn results_table(summary: &Summary) -> Block {
                     if v == best {
                         cell = format!("**{cell}**");
                     }
-                    if interval {
-                        let (lo, hi) = (value(&means.ci95.0), value(&means.ci95.1));
+                    let (lo, hi) = (value(&means.ci95.0), value(&means.ci95.1));
+                    if interval && lo.is_finite() && hi.is_finite() {
                         cell += &format!(" [{lo:.2}, {hi:.2}]");
                     }
                     row.push(cell);

@@ -272,6 +272,13 @@ pub fn evaluate(settings: &EvalSettings, progress: Progress) -> Result<Evaluatio
     if settings.modes.is_empty() {
         return Err(PipelineError::setting("--modes", "needs at least one mode"));
     }
+    let distinct = |i: usize| !settings.inputs[..i].contains(&settings.inputs[i]);
+    if settings.inputs.is_empty() || !(0..settings.inputs.len()).all(distinct) {
+        return Err(PipelineError::setting(
+            "--inputs",
+            "needs at least one input, each named once",
+        ));
+    }
     output_folder(&settings.out)?;
     let trackers = settings
         .models
@@ -286,12 +293,6 @@ pub fn evaluate(settings: &EvalSettings, progress: Progress) -> Result<Evaluatio
     let architectures: Vec<&str> = trackers.iter().map(|t| t.architecture().name()).collect();
     let names = method_names(&settings.models, &architectures);
     let data = Dataset::open(&settings.data)?;
-    if settings.inputs.is_empty() {
-        return Err(PipelineError::setting(
-            "--inputs",
-            "needs at least one input",
-        ));
-    }
     let inputs = settings
         .inputs
         .iter()

@@ -66,20 +66,33 @@ pub fn read_trajectory(path: &Path, track: &Track) -> Result<Trajectory> {
             ),
         ));
     }
+    let rows_in_file = rotation.len();
+    let same_length = |key: &str, found: usize| {
+        if found == rows_in_file {
+            Ok(())
+        } else {
+            Err(PipelineError::unusable(
+                path,
+                format!("`{key}` has {found} entries and `angles` {rows_in_file} rows"),
+            ))
+        }
+    };
     let flags: Option<Vec<bool>> = if npz.contains("predicted") {
-        Some(
-            npz.f64("predicted")?
-                .data
-                .iter()
-                .map(|&x| x != 0.0)
-                .collect(),
-        )
+        let flags: Vec<bool> = npz
+            .f64("predicted")?
+            .data
+            .iter()
+            .map(|&x| x != 0.0)
+            .collect();
+        same_length("predicted", flags.len())?;
+        Some(flags)
     } else {
         None
     };
     // Each ground-truth frame's row in the file.
     let rows: Vec<Option<usize>> = if npz.contains("frame_times") {
         let times = npz.strings("frame_times")?.data;
+        same_length("frame_times", times.len())?;
         let at: HashMap<&str, usize> = times
             .iter()
             .enumerate()
@@ -119,4 +132,52 @@ pub fn read_trajectory(path: &Path, track: &Track) -> Result<Trajectory> {
         translation: pick(&translation),
         predicted,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Progress;
+    use crate::video::camera_track;
+    use h2oca_data::Dataset;
+    use h2oca_data::fixtures::{self, SEQUENCES};
+
+    #[test]
+    fn a_trajectory_round_trips_and_a_file_of_mismatched_lengths_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        fixtures::write_dataset(dir.path()).unwrap();
+        let data = Dataset::open(dir.path()).unwrap();
+        let track = camera_track(&data, SEQUENCES[1].0, 0, "builtin", Progress::quiet()).unwrap();
+        let n = track.len();
+        let trajectory = Trajectory {
+            sequence: track.sequence.clone(),
+            camera: track.camera,
+            frame_times: track.frame_times.clone(),
+            rotation: (0..n)
+                .map(|t| Vec3::new(0.5, 0.0, t as f64 * 0.01))
+                .collect(),
+            translation: (0..n).map(|t| Vec3::new(0.0, 0.25, t as f64)).collect(),
+            predicted: (0..n).map(|t| t >= 8).collect(),
+        };
+        let file = dir.path().join("traj.npz");
+        write_trajectory(&file, &trajectory).unwrap();
+        let back = read_trajectory(&file, &track).unwrap();
+        assert_eq!(back.predicted, trajectory.predicted);
+        for (a, b) in back.translation.iter().zip(&trajectory.translation) {
+            assert!((a - b).norm() < 1e-5, "stored as f32");
+        }
+
+        // More frame names than rows: refused, naming the file and the keys.
+        let mut w = NpzWriter::new(false);
+        w.add("angles", &[2, 3], &[0.0f32; 6]);
+        w.add("trans", &[2, 3], &[0.0f32; 6]);
+        w.add_strings("frame_times", &[n], &track.frame_times);
+        let bad = dir.path().join("bad.npz");
+        w.write(&bad).unwrap();
+        let err = read_trajectory(&bad, &track).unwrap_err().to_string();
+        assert!(
+            err.contains("bad.npz") && err.contains(&format!("`frame_times` has {n} entries")),
+            "{err}"
+        );
+    }
 }

@@ -232,7 +232,6 @@ fn client_stream(args: &LoadSettings, k: usize) -> StreamReport {
 
 type Client = tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<std::net::TcpStream>>;
 
-/// Sends `message` and reads the answer.
 /// Why an exchange with the server failed.
 #[derive(Debug, thiserror::Error)]
 enum ExchangeError {
@@ -244,6 +243,7 @@ enum ExchangeError {
     Closed(String),
 }
 
+/// Sends `message` and reads the answer.
 fn exchange(ws: &mut Client, message: &Value) -> Result<Value, ExchangeError> {
     ws.send(Message::text(message.to_string()))?;
     loop {

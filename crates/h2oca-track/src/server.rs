@@ -21,7 +21,7 @@ use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
 
 use h2oca_data::windows::Windows;
-use h2oca_geometry::{Vec3, rotation};
+use h2oca_geometry::Vec3;
 use serde::Deserialize;
 use serde_json::json;
 use tungstenite::protocol::WebSocketConfig;
@@ -114,6 +114,10 @@ pub enum BadValue {
     },
 }
 
+/// The largest rotation-vector component taken, in radians (two turns). Rotation vectors are
+/// passed on as they come, not wrapped: the network's inputs are component-wise offsets
+/// between frames, which a wrap at pi would turn into jumps of 2 pi.
+pub const MAX_ROTATION_RAD: f64 = 4.0 * std::f64::consts::PI;
 /// The largest translation a frame may hold, in metres: a person or object this far from the
 /// camera cannot be seen.
 pub const MAX_TRANSLATION_M: f64 = 100.0;
@@ -628,17 +632,10 @@ impl InitFrame {
     }
 }
 
-/// A person's frame as sent, checked, with every joint's rotation vector on the principal
-/// branch (any finite rotation vector names a rotation; the network was trained on angles of
-/// at most pi).
+/// A person's frame as sent, checked: every value finite and within its bound.
 fn human_frame(pose: &[f64], betas: &[f64], trans: &[f64]) -> Result<HumanFrame, BadValue> {
-    let mut pose: [f64; 72] = fixed(pose, "pose")?;
-    for joint in pose.chunks_exact_mut(3) {
-        let wrapped = rotation::principal(&Vec3::new(joint[0], joint[1], joint[2]));
-        joint.copy_from_slice(wrapped.as_slice());
-    }
     Ok(HumanFrame {
-        pose,
+        pose: bounded(fixed(pose, "pose")?, "pose", "rotation", MAX_ROTATION_RAD)?,
         betas: bounded(
             fixed(betas, "betas")?,
             "betas",
@@ -649,10 +646,16 @@ fn human_frame(pose: &[f64], betas: &[f64], trans: &[f64]) -> Result<HumanFrame,
     })
 }
 
-/// An object's pose as sent, checked, its rotation vector on the principal branch.
+/// An object's pose as sent, checked.
 fn object_pose(angle: &[f64], trans: &[f64]) -> Result<ObjectPose, BadValue> {
+    let angle = bounded(
+        fixed::<3>(angle, "obj_angle")?,
+        "obj_angle",
+        "rotation",
+        MAX_ROTATION_RAD,
+    )?;
     Ok(ObjectPose {
-        rotation: rotation::principal(&vec3(angle, "obj_angle")?),
+        rotation: Vec3::from(angle),
         translation: translation(trans, "obj_trans")?,
     })
 }
@@ -697,10 +700,6 @@ fn fixed<const N: usize>(values: &[f64], what: &'static str) -> Result<[f64; N],
         return Err(BadValue::NotFinite { what, index });
     }
     Ok(array)
-}
-
-fn vec3(values: &[f64], what: &'static str) -> Result<Vec3, BadValue> {
-    fixed::<3>(values, what).map(Vec3::from)
 }
 
 fn text_message(value: serde_json::Value) -> Message {

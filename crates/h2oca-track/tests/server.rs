@@ -363,39 +363,42 @@ fn a_vanished_client_frees_its_session_and_shutdown_closes_the_rest() {
 }
 
 #[test]
-fn absurd_rotations_are_wrapped_and_impossible_values_refused_by_name() {
+fn impossible_values_are_refused_by_name_and_the_session_goes_on() {
     let server = start(Limits::default());
     let mut ws = connect(server.address);
-    // Any finite rotation vector is a rotation: 1e26 rad and 7 rad are taken, on the principal
-    // branch, and the tracker answers with a finite pose.
-    let mut start = init("backpack");
-    start["frames"][3]["obj_angle"] = json!([7.0, 0.0, 0.0]);
-    start["frames"][2]["pose"][5] = json!(1e26);
-    assert_eq!(send(&mut ws, &start)["type"], "ready");
+    assert_eq!(send(&mut ws, &init("backpack"))["type"], "ready");
+    // A rotation of 1e26 rad, a person a kilometre away, a body shape beyond the model's
+    // space: none is a pose. Each is refused with its field, index and value.
+    let cases = [
+        (
+            "pose",
+            4,
+            json!(1e26),
+            "`pose`[4] is 100000000000000000000000000",
+        ),
+        ("trans", 2, json!(1000.0), "`trans`[2] is 1000"),
+        ("betas", 3, json!(-50.0), "`betas`[3] is -50"),
+    ];
+    for (key, index, value, expected) in cases {
+        let mut f = frame(8);
+        f[key][index] = value;
+        let why = error_of(&send(&mut ws, &f));
+        assert!(why.contains(expected), "{why}");
+    }
+    let observe = json!({"type": "observe", "obj_angle": [1e300, 0, 0], "obj_trans": [0, 0, 1]});
+    assert!(error_of(&send(&mut ws, &observe)).contains("`obj_angle`[0]"));
+    // A rotation of several radians is a rotation: taken as it is, answered with a finite pose.
     let mut f = frame(8);
-    f["pose"][4] = json!(1e26);
-    f["pose"][10] = json!(-40.0);
+    f["pose"][4] = json!(-7.0);
     let pose = send(&mut ws, &f);
     assert_eq!(pose["type"], "pose", "{pose}");
-    for key in ["angle", "trans"] {
-        let v = pose[key].as_array().unwrap();
-        assert!(v.iter().all(|x| x.as_f64().unwrap().is_finite()), "{pose}");
-    }
-    // A person a kilometre away, or a body shape beyond the model's space, is not a pose.
-    let mut far = frame(9);
-    far["trans"] = json!([0.0, 0.0, 1000.0]);
-    let why = error_of(&send(&mut ws, &far));
     assert!(
-        why.contains("`trans`[2] is 1000") && why.contains("100"),
-        "{why}"
+        pose["angle"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|x| x.as_f64().unwrap().is_finite())
     );
-    let mut shape = frame(9);
-    shape["betas"][3] = json!(-50.0);
-    let why = error_of(&send(&mut ws, &shape));
-    assert!(why.contains("`betas`[3] is -50"), "{why}");
-    let observe = json!({"type": "observe", "obj_angle": [1e300, 0, 0], "obj_trans": [0, 0, 1e9]});
-    assert!(error_of(&send(&mut ws, &observe)).contains("`obj_trans`[2]"));
-    // The session goes on.
     assert_eq!(send(&mut ws, &frame(9))["frame"], 9);
     drop(ws);
     server.stop();

@@ -16,14 +16,19 @@ use crate::args::SplitChoice;
 #[command(
     about = "Evaluate trained networks and the baselines on a split",
     long_about = "Track every (sequence, camera) of a split with each --model and each baseline, \
-                  in each mode, and score every trajectory against the ground truth (the \
-                  metrics of `h2oca metrics`). DIR gets per_video.csv and per_video.md (one row \
-                  per video, method and mode, as the thesis's Table A.2), summary.json (the \
-                  means per method and mode: {\"methods\": {NAME: {MODE: {metric: value}}}}), \
-                  per mode add_recall_<mode>.png (ADD recall against the threshold) and \
-                  add_over_time_<mode>.png (mean ADD at each frame), and renders/: animations \
-                  of the first network's best, median and worst video (by ADD AUC, in next-4 \
-                  when it is evaluated) with renders/renders.json naming them.",
+                  in each mode, with each human input (clean: as the dataset has it; \
+                  regressor: with an avatar regressor's error added), and score every \
+                  trajectory against the ground truth (the metrics of `h2oca metrics`). DIR \
+                  gets per_video.csv and per_video.md (one row per video, method, mode and \
+                  input, as the thesis's Table A.2), summary.json (per method and mode the \
+                  number of videos, the mean of every metric and its 95 % bootstrap interval \
+                  resampling recordings, metric_ci95: [lo, hi], for the first input: \
+                  {\"input\", \"methods\": {NAME: {MODE: {...}}}, \"other_inputs\": {INPUT: \
+                  {...}}}), per mode and input add_recall_<mode>[_<input>].png (ADD recall \
+                  against the threshold) and add_over_time_<mode>[_<input>].png (mean ADD at \
+                  each frame), and renders/: animations of the first network's best, median \
+                  and worst video (by ADD AUC, in next-4 when it is evaluated, first input) with \
+                  renders/renders.json naming them.",
     after_help = "Examples:\n  \
         h2oca eval --data target/synthetic --model runs/first --out runs/first/eval\n  \
         h2oca eval --data target/synthetic --model runs/first --model runs/encoder --modes next-1,recursive --baselines hold,constant-velocity --out eval"

@@ -34,7 +34,11 @@ pub fn evaluation(e: &Evaluation, out: &Path) -> String {
         for (method, modes) in &summary.methods {
             for (mode, means) in modes {
                 let (m, lo, hi) = (&means.mean, &means.ci95.0, &means.ci95.1);
-                let interval = format!("[{:.2}, {:.2}]", lo.add_auc, hi.add_auc);
+                let interval = if lo.add_auc.is_finite() && hi.add_auc.is_finite() {
+                    format!("[{:.2}, {:.2}]", lo.add_auc, hi.add_auc)
+                } else {
+                    "-".to_string()
+                };
                 text += &format!(
                     "{method:<19} {mode:<11} {:>9.2} {interval:<14} {:>11.2}  {:>10.2}  \
                      {:>6.2}  {:>8.2}  {:>7.2}\n",

@@ -249,12 +249,9 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
     assert!(csv.starts_with("video,method,mode,input,"), "{csv}");
     let regressor = &summary["other_inputs"]["regressor"]["methods"]["h2oca"]["next-1"];
     assert!(regressor["add_auc"].as_f64().is_some(), "{summary}");
-    let interval = summary["methods"]["h2oca"]["next-1"]["add_auc_ci95"].clone();
-    let (lo, hi) = (interval[0].as_f64().unwrap(), interval[1].as_f64().unwrap());
-    let auc = summary["methods"]["h2oca"]["next-1"]["add_auc"]
-        .as_f64()
-        .unwrap();
-    assert!(lo <= auc && auc <= hi, "{interval} around {auc}");
+    // One test sequence seen by two cameras is one recording: no interval to resample.
+    let interval = &summary["methods"]["h2oca"]["next-1"]["add_auc_ci95"];
+    assert!(interval[0].is_null() && interval[1].is_null(), "{interval}");
     for png in [
         "add_recall_next-1.png",
         "add_over_time_recursive.png",

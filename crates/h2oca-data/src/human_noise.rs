@@ -82,7 +82,7 @@ pub(crate) fn normal(rng: &mut impl Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (TAU * u2).cos()
 }
 
-fn normal3(rng: &mut impl Rng) -> Vec3 {
+pub(crate) fn normal3(rng: &mut impl Rng) -> Vec3 {
     Vec3::new(normal(rng), normal(rng), normal(rng))
 }
 

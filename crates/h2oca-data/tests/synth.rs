@@ -18,12 +18,22 @@ fn small(seed: u64) -> SynthConfig {
         sequences: 10,
         frames: 240,
         seed,
+        // The exact poses: the physics is checked on them.
+        fit_jitter: None,
         ..SynthConfig::default()
     }
 }
 
 fn make(dir: &Path, config: &SynthConfig) {
     generate(config, dir, false, &|| {}).unwrap();
+}
+
+/// The axis-aligned bounds of `points`.
+fn box_bounds(points: &[Vec3]) -> (Vec3, Vec3) {
+    points.iter().fold(
+        (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+    )
 }
 
 /// The largest change of `rel` over a run of frames: (metres, degrees).
@@ -39,11 +49,43 @@ fn drift(rel: &[RigidTransform]) -> (f64, f64) {
 
 #[test]
 fn contacts_are_rigid_and_objects_at_rest_stay_on_the_floor() {
+    // BEHAVE's mix, then every interaction on its own.
+    let mut seen = BTreeMap::new();
     let dir = tempfile::tempdir().unwrap();
     make(dir.path(), &small(3));
-    let data = Dataset::open(dir.path()).unwrap();
-    let model = BodyModel::from_npz(dir.path().join(BODY_MODEL_FILE)).unwrap();
-    let mut seen = BTreeMap::new();
+    check_physics(dir.path(), &mut seen);
+    for interaction in Interaction::ALL {
+        let dir = tempfile::tempdir().unwrap();
+        let config = SynthConfig {
+            sequences: 2,
+            frames: 360,
+            interactions: vec![interaction],
+            ..small(4)
+        };
+        make(dir.path(), &config);
+        check_physics(dir.path(), &mut seen);
+    }
+    // Every kind of contact happens somewhere.
+    for c in [
+        Contact::None,
+        Contact::BothHands,
+        Contact::RightHand,
+        Contact::Back,
+        Contact::Seat,
+        Contact::Lean,
+        Contact::RightFoot,
+    ] {
+        assert!(
+            seen.contains_key(&(c as u8)),
+            "no frame with {c:?}: {seen:?}"
+        );
+    }
+}
+
+/// Checks the physics of every sequence in `dir`, counting the frames of each contact.
+fn check_physics(dir: &Path, seen: &mut BTreeMap<u8, usize>) {
+    let data = Dataset::open(dir).unwrap();
+    let model = BodyModel::from_npz(dir.join(BODY_MODEL_FILE)).unwrap();
     for name in data.sequence_names() {
         let mut problems = Vec::new();
         let seq = data.read_sequence(&name, &mut problems).unwrap();
@@ -109,18 +151,31 @@ fn contacts_are_rigid_and_objects_at_rest_stay_on_the_floor() {
                     "{name} frame {t}: the object is {off_axis} m from the body axis"
                 );
             }
-            // Resting objects: still, and on the floor without going through it.
+            // No object below the floor, held or not; resting objects still, on the floor.
+            let posed = template.posed(&object);
+            let lowest = posed
+                .iter()
+                .map(floor_in_camera)
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                lowest > -1e-3,
+                "{name} frame {t}: object {lowest} m below the floor"
+            );
+            // No hand inside a box: every hand joint outside the box shrunk by 1 cm.
+            if seq.object.starts_with("box") {
+                let (lo, hi) = box_bounds(&template.centred());
+                let object_from_camera = object.inverse();
+                for j in [20, 21, 22, 23] {
+                    let p = object_from_camera.apply(&track.joints[t][j]);
+                    let inside = (0..3).all(|k| p[k] > lo[k] + 0.01 && p[k] < hi[k] - 0.01);
+                    assert!(
+                        !inside,
+                        "{name} frame {t}: hand joint {j} inside the box at {p:?} (box {lo:?} to {hi:?}), contact {c}"
+                    );
+                }
+            }
             let touched = matches!(c, 1..=4 | 7);
             if !touched {
-                let lowest = template
-                    .posed(&object)
-                    .iter()
-                    .map(floor_in_camera)
-                    .fold(f64::INFINITY, f64::min);
-                assert!(
-                    lowest > -1e-3,
-                    "{name} frame {t}: object {lowest} m below the floor"
-                );
                 assert!(
                     lowest < 1e-3,
                     "{name} frame {t}: resting object floats {lowest} m"
@@ -166,20 +221,6 @@ fn contacts_are_rigid_and_objects_at_rest_stay_on_the_floor() {
                 .iter()
                 .flatten()
                 .all(|x| (0.0..=1.0).contains(x))
-        );
-    }
-    // Every kind of contact happens somewhere.
-    for c in [
-        Contact::None,
-        Contact::BothHands,
-        Contact::RightHand,
-        Contact::Back,
-        Contact::Seat,
-        Contact::Lean,
-    ] {
-        assert!(
-            seen.contains_key(&(c as u8)),
-            "no frame with {c:?}: {seen:?}"
         );
     }
 }
@@ -414,5 +455,71 @@ fn an_interrupted_run_resumes_to_the_same_bytes() {
     assert!(
         e.contains("synth.toml") && e.contains("cannot resume"),
         "{e}"
+    );
+}
+
+#[test]
+fn fit_jitter_is_white_noise_of_its_size_on_the_object_alone() {
+    use h2oca_data::synth::FitJitter;
+    let (exact, jittered) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let config = SynthConfig {
+        sequences: 2,
+        frames: 600,
+        seed: 6,
+        fit_jitter: None,
+        ..SynthConfig::default()
+    };
+    make(exact.path(), &config);
+    let jitter = FitJitter::behave();
+    make(
+        jittered.path(),
+        &SynthConfig {
+            fit_jitter: Some(jitter),
+            ..config
+        },
+    );
+    let (a, b) = (
+        Dataset::open(exact.path()).unwrap(),
+        Dataset::open(jittered.path()).unwrap(),
+    );
+    let (mut turns, mut shifts) = (Vec::new(), Vec::new());
+    for name in a.sequence_names() {
+        let (sa, sb) = (
+            a.read_sequence(&name, &mut Vec::new()).unwrap(),
+            b.read_sequence(&name, &mut Vec::new()).unwrap(),
+        );
+        // The human and the motion are the same; only the object's fit differs.
+        assert_eq!(sa.trans, sb.trans, "{name}");
+        assert!((0..sa.len()).all(|t| sa.pose(t) == sb.pose(t)), "{name}");
+        for t in 0..sa.len() {
+            let pose = |s: &h2oca_data::sequence::Sequence| {
+                RigidTransform::new(rotation::exp(&s.object_angles[t]), s.object_trans[t])
+            };
+            let rel = pose(&sa).inverse().compose(&pose(&sb));
+            turns.extend(rotation::log(&rel.rotation).iter().map(|x| x.to_degrees()));
+            shifts.extend(
+                (pose(&sb).translation - pose(&sa).translation)
+                    .iter()
+                    .map(|x| x * 1e3),
+            );
+        }
+    }
+    let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+    // 3600 draws per figure: within 5 % of the set size.
+    assert!(
+        (rms(&turns) / jitter.rotation_deg - 1.0).abs() < 0.05,
+        "rotation jitter {} deg per axis",
+        rms(&turns)
+    );
+    assert!(
+        (rms(&shifts) / jitter.translation_mm - 1.0).abs() < 0.05,
+        "translation jitter {} mm per axis",
+        rms(&shifts)
+    );
+    // White: consecutive frames' draws are uncorrelated.
+    let lag: f64 = turns.windows(4).map(|w| w[0] * w[3]).sum::<f64>() / turns.len() as f64;
+    assert!(
+        lag.abs() < 0.1 * jitter.rotation_deg.powi(2),
+        "lag-one covariance {lag}"
     );
 }

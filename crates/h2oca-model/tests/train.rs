@@ -54,6 +54,9 @@ fn small_sets(sequences: usize, frames: usize, seed: u64) -> (WindowSet, WindowS
         sequences,
         frames,
         seed,
+        // Exact object poses: these tests check that training learns the motion, which the
+        // fits' white jitter would hide at this size.
+        fit_jitter: None,
         ..SynthConfig::default()
     };
     generate(&synth, dir.path(), false, &|| {}).unwrap();
@@ -102,6 +105,9 @@ fn validation_loss_falls_below_predicting_zero_offsets() {
             Interaction::PushPull,
             Interaction::LiftAndPutDown,
         ],
+        // Exact object poses: these tests check that training learns the motion, which the
+        // fits' white jitter would hide at this size.
+        fit_jitter: None,
         ..SynthConfig::default()
     };
     generate(&synth, dir.path(), false, &|| {}).unwrap();

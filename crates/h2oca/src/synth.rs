@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use clap::Args;
 use h2oca_data::synth::scenario::Interaction;
-use h2oca_data::synth::{AvatarNoise, SynthConfig};
+use h2oca_data::synth::{AvatarNoise, FitJitter, SynthConfig};
 use h2oca_pipeline::Progress;
 use h2oca_pipeline::synth::{Existing, SynthSettings, synthesize};
 
@@ -38,7 +38,7 @@ pub struct SynthArgs {
     /// be the same, as saved in synth.toml).
     #[arg(long)]
     resume: bool,
-    #[arg(long, default_value_t = 24)]
+    #[arg(long, default_value_t = 48)]
     sequences: usize,
     /// Frames per sequence (30 fps).
     #[arg(long, default_value_t = 300)]
@@ -54,6 +54,18 @@ pub struct SynthArgs {
     /// Avatar-regressor noise on the human parameters: JITTER_CM,JITTER_DEG,BIAS_CM,BIAS_DEG.
     #[arg(long, value_delimiter = ',', num_args = 1)]
     avatar_noise: Option<Vec<f64>>,
+    /// The object fits' per-frame jitter, ROTATION_DEG,TRANSLATION_MM (standard deviation per
+    /// axis); BEHAVE's, measured on its sample, by default.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        num_args = 1,
+        conflicts_with = "exact_objects"
+    )]
+    fit_jitter: Option<Vec<f64>>,
+    /// Write the object poses exactly, without the fits' jitter.
+    #[arg(long)]
+    exact_objects: bool,
     /// Also write a debug view of each sequence's motion (seen by camera 1 and from above) to
     /// <out>/debug/<sequence>.png.
     #[arg(long)]
@@ -97,6 +109,19 @@ pub fn run(args: SynthArgs) -> Result<()> {
             "--avatar-noise: expected four non-negative numbers JITTER_CM,JITTER_DEG,BIAS_CM,BIAS_DEG"
         ),
     };
+    let fit_jitter = match args.fit_jitter.as_deref() {
+        _ if args.exact_objects => None,
+        None => Some(FitJitter::behave()),
+        Some([deg, mm]) if [deg, mm].iter().all(|x| x.is_finite() && **x >= 0.0) => {
+            Some(FitJitter {
+                rotation_deg: *deg,
+                translation_mm: *mm,
+            })
+        }
+        Some(_) => {
+            bail!("--fit-jitter: expected two non-negative numbers ROTATION_DEG,TRANSLATION_MM")
+        }
+    };
     let config = SynthConfig {
         sequences: args.sequences,
         frames: args.frames,
@@ -104,6 +129,7 @@ pub fn run(args: SynthArgs) -> Result<()> {
         interactions,
         seed: args.seed,
         noise,
+        fit_jitter,
     };
     let existing = match (args.overwrite, args.resume) {
         (true, _) => Existing::Overwrite,

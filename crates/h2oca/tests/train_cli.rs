@@ -242,16 +242,20 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
             assert!((0.0..=100.0).contains(&auc), "{method} {mode}: {m}");
         }
     }
-    let videos = 2; // one test sequence, two cameras
+    let videos = 4; // two test sequences (Sub03's and Sub06's), two cameras
     let csv = std::fs::read_to_string(eval_dir.join("per_video.csv")).unwrap();
     // Four methods, two modes, and the clean and regressor-like human inputs.
     assert_eq!(csv.lines().count(), 1 + videos * 4 * 2 * 2);
     assert!(csv.starts_with("video,method,mode,input,"), "{csv}");
     let regressor = &summary["other_inputs"]["regressor"]["methods"]["h2oca"]["next-1"];
     assert!(regressor["add_auc"].as_f64().is_some(), "{summary}");
-    // One test sequence seen by two cameras is one recording: no interval to resample.
+    // Two recordings: an interval around the mean.
+    let mean = summary["methods"]["h2oca"]["next-1"]["add_auc"]
+        .as_f64()
+        .unwrap();
     let interval = &summary["methods"]["h2oca"]["next-1"]["add_auc_ci95"];
-    assert!(interval[0].is_null() && interval[1].is_null(), "{interval}");
+    let (lo, hi) = (interval[0].as_f64().unwrap(), interval[1].as_f64().unwrap());
+    assert!(lo <= mean && mean <= hi, "{interval} around {mean}");
     for png in [
         "add_recall_next-1.png",
         "add_over_time_recursive.png",

@@ -7,6 +7,7 @@
 //! looking at the scene. Next to each sequence, `annotations.npz` holds per frame the
 //! fraction of the object hidden by the body in each camera and who touches the object.
 
+pub mod chain;
 pub mod motion;
 pub mod objects;
 pub mod occlusion;
@@ -24,7 +25,7 @@ use rayon::prelude::*;
 
 use crate::calib::{Intrinsics, extrinsic_path, intrinsics_path};
 use crate::dataset::{PARAMS_DIR, SPLIT_FILE};
-use crate::human_noise::{Drift, HumanNoise, normal};
+use crate::human_noise::{Drift, HumanNoise, normal, normal3};
 use crate::layout::{
     frame_names_30fps, write_extrinsic, write_info, write_intrinsics, write_object_fit_all,
     write_smpl_fit_all, write_split,
@@ -58,18 +59,56 @@ pub struct SynthConfig {
     pub interactions: Vec<Interaction>,
     pub seed: u64,
     pub noise: Option<AvatarNoise>,
+    /// The object fits' frame-to-frame jitter; none for the exact poses.
+    pub fit_jitter: Option<FitJitter>,
 }
 
 impl Default for SynthConfig {
     fn default() -> Self {
         Self {
-            sequences: 24,
+            sequences: 48,
             frames: 300,
             objects: Vec::new(),
             interactions: Vec::new(),
             seed: 0,
             noise: None,
+            fit_jitter: Some(FitJitter::behave()),
         }
+    }
+}
+
+/// White noise on each frame's object pose, as BEHAVE's per-frame object fits have it: a
+/// rotation about a random axis (normal per axis in the object's frame) and a shift.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FitJitter {
+    /// Standard deviation per axis, degrees.
+    pub rotation_deg: f64,
+    /// Standard deviation per axis, millimetres.
+    pub translation_mm: f64,
+}
+
+impl FitJitter {
+    /// Measured on the sample Date01_Sub01_backpack_back: the residuals of a 7-frame
+    /// quadratic (Savitzky-Golay) smoothing, robust standard deviation (1.4826 MAD) scaled to
+    /// the noise's, are 0.46, 1.18 and 0.78 degrees about the object's three axes (0.86 as one
+    /// figure) and 0.24, 0.18 and 0.35 mm along them (0.27); the lag-one correlation of the
+    /// rotation's second differences (-0.51 to -0.63, white noise's is -0.67) says the noise
+    /// is close to white.
+    pub fn behave() -> Self {
+        Self {
+            rotation_deg: 0.86,
+            translation_mm: 0.27,
+        }
+    }
+
+    /// `pose` as a fit with this jitter would give it.
+    fn apply(&self, pose: &RigidTransform, rng: &mut impl Rng) -> RigidTransform {
+        let turn = normal3(rng) * self.rotation_deg.to_radians();
+        let shift = normal3(rng) * (self.translation_mm / 1000.0);
+        RigidTransform::new(
+            pose.rotation * h2oca_geometry::rotation::exp(&turn),
+            pose.translation + shift,
+        )
     }
 }
 
@@ -100,10 +139,11 @@ fn subjects(rng: &mut impl Rng) -> Vec<Subject> {
         .collect()
 }
 
-/// Held out whole: Sub03 is the test subject (like BEHAVE's Date03), Sub08 validation.
+/// Held out whole: Sub03 and Sub06 are the test subjects (a quarter of the sequences, as
+/// BEHAVE's test split holds 90 of its 321), Sub08 validation.
 fn split_of(subject: &str) -> &'static str {
     match subject {
-        "Sub03" => "test",
+        "Sub03" | "Sub06" => "test",
         "Sub08" => "val",
         _ => "train",
     }
@@ -157,7 +197,105 @@ pub struct SynthSummary {
     pub test: usize,
 }
 
+/// BEHAVE's 321 sequences by interaction and object, counted from its `split.json`; the
+/// `typing`, `open`, `ground` and `liftreal` sequences (13) have no script here.
+const BEHAVE_MIX: &[(Interaction, &[(&str, usize)])] = {
+    use Interaction::*;
+    &[
+        (
+            Free,
+            &[
+                ("backpack", 3),
+                ("basketball", 10),
+                ("boxlarge", 8),
+                ("boxlong", 8),
+                ("boxmedium", 8),
+                ("boxsmall", 8),
+                ("boxtiny", 8),
+                ("chairblack", 3),
+                ("chairwood", 3),
+                ("keyboard", 2),
+                ("monitor", 2),
+                ("plasticcontainer", 9),
+                ("stool", 3),
+                ("suitcase", 4),
+                ("tablesmall", 4),
+                ("tablesquare", 4),
+                ("toolbox", 9),
+                ("trashbin", 10),
+                ("yogaball", 5),
+                ("yogamat", 9),
+            ],
+        ),
+        (
+            HoldOneHand,
+            &[
+                ("backpack", 8),
+                ("boxlarge", 2),
+                ("boxlong", 2),
+                ("boxmedium", 2),
+                ("boxsmall", 2),
+                ("boxtiny", 2),
+                ("chairblack", 8),
+                ("chairwood", 8),
+                ("keyboard", 1),
+                ("monitor", 6),
+                ("suitcase", 1),
+                ("tablesmall", 2),
+                ("tablesquare", 2),
+                ("yogamat", 1),
+            ],
+        ),
+        (
+            LiftAndPutDown,
+            &[
+                ("chairblack", 7),
+                ("chairwood", 7),
+                ("plasticcontainer", 1),
+                ("stool", 4),
+                ("suitcase", 8),
+                ("tablesmall", 7),
+                ("tablesquare", 7),
+                ("toolbox", 1),
+            ],
+        ),
+        (
+            SitOn,
+            &[
+                ("chairblack", 8),
+                ("chairwood", 8),
+                ("monitor", 1),
+                ("stool", 7),
+                ("tablesquare", 7),
+                ("yogaball", 6),
+            ],
+        ),
+        (
+            CarryWalking,
+            &[
+                ("keyboard", 8),
+                ("monitor", 8),
+                ("stool", 3),
+                ("suitcase", 2),
+                ("tablesmall", 5),
+                ("tablesquare", 5),
+            ],
+        ),
+        (CarryOnBack, &[("backpack", 8)]),
+        (LeanOn, &[("tablesmall", 7)]),
+        (Play, &[("yogaball", 7)]),
+        (Hug, &[("backpack", 4)]),
+        (TwoHands, &[("backpack", 4)]),
+        (SitStand, &[("chairblack", 1)]),
+    ]
+};
+
 /// The planned sequences: (name, subject index, object, interaction).
+///
+/// BEHAVE's sequences of the chosen objects and interactions that have a script, one entry
+/// each, are shuffled and taken in turn (again from the start when more are asked for), so
+/// that the dataset follows BEHAVE's mix; when the choice leaves none of BEHAVE's (an
+/// interaction BEHAVE has not, such as `push`), every pair that has a script counts once.
 fn plan(
     config: &SynthConfig,
     rng: &mut impl Rng,
@@ -167,48 +305,59 @@ fn plan(
     } else {
         config.objects.clone()
     };
-    // Each interaction with the objects that take it, so that every interaction gets its share.
-    let mut by_interaction: Vec<(Interaction, Vec<String>)> = Vec::new();
-    for &i in &Interaction::ALL {
-        if !config.interactions.is_empty() && !config.interactions.contains(&i) {
-            continue;
-        }
-        let mut takers = Vec::new();
-        for name in &objects {
-            let template = objects::template(name).ok_or_else(|| {
-                DataError::dataset(
-                    name,
-                    "unknown object: expected one of BEHAVE's 20 names (boxsmall, chairwood, ...)",
-                )
-            })?;
-            if Interaction::for_object(&template).contains(&i) {
-                takers.push(name.clone());
-            }
-        }
-        if !takers.is_empty() {
-            shuffle(&mut takers, rng);
-            by_interaction.push((i, takers));
-        }
+    let mut templates = Vec::with_capacity(objects.len());
+    for name in &objects {
+        templates.push(objects::template(name).ok_or_else(|| {
+            DataError::dataset(
+                name,
+                "unknown object: expected one of BEHAVE's 20 names (boxsmall, chairwood, ...)",
+            )
+        })?);
     }
-    if by_interaction.is_empty() {
+    let chosen =
+        |i: &Interaction| config.interactions.is_empty() || config.interactions.contains(i);
+    let takes = |name: &str, i: Interaction| {
+        templates
+            .iter()
+            .any(|t| t.name == name && !i.actions(t).is_empty())
+    };
+    let mut units: Vec<(String, Interaction)> = BEHAVE_MIX
+        .iter()
+        .filter(|(i, _)| chosen(i))
+        .flat_map(|(i, counts)| {
+            counts
+                .iter()
+                .filter(|(o, _)| takes(o, *i))
+                .flat_map(move |(o, n)| std::iter::repeat_n((o.to_string(), *i), *n))
+        })
+        .collect();
+    if units.is_empty() {
+        units = Interaction::ALL
+            .iter()
+            .filter(|i| chosen(i))
+            .flat_map(|i| {
+                templates
+                    .iter()
+                    .filter(|t| !i.actions(t).is_empty())
+                    .map(|t| (t.name.to_string(), *i))
+            })
+            .collect();
+    }
+    if units.is_empty() {
         return Err(DataError::dataset(
             "synth",
             "no object takes any of the chosen interactions",
         ));
     }
-    let n = by_interaction.len();
-    let combos: Vec<(String, Interaction)> = (0..n * objects.len())
-        .filter_map(|k| {
-            let (i, takers) = &by_interaction[k % n];
-            takers.get(k / n).map(|o| (o.clone(), *i))
-        })
-        .collect();
-    let order = [0usize, 2, 7, 1, 3, 4, 5, 6]; // Sub01, Sub03 (test), Sub08 (val), ...
+    shuffle(&mut units, rng);
+    // Sub01 (train), Sub03 (test), Sub08 (val), Sub06 (test), then the rest of the training
+    // subjects: every part of the split gets sequences early.
+    let order = [0usize, 2, 7, 5, 1, 3, 4, 6];
     let mut names = std::collections::HashSet::new();
     let mut out = Vec::with_capacity(config.sequences);
     let mut k = 0;
     while out.len() < config.sequences {
-        if k >= combos.len() * order.len() {
+        if k >= units.len() * order.len() {
             return Err(DataError::dataset(
                 "synth",
                 format!(
@@ -217,14 +366,14 @@ fn plan(
                 ),
             ));
         }
-        let (object, interaction) = &combos[k % combos.len()];
-        let subject = order[(k / combos.len() + k) % order.len()];
+        let (object, interaction) = &units[k % units.len()];
+        let subject = order[(k / units.len() + k) % order.len()];
         k += 1;
         let name = format!(
-            "Date{:02}_Sub{:02}_{object}_{}",
+            "Date{:02}_Sub{:02}_{object}{}",
             subject + 1,
             subject + 1,
-            interaction.action()
+            interaction.name_suffix()
         );
         if names.insert(name.clone()) {
             out.push((name, subject, object.clone(), *interaction));
@@ -391,7 +540,9 @@ fn write_sequence(
     rng: &mut ChaCha8Rng,
 ) -> Result<()> {
     let body = Body::new(model, &person.betas);
-    let frames: Vec<Frame> = scenario::generate(interaction, &body, template, config.frames, rng);
+    // Drawn whether or not it is used, so that the jitter leaves the motion as it is.
+    let mut jitter_rng = ChaCha8Rng::seed_from_u64(rng.random());
+    let frames: Vec<Frame> = chain::generate(interaction, &body, template, config.frames, rng);
     let j0 = body.shaped.joints[0];
     let times = frame_names_30fps(3000, frames.len());
 
@@ -432,7 +583,10 @@ fn write_sequence(
         let smplh = h2oca_body::skeleton::smpl_pose_to_smplh(&pose72)?;
         poses.extend(smplh);
         trans.push(trans_w);
-        let object_w = world_from_scene.compose(&f.object);
+        let mut object_w = world_from_scene.compose(&f.object);
+        if let Some(jitter) = &config.fit_jitter {
+            object_w = jitter.apply(&object_w, &mut jitter_rng);
+        }
         angles.push(object_w.axis_angle());
         positions.push(object_w.translation);
     }

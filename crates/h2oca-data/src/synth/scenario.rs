@@ -14,9 +14,13 @@ use rand::Rng;
 use super::motion::{Body, CHEST, Pose, Side, rot_y};
 use super::objects::{Handling, ObjectTemplate};
 
-/// What the person does with the object (named by its action word in configs).
+/// What the person does with the object: the action word of BEHAVE's sequence names (none
+/// for free handling), and so which chain of actions a sequence is made of.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Interaction {
+    /// Free handling, named after the object alone: pick it up, carry, turn, push, put down.
+    #[serde(rename = "free")]
+    Free,
     #[serde(rename = "lift")]
     LiftAndPutDown,
     #[serde(rename = "hug")]
@@ -27,66 +31,160 @@ pub enum Interaction {
     PushPull,
     #[serde(rename = "hand")]
     HoldOneHand,
+    #[serde(rename = "twohand")]
+    TwoHands,
     #[serde(rename = "back")]
     CarryOnBack,
     #[serde(rename = "sit")]
     SitOn,
+    #[serde(rename = "sitstand")]
+    SitStand,
     #[serde(rename = "lean")]
     LeanOn,
-    #[serde(rename = "kick")]
-    Kick,
+    /// A ball pushed and rolled with the foot (BEHAVE's `play`).
+    #[serde(rename = "play", alias = "kick")]
+    Play,
 }
 
 impl Interaction {
-    pub const ALL: [Interaction; 9] = [
+    pub const ALL: [Interaction; 12] = [
+        Interaction::Free,
         Interaction::LiftAndPutDown,
         Interaction::Hug,
         Interaction::CarryWalking,
         Interaction::PushPull,
         Interaction::HoldOneHand,
+        Interaction::TwoHands,
         Interaction::CarryOnBack,
         Interaction::SitOn,
+        Interaction::SitStand,
         Interaction::LeanOn,
-        Interaction::Kick,
+        Interaction::Play,
     ];
 
-    /// The action word of the sequence name, in BEHAVE's style.
+    /// The action word of the sequence name, in BEHAVE's style (`free` has none in names).
     pub fn action(self) -> &'static str {
         match self {
+            Interaction::Free => "free",
             Interaction::LiftAndPutDown => "lift",
             Interaction::Hug => "hug",
             Interaction::CarryWalking => "move",
             Interaction::PushPull => "push",
             Interaction::HoldOneHand => "hand",
+            Interaction::TwoHands => "twohand",
             Interaction::CarryOnBack => "back",
             Interaction::SitOn => "sit",
+            Interaction::SitStand => "sitstand",
             Interaction::LeanOn => "lean",
-            Interaction::Kick => "kick",
+            Interaction::Play => "play",
         }
     }
 
     pub fn from_action(action: &str) -> Option<Self> {
+        let action = if action == "kick" { "play" } else { action };
         Self::ALL.into_iter().find(|i| i.action() == action)
     }
 
-    /// The interactions an object takes: its handling's, and kicking for balls.
-    pub fn for_object(t: &ObjectTemplate) -> Vec<Interaction> {
-        let mut out = Self::for_handling(t.handling).to_vec();
-        if matches!(t.name, "basketball" | "yogaball") {
-            out.push(Interaction::Kick);
+    /// The name suffix of a sequence: `_<action>`, or nothing for free handling.
+    pub fn name_suffix(self) -> String {
+        match self {
+            Interaction::Free => String::new(),
+            other => format!("_{}", other.action()),
         }
-        out
     }
 
-    /// The interactions an object's handling allows.
-    pub fn for_handling(h: Handling) -> &'static [Interaction] {
-        use Interaction::*;
-        match h {
-            Handling::TwoHands => &[LiftAndPutDown, CarryWalking, PushPull, Hug],
-            Handling::OneHand => &[HoldOneHand],
-            Handling::Seat => &[SitOn],
-            Handling::Support => &[LeanOn],
-            Handling::Back => &[CarryOnBack],
+    /// The actions a sequence of this interaction chains for object `t` (empty when the
+    /// object does not take it).
+    pub fn actions(self, t: &ObjectTemplate) -> Vec<Action> {
+        use Action::*;
+        let ball = matches!(t.name, "basketball" | "yogaball");
+        let small = t.handling == Handling::OneHand;
+        // BEHAVE's people also sit on the yoga ball and the square table.
+        let seat = t.handling == Handling::Seat || matches!(t.name, "yogaball" | "tablesquare");
+        match self {
+            Interaction::Free => {
+                let mut out = match t.handling {
+                    // Carried most, as BEHAVE's people do.
+                    Handling::TwoHands => vec![Lift, Turn, Carry, Carry, Push],
+                    Handling::OneHand => vec![OneHand, Carry],
+                    Handling::Seat => vec![Lift, Push, Sit],
+                    Handling::Support => vec![Push, Lean],
+                    Handling::Back => vec![Lift, Carry],
+                };
+                if ball {
+                    out.push(Kick);
+                }
+                out
+            }
+            Interaction::LiftAndPutDown if small => vec![OneHand],
+            Interaction::LiftAndPutDown => vec![Lift, Turn],
+            Interaction::Hug if matches!(t.handling, Handling::TwoHands | Handling::Back) => {
+                vec![Hug]
+            }
+            Interaction::CarryWalking if small => vec![Carry],
+            Interaction::CarryWalking => vec![Carry, Push],
+            Interaction::PushPull if !small => vec![Push],
+            Interaction::HoldOneHand if t.handling != Handling::Support => vec![OneHand],
+            Interaction::TwoHands if !small => vec![Carry, Lift],
+            Interaction::CarryOnBack if t.handling == Handling::Back => vec![BackWalk],
+            Interaction::SitOn if seat => vec![Sit],
+            Interaction::SitStand if seat => vec![SitBriefly],
+            Interaction::LeanOn if t.handling == Handling::Support => vec![Lean],
+            Interaction::Play if ball => vec![Kick],
+            _ => Vec::new(),
+        }
+    }
+
+    /// The interactions an object takes.
+    pub fn for_object(t: &ObjectTemplate) -> Vec<Interaction> {
+        Self::ALL
+            .into_iter()
+            .filter(|i| !i.actions(t).is_empty())
+            .collect()
+    }
+}
+
+/// One scripted action of a sequence's chain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Action {
+    /// Lift from the floor, hold, put back down.
+    Lift,
+    /// Lift, turn it about the vertical while held, put it down turned.
+    Turn,
+    /// Lift and hug it close to the chest.
+    Hug,
+    /// Pick up, walk a curved path with it, put it down.
+    Carry,
+    /// Push along the floor, pull part of the way back.
+    Push,
+    /// Pick up with one hand, move it about, put it back.
+    OneHand,
+    /// Walk with the object on the back.
+    BackWalk,
+    /// Walk to the seat, sit, get up, step away.
+    Sit,
+    /// The same with a short sit.
+    SitBriefly,
+    /// Lean on it with both hands.
+    Lean,
+    /// Roll a ball forward with the foot.
+    Kick,
+}
+
+impl Action {
+    /// The range of its duration in seconds.
+    pub fn seconds(self) -> (f64, f64) {
+        match self {
+            Action::Lift | Action::Hug => (6.0, 8.0),
+            Action::Turn => (6.0, 8.0),
+            Action::Carry => (8.0, 12.0),
+            Action::Push => (5.0, 7.0),
+            Action::OneHand => (5.0, 6.5),
+            Action::BackWalk => (3.0, 6.0),
+            Action::Sit => (7.0, 9.0),
+            Action::SitBriefly => (5.5, 6.5),
+            Action::Lean => (4.0, 5.0),
+            Action::Kick => (3.0, 4.0),
         }
     }
 }
@@ -126,17 +224,17 @@ impl Frame {
     }
 }
 
-fn smooth(x: f64) -> f64 {
+pub(super) fn smooth(x: f64) -> f64 {
     let x = x.clamp(0.0, 1.0);
     x * x * (3.0 - 2.0 * x)
 }
 
 /// Progress through phase `[a, b]` of a script at time `u`, smoothed.
-fn phase(u: f64, a: f64, b: f64) -> f64 {
+pub(super) fn phase(u: f64, a: f64, b: f64) -> f64 {
     smooth((u - a) / (b - a))
 }
 
-fn forward(heading: f64) -> Vec3 {
+pub(super) fn forward(heading: f64) -> Vec3 {
     Vec3::new(heading.sin(), 0.0, heading.cos())
 }
 
@@ -145,7 +243,7 @@ fn left(heading: f64) -> Vec3 {
 }
 
 /// The object standing upright on the floor at `xz` with its front turned by `yaw`.
-fn on_floor(t: &ObjectTemplate, xz: Vec3, yaw: f64) -> RigidTransform {
+pub(super) fn on_floor(t: &ObjectTemplate, xz: Vec3, yaw: f64) -> RigidTransform {
     RigidTransform::new(rot_y(yaw), Vec3::new(xz.x, t.bottom(), xz.z))
 }
 
@@ -172,15 +270,22 @@ fn face_grip(side: Side) -> Mat3 {
 struct Grip {
     points: [Vec3; 2],
     rotations: [Mat3; 2],
+    /// The box centre, from which each grasp point is outwards.
+    centre: Vec3,
 }
+
+/// How far the wrist joint's centre lies from the surface a palm is on.
+const PALM: f64 = 0.03;
 
 impl Grip {
     fn sides(t: &ObjectTemplate) -> Self {
         let c = t.box_centre;
-        let hx = t.half_extent.x;
+        // The wrist joint sits a palm's thickness off the surface.
+        let hx = t.half_extent.x + PALM;
         Self {
             points: [c + Vec3::new(hx, 0.0, 0.0), c - Vec3::new(hx, 0.0, 0.0)],
             rotations: [side_grip(Side::Left), side_grip(Side::Right)],
+            centre: c,
         }
     }
 
@@ -189,10 +294,11 @@ impl Grip {
         let h = t.half_extent;
         Self {
             points: [
-                c + Vec3::new(0.6 * h.x, 0.8 * h.y, -h.z),
-                c + Vec3::new(-0.6 * h.x, 0.8 * h.y, -h.z),
+                c + Vec3::new(0.6 * h.x, 0.8 * h.y, -h.z - PALM),
+                c + Vec3::new(-0.6 * h.x, 0.8 * h.y, -h.z - PALM),
             ],
             rotations: [face_grip(Side::Left), face_grip(Side::Right)],
+            centre: c,
         }
     }
 
@@ -202,10 +308,11 @@ impl Grip {
         let palm_down = |side: Side| rot_y(-side.sign() * PI / 2.0);
         Self {
             points: [
-                c + Vec3::new(spread * h.x, h.y + 0.03, -0.7 * h.z),
-                c + Vec3::new(-spread * h.x, h.y + 0.03, -0.7 * h.z),
+                c + Vec3::new(spread * h.x, h.y + PALM, -0.7 * h.z),
+                c + Vec3::new(-spread * h.x, h.y + PALM, -0.7 * h.z),
             ],
             rotations: [palm_down(Side::Left), palm_down(Side::Right)],
+            centre: c,
         }
     }
 
@@ -252,7 +359,14 @@ fn hands_on(
     let mut miss: f64 = 0.0;
     for (k, side) in SIDES.iter().enumerate() {
         let (p, r) = targets[k];
-        let target = relaxed[k] + (p - relaxed[k]) * reach;
+        // Come at the grasp point from outside the object, not through it.
+        let outwards = object.rotation * (grip.points[k] - grip.centre).normalize();
+        let outside = p + outwards * 0.12;
+        let target = if reach < 0.7 {
+            relaxed[k] + (outside - relaxed[k]) * (reach / 0.7)
+        } else {
+            outside + (p - outside) * ((reach - 0.7) / 0.3)
+        };
         let hand = if reach >= 1.0 {
             r
         } else {
@@ -333,66 +447,141 @@ fn bend_to_reach(body: &Body, stand: &Pose, grip: &Grip, object: &RigidTransform
     })
 }
 
-/// Scripts one interaction of `frames` frames at 30 fps.
-pub fn generate(
-    interaction: Interaction,
-    body: &Body,
-    object: &ObjectTemplate,
-    frames: usize,
-    rng: &mut impl Rng,
-) -> Vec<Frame> {
-    let heading = rng.random_range(0.0..TAU);
-    let start = Vec3::new(
-        rng.random_range(-0.3..0.3),
-        0.0,
-        rng.random_range(-0.3..0.3),
-    );
-    let script = Script {
-        body,
-        object,
-        heading,
-        start,
-        turn: rng.random_range(-0.8..0.8),
-        distance: rng.random_range(1.0..2.0),
-        sway: rng.random_range(0.05..0.15),
-        depth: Default::default(),
-        gap: Default::default(),
-    };
-    (0..frames)
-        .map(|t| {
-            let u = t as f64 / (frames.max(2) - 1) as f64;
-            match interaction {
-                Interaction::LiftAndPutDown => script.lift(u, false),
-                Interaction::Hug => script.lift(u, true),
-                Interaction::CarryWalking => script.carry(u),
-                Interaction::PushPull => script.push_pull(u),
-                Interaction::HoldOneHand => script.one_hand(u),
-                Interaction::CarryOnBack => script.on_back(u),
-                Interaction::SitOn => script.sit(u),
-                Interaction::LeanOn => script.lean(u),
-                Interaction::Kick => script.kick(u),
-            }
-        })
-        .collect()
-}
-
-/// The random choices of one sequence and the scripts that use them.
-struct Script<'a> {
+/// The random choices of one action and the scripts that use them.
+pub struct Script<'a> {
     body: &'a Body<'a>,
     object: &'a ObjectTemplate,
     heading: f64,
     /// The pelvis's start on the floor plane.
     start: Vec3,
     /// Heading change over a walk (radians).
-    turn: f64,
+    pub turn: f64,
     /// Length of a walk (metres).
-    distance: f64,
+    pub distance: f64,
     /// Amplitude of small movements while holding.
-    sway: f64,
+    pub sway: f64,
+    /// How far a turned object turns about the vertical while held (radians).
+    pub spin: f64,
+    /// The object's pose where it rests at the start (scripts that move it from rest).
+    rest: RigidTransform,
     /// How deep to bend to reach the object where it is picked up and put down (found once).
     depth: [std::cell::OnceCell<f64>; 2],
     /// How far ahead a pushed object sits (found once).
     gap: std::cell::OnceCell<(f64, f64)>,
+}
+
+impl<'a> Script<'a> {
+    /// An action by a person standing at `start` facing `heading` (see [`Script::stance`]),
+    /// the object resting at `rest`, with its random choices drawn from `rng`.
+    pub fn new(
+        body: &'a Body<'a>,
+        object: &'a ObjectTemplate,
+        start: Vec3,
+        heading: f64,
+        rest: RigidTransform,
+        rng: &mut impl Rng,
+    ) -> Self {
+        Self {
+            body,
+            object,
+            heading,
+            start,
+            turn: rng.random_range(-0.8..0.8),
+            distance: rng.random_range(1.0..2.0),
+            sway: rng.random_range(0.05..0.15),
+            spin: rng.random_range(0.3..0.6) * if rng.random_bool(0.5) { 1.0 } else { -1.0 },
+            rest,
+            depth: Default::default(),
+            gap: Default::default(),
+        }
+    }
+
+    /// Where a person stands, and faces, to begin `action` on an object resting at `rest`
+    /// (its yaw `yaw`): the inverse of where each script places the object it starts from.
+    pub fn stance(
+        body: &Body,
+        object: &ObjectTemplate,
+        action: Action,
+        rest: &RigidTransform,
+        heading: f64,
+    ) -> (Vec3, f64) {
+        let at = Vec3::new(rest.translation.x, 0.0, rest.translation.z);
+        let yaw = yaw_of(&rest.rotation);
+        let half = object.half_extent.z;
+        match action {
+            Action::Lift | Action::Turn | Action::Hug | Action::Carry => {
+                (at - forward(yaw) * (0.25 + half), yaw)
+            }
+            Action::Push => {
+                let probe = Script {
+                    body,
+                    object,
+                    heading: yaw,
+                    start: Vec3::zeros(),
+                    turn: 0.0,
+                    distance: 0.0,
+                    sway: 0.0,
+                    spin: 0.0,
+                    rest: *rest,
+                    depth: Default::default(),
+                    gap: Default::default(),
+                };
+                let (gap, _) = probe.push_stance(&Grip::near_face(object));
+                (at - forward(yaw) * gap, yaw)
+            }
+            Action::OneHand => (
+                at - forward(yaw) * (ONE_HAND_AHEAD + half) + left(yaw) * 0.2,
+                yaw,
+            ),
+            Action::Lean => (at - forward(yaw) * (0.45 + half), yaw),
+            Action::Sit | Action::SitBriefly => {
+                let facing = yaw - PI;
+                (at - forward(facing) * SEAT_AHEAD, facing)
+            }
+            // A ball has no front: come at it from the side the person is already on.
+            Action::Kick => {
+                let ankle = Pose::standing(Vec3::new(0.0, 1.0, 0.0), heading).frames(body)
+                    [super::motion::RIGHT_ANKLE]
+                    .translation;
+                let ankle = Vec3::new(ankle.x, 0.0, ankle.z);
+                (
+                    at - forward(heading) * (KICK_AHEAD + object.half_extent.z) - ankle,
+                    heading,
+                )
+            }
+            // Worn: wherever the person is.
+            Action::BackWalk => (Vec3::zeros(), heading),
+        }
+    }
+
+    /// Frame `u` (0 to 1) of `action`.
+    pub fn frame(&self, action: Action, u: f64) -> Frame {
+        match action {
+            Action::Lift => self.lift(u, false, 0.0),
+            Action::Turn => self.lift(u, false, self.spin),
+            Action::Hug => self.lift(u, true, 0.0),
+            Action::Carry => self.carry(u),
+            Action::Push => self.push_pull(u),
+            Action::OneHand => self.one_hand(u),
+            Action::BackWalk => self.on_back(u),
+            Action::Sit => self.sit(u, 0.2),
+            Action::SitBriefly => self.sit(u, 0.05),
+            Action::Lean => self.lean(u),
+            Action::Kick => self.kick(u),
+        }
+    }
+}
+
+/// How far ahead of the pelvis a one-hand object rests (to its near side).
+const ONE_HAND_AHEAD: f64 = 0.25;
+/// How far ahead of where the person starts a seat stands.
+const SEAT_AHEAD: f64 = 1.0;
+/// How far ahead of the right ankle a ball rests (to its near side).
+const KICK_AHEAD: f64 = 0.22;
+
+/// The heading (about y) that turns +z to the direction of `r`'s z axis on the floor.
+pub fn yaw_of(r: &Mat3) -> f64 {
+    r[(0, 2)].atan2(r[(2, 2)])
 }
 
 impl Script<'_> {
@@ -419,12 +608,12 @@ impl Script<'_> {
         heading: f64,
         grip: &Grip,
         hug: bool,
-        wobble: f64,
+        (spin, wobble): (f64, f64),
     ) -> RigidTransform {
         let frames = pose.frames(self.body);
         let mid = shoulder_mid(&frames);
         let t = self.object;
-        let rotation = rot_y(heading + 0.1 * wobble);
+        let rotation = rot_y(heading + spin + 0.1 * wobble);
         let out = t.half_extent.z + if hug { 0.1 } else { 0.2 };
         let reach = 0.9 * (self.body.arm.0 + self.body.arm.1);
         let lateral = SIDES
@@ -496,26 +685,38 @@ impl Script<'_> {
         Frame::new(pose, object, held, contact)
     }
 
-    /// Lift from the floor, hold (hugged or in front), put back down.
-    fn lift(&self, u: f64, hug: bool) -> Frame {
+    /// Lift from the floor, hold (hugged or in front) while turning it by `spin` about the
+    /// vertical, put it back down where it was, turned.
+    fn lift(&self, u: f64, hug: bool, spin: f64) -> Frame {
         let grip = Grip::sides(self.object);
         let stand = self.standing(self.start, self.heading);
-        let floor = self.floor_pose(self.start, self.heading, 0.25);
-        let depth = *self.depth[0]
+        let floor = self.rest;
+        let placed = RigidTransform::new(rot_y(spin) * floor.rotation, floor.translation);
+        let depth_pick = *self.depth[0]
             .get_or_init(|| bend_to_reach(self.body, &stand, &grip, &floor).unwrap_or(1.0));
-        let down =
-            phase(u, 0.15, 0.3) - phase(u, 0.3, 0.45) + phase(u, 0.6, 0.75) - phase(u, 0.75, 0.9);
-        let pose = self.bent(&stand, depth * down);
+        let depth_place = *self.depth[1]
+            .get_or_init(|| bend_to_reach(self.body, &stand, &grip, &placed).unwrap_or(1.0));
+        // Reach down, lift (a second or so), hold it and move it about, lower, stand up.
+        let down = depth_pick * (phase(u, 0.08, 0.2) - phase(u, 0.2, 0.35))
+            + depth_place * (phase(u, 0.65, 0.8) - phase(u, 0.8, 0.92));
+        let pose = self.bent(&stand, down);
         let wobble =
-            (u * 12.0).sin() * phase(u, 0.45, 0.5) * (1.0 - phase(u, 0.55, 0.6)) * self.sway * 5.0;
-        let held = (0.3..0.75).contains(&u);
-        let lifted = phase(u, 0.3, 0.45) * (1.0 - phase(u, 0.6, 0.75));
+            (u * 24.0).sin() * phase(u, 0.35, 0.4) * (1.0 - phase(u, 0.6, 0.65)) * self.sway * 5.0;
+        let held = (0.2..0.8).contains(&u);
+        let lifted = phase(u, 0.2, 0.35) * (1.0 - phase(u, 0.65, 0.8));
+        let turned = spin * phase(u, 0.35, 0.65);
+        let second_half = u >= 0.65;
+        let (rest, depth) = if second_half {
+            (placed, depth_place)
+        } else {
+            (floor, depth_pick)
+        };
         let object = if held {
-            let carried = self.held_pose(&pose, self.heading, &grip, hug, wobble);
-            let moving = self.lifting(&pose, &self.bent(&stand, depth), &floor, &carried, lifted);
+            let carried = self.held_pose(&pose, self.heading, &grip, hug, (turned, wobble));
+            let moving = self.lifting(&pose, &self.bent(&stand, depth), &rest, &carried, lifted);
             fit_in_reach(&pose, self.body, &grip, moving, false)
         } else {
-            floor
+            rest
         };
         self.hands_frame(
             pose,
@@ -523,23 +724,33 @@ impl Script<'_> {
             &grip,
             object,
             held,
-            phase(u, 0.15, 0.3).min(1.0 - phase(u, 0.75, 0.9)),
+            phase(u, 0.08, 0.2).min(1.0 - phase(u, 0.8, 0.92)),
             Contact::BothHands,
         )
+    }
+
+    /// The turn and length of a carrying walk: twice an ordinary walk's.
+    pub fn carry_path(&self) -> (f64, f64) {
+        (2.0 * self.turn, 2.0 * self.distance)
     }
 
     /// Pick up, walk a curved path carrying it, put it down.
     fn carry(&self, u: f64) -> Frame {
         let grip = Grip::sides(self.object);
+        let (turn, distance) = self.carry_path();
         let walk = phase(u, 0.3, 0.7);
-        let heading = self.heading + self.turn * walk;
-        let travelled = self.distance * walk;
-        let xz = self.start + path_offset(self.heading, self.turn, self.distance, walk);
-        let end_xz = self.start + path_offset(self.heading, self.turn, self.distance, 1.0);
-        let pick = self.floor_pose(self.start, self.heading, 0.25);
-        let place = self.floor_pose(end_xz, self.heading + self.turn, 0.25);
+        let heading = self.heading + turn * walk;
+        let travelled = distance * walk;
+        let xz = self.start + path_offset(self.heading, turn, distance, walk);
+        let end_xz = self.start + path_offset(self.heading, turn, distance, 1.0);
+        let pick = self.rest;
+        let place = RigidTransform::new(
+            rot_y(turn) * pick.rotation,
+            self.floor_pose(end_xz, self.heading + turn, 0.25)
+                .translation,
+        );
         let stand_pick = self.standing(self.start, self.heading);
-        let stand_place = self.standing(end_xz, self.heading + self.turn);
+        let stand_place = self.standing(end_xz, self.heading + turn);
         let depth_pick = *self.depth[0]
             .get_or_init(|| bend_to_reach(self.body, &stand_pick, &grip, &pick).unwrap_or(1.0));
         let depth_place = *self.depth[1]
@@ -555,7 +766,7 @@ impl Script<'_> {
         let first_half = u < 0.5;
         let rest = if first_half { pick } else { place };
         let object = if held {
-            let carried = self.held_pose(&pose, heading, &grip, false, 0.0);
+            let carried = self.held_pose(&pose, heading, &grip, false, (0.0, 0.0));
             let grasped = if first_half {
                 self.bent(&stand_pick, depth_pick)
             } else {
@@ -581,7 +792,7 @@ impl Script<'_> {
     /// far as its height needs.
     fn push_pull(&self, u: f64) -> Frame {
         let grip = Grip::near_face(self.object);
-        let (gap, lean) = *self.gap.get_or_init(|| self.push_stance(&grip));
+        let (_, lean) = *self.gap.get_or_init(|| self.push_stance(&grip));
         let there = phase(u, 0.2, 0.5) * self.distance * 0.8;
         let back = phase(u, 0.55, 0.8) * self.distance * 0.4;
         let shift = forward(self.heading) * (there - back);
@@ -594,12 +805,7 @@ impl Script<'_> {
         pose.bend(lean * (phase(u, 0.1, 0.2) - phase(u, 0.8, 0.9)));
         pose.ground(self.body);
         // The object keeps its distance in front of the pelvis: it slides with the person.
-        let start = on_floor(
-            self.object,
-            self.start + forward(self.heading) * gap,
-            self.heading,
-        );
-        let object = RigidTransform::new(start.rotation, start.translation + shift);
+        let object = RigidTransform::new(self.rest.rotation, self.rest.translation + shift);
         let held = (0.2..0.8).contains(&u);
         let object = if held {
             fit_in_reach(&pose, self.body, &grip, object, true)
@@ -643,11 +849,7 @@ impl Script<'_> {
     fn one_hand(&self, u: f64) -> Frame {
         let side = Side::Right;
         let grip = Grip::top(self.object, 0.0);
-        let floor = on_floor(
-            self.object,
-            self.start + forward(self.heading) * 0.45 - left(self.heading) * 0.2,
-            self.heading,
-        );
+        let floor = self.rest;
         let stand = self.standing(self.start, self.heading);
         let (grasp_point, grasp_rot) = grip.targets(&floor)[1];
         // Bend until the grasp point is within reach of the right shoulder.
@@ -744,15 +946,16 @@ impl Script<'_> {
         }
     }
 
-    /// Walk to a seat, turn, sit down, get up and walk away.
-    fn sit(&self, u: f64) -> Frame {
+    /// Walk to a seat, turn, sit down, stay for a fraction `stay` of the time, get up and
+    /// walk away.
+    fn sit(&self, u: f64, stay: f64) -> Frame {
         let seat_yaw = self.heading + PI;
-        let seat_xz = self.start + forward(self.heading) * 1.6;
-        let object = on_floor(self.object, seat_xz, seat_yaw);
+        let seat_xz = self.start + forward(self.heading) * SEAT_AHEAD;
+        let object = self.rest;
         let seat_top = self.object.top() + self.object.bottom();
-        let approach = phase(u, 0.0, 0.25);
-        let turn = phase(u, 0.25, 0.35);
-        let down = phase(u, 0.35, 0.5) - phase(u, 0.7, 0.85);
+        let approach = phase(u, 0.0, 0.15);
+        let turn = phase(u, 0.15, 0.35);
+        let down = phase(u, 0.35, 0.5) - phase(u, 0.5 + stay, 0.65 + stay);
         let away = phase(u, 0.85, 1.0);
         let heading = self.heading + PI * turn;
         let before = seat_xz - forward(self.heading) * 0.45;
@@ -762,16 +965,14 @@ impl Script<'_> {
         xz += forward(self.heading) * (0.3 * down);
         let mut pose = self.standing(xz, heading);
         pose.walk(
-            (approach * 1.2 + away * 0.5) / 0.7 * TAU,
+            (approach * (SEAT_AHEAD - 0.45) + away * 0.5) / 0.7 * PI,
             ((approach * (1.0 - approach)) + away * (1.0 - away)) * 4.0,
         );
         pose.sit(down);
         pose.ground(self.body);
-        // Never below the seat.
-        let pelvis_floor = seat_top + 0.08;
-        if down > 0.9 && pose.pelvis.y < pelvis_floor {
-            pose.pelvis.y = pelvis_floor;
-        }
+        // Never below the seat: the pelvis comes to rest on it (a bound that holds all along,
+        // so that it never jumps).
+        pose.pelvis.y = pose.pelvis.y.max(seat_top + 0.08);
         Frame {
             pose,
             object,
@@ -785,11 +986,7 @@ impl Script<'_> {
 
     /// Walk to a table, lean on it with both hands, step back.
     fn lean(&self, u: f64) -> Frame {
-        let table = on_floor(
-            self.object,
-            self.start + forward(self.heading) * (0.45 + self.object.half_extent.z),
-            self.heading,
-        );
+        let table = self.rest;
         let grip = Grip::top(self.object, 0.5);
         let lean = phase(u, 0.15, 0.3) - phase(u, 0.7, 0.85);
         let mut pose = self.standing(self.start, self.heading);
@@ -812,7 +1009,6 @@ impl Script<'_> {
     /// following), step back beside the standing foot.
     fn kick(&self, u: f64) -> Frame {
         let side = Side::Right;
-        let t = self.object;
         let (fwd, up) = (forward(self.heading), Vec3::y());
         let roll = self.distance * 0.25;
         let pushing = phase(u, 0.45, 0.6);
@@ -823,11 +1019,7 @@ impl Script<'_> {
             self.standing(self.start, self.heading).frames(self.body)[super::motion::RIGHT_ANKLE];
         // The ball rests just ahead of the right foot; the ankle meets it 10 cm ahead of its
         // stance, 2 cm up, and keeps that place relative to the body while pushing.
-        let ball_rest = on_floor(
-            t,
-            rest0.translation + fwd * (0.22 + t.half_extent.z),
-            self.heading,
-        );
+        let ball_rest = self.rest;
         let contact = ankle0.translation + fwd * 0.1 + up * 0.02;
         let back = ankle0.translation - fwd * 0.2 + up * 0.12;
         let swing_back = phase(u, 0.2, 0.3);
@@ -863,7 +1055,7 @@ impl Script<'_> {
 }
 
 /// Where a walk of `distance` metres that turns by `turn` radians ends up after fraction `s`.
-fn path_offset(heading: f64, turn: f64, distance: f64, s: f64) -> Vec3 {
+pub(super) fn path_offset(heading: f64, turn: f64, distance: f64, s: f64) -> Vec3 {
     // Midpoint rule over 32 steps: exact enough for a smooth curve.
     let steps = 32;
     (0..steps)

@@ -1,0 +1,280 @@
+//! A sequence as BEHAVE records them: a chain of actions (walk up to the object, handle it,
+//! put it down, walk to it again, handle it another way), each action beginning where the
+//! one before left the person and the object, with walks in between.
+
+use std::f64::consts::{PI, TAU};
+
+use h2oca_geometry::{RigidTransform, Vec3};
+use rand::Rng;
+
+use super::motion::{Body, PELVIS, Pose};
+use super::objects::ObjectTemplate;
+use super::scenario::{
+    Action, Contact, Frame, Interaction, Script, forward, on_floor, path_offset, smooth, yaw_of,
+};
+
+/// Frames per second of the generated motion.
+const FPS: f64 = 30.0;
+/// Walking speed between actions (m/s) and turning speed (rad/s).
+const WALK_SPEED: f64 = 0.9;
+const TURN_SPEED: f64 = 1.5;
+/// Seconds to get up to walking speed (and to stop).
+const SPEED_UP: f64 = 0.5;
+/// Random draws of an action's path, the one that stays nearest the scene centre kept: the
+/// cameras look at it.
+const PATH_TRIES: usize = 4;
+
+/// Where the person is: the pelvis on the floor plane and the heading.
+#[derive(Debug, Clone, Copy)]
+struct Place {
+    xz: Vec3,
+    heading: f64,
+}
+
+/// Scripts `frames` frames at 30 fps of `interaction` with `object`: actions drawn from the
+/// interaction's repertoire one after another until the sequence is full (the last one cut
+/// where it ends). Empty when the object does not take the interaction.
+pub fn generate(
+    interaction: Interaction,
+    body: &Body,
+    object: &ObjectTemplate,
+    frames: usize,
+    rng: &mut impl Rng,
+) -> Vec<Frame> {
+    let actions = interaction.actions(object);
+    if actions.is_empty() {
+        return Vec::new();
+    }
+    let mut rest = on_floor(
+        object,
+        Vec3::new(
+            rng.random_range(-0.3..0.3),
+            0.0,
+            rng.random_range(-0.3..0.3),
+        ),
+        rng.random_range(0.0..TAU),
+    );
+    // The recording starts with the person a step or two from where the first action begins
+    // (BEHAVE's cameras start once the person is at the object).
+    let first = actions[rng.random_range(0..actions.len())];
+    let (at, facing) = Script::stance(body, object, first, &rest, rng.random_range(0.0..TAU));
+    let mut place = Place {
+        xz: at + forward(rng.random_range(0.0..TAU)) * rng.random_range(0.2..0.6),
+        heading: facing + rng.random_range(-0.4..0.4),
+    };
+    let mut out: Vec<Frame> = Vec::with_capacity(frames + 300);
+    let mut next = Some(first);
+    while out.len() < frames {
+        let action = next
+            .take()
+            .unwrap_or_else(|| actions[rng.random_range(0..actions.len())]);
+        let heading = match action {
+            // Roll the ball back towards the centre when it has strayed.
+            Action::Kick => {
+                let ball = Vec3::new(rest.translation.x, 0.0, rest.translation.z);
+                let inwards = (-ball.x).atan2(-ball.z);
+                if ball.norm() > 0.5 {
+                    inwards + rng.random_range(-0.5..0.5)
+                } else {
+                    rng.random_range(0.0..TAU)
+                }
+            }
+            _ => place.heading,
+        };
+        if action != Action::BackWalk {
+            let (xz, heading) = Script::stance(body, object, action, &rest, heading);
+            let target = Place { xz, heading };
+            if out.is_empty() {
+                out.push(standing_frame(body, place, rest));
+            }
+            walk_around(body, object, place, target, rest, &mut out);
+            place = target;
+        }
+        let (low, high) = action.seconds();
+        let steps = (rng.random_range(low..high) * FPS).round() as usize;
+        let script = nearest_centre(body, object, action, place, rest, rng);
+        let first = if out.is_empty() { 0 } else { 1 };
+        for k in first..=steps {
+            out.push(script.frame(action, k as f64 / steps as f64));
+        }
+        let last = out.last().expect("an action has frames");
+        place = Place {
+            xz: Vec3::new(last.pose.pelvis.x, 0.0, last.pose.pelvis.z),
+            heading: yaw_of(&last.pose.local[PELVIS]),
+        };
+        rest = last.object;
+    }
+    out.truncate(frames);
+    out
+}
+
+/// Of a few random scripts of `action`, the one whose walk (or push, or roll) ends nearest
+/// the scene centre.
+fn nearest_centre<'a>(
+    body: &'a Body<'a>,
+    object: &'a ObjectTemplate,
+    action: Action,
+    place: Place,
+    rest: RigidTransform,
+    rng: &mut impl Rng,
+) -> Script<'a> {
+    let end = |s: &Script| -> f64 {
+        let shift = match action {
+            Action::Carry => {
+                let (turn, distance) = s.carry_path();
+                path_offset(place.heading, turn, distance, 1.0)
+            }
+            Action::BackWalk => path_offset(place.heading, s.turn, s.distance * 1.5, 1.0),
+            Action::Push => forward(place.heading) * (0.4 * s.distance),
+            _ => Vec3::zeros(),
+        };
+        (place.xz + shift).norm()
+    };
+    let mut best = Script::new(body, object, place.xz, place.heading, rest, rng);
+    if matches!(action, Action::Carry | Action::BackWalk | Action::Push) {
+        for _ in 1..PATH_TRIES {
+            let mut other = Script::new(body, object, place.xz, place.heading, rest, rng);
+            if action == Action::Push && rng.random_bool(0.5) {
+                // Pull first, then push back part of the way.
+                other.distance = -other.distance;
+            }
+            if end(&other) < end(&best) {
+                best = other;
+            }
+        }
+    }
+    best
+}
+
+fn standing_pose(body: &Body, place: Place) -> Pose {
+    let mut pose = Pose::standing(Vec3::new(place.xz.x, 1.0, place.xz.z), place.heading);
+    pose.ground(body);
+    pose
+}
+
+fn standing_frame(body: &Body, place: Place, object: RigidTransform) -> Frame {
+    Frame {
+        pose: standing_pose(body, place),
+        object,
+        contact: Contact::None,
+    }
+}
+
+/// The fraction of a walk of `total` seconds done after `t`: speeding up evenly for
+/// [`SPEED_UP`] seconds, walking steadily, slowing down as long at the end.
+fn cruise(t: f64, total: f64) -> f64 {
+    if total <= 2.0 * SPEED_UP {
+        return smooth(t / total);
+    }
+    let v = 1.0 / (total - SPEED_UP);
+    if t < SPEED_UP {
+        v * t * t / (2.0 * SPEED_UP)
+    } else if t < total - SPEED_UP {
+        v * (SPEED_UP / 2.0 + t - SPEED_UP)
+    } else {
+        1.0 - v * (total - t) * (total - t) / (2.0 * SPEED_UP)
+    }
+}
+
+/// The heading difference `b - a` wrapped to `(-pi, pi]`.
+fn turn_between(a: f64, b: f64) -> f64 {
+    let d = (b - a).rem_euclid(TAU);
+    if d > PI { d - TAU } else { d }
+}
+
+/// Walks from `from` to `to` around the resting object: by a point beside it when the
+/// straight way passes through it.
+fn walk_around(
+    body: &Body,
+    template: &ObjectTemplate,
+    from: Place,
+    to: Place,
+    object: RigidTransform,
+    out: &mut Vec<Frame>,
+) {
+    let centre = Vec3::new(object.translation.x, 0.0, object.translation.z);
+    let clearance = template.half_extent.x.max(template.half_extent.z) + 0.35;
+    let way = to.xz - from.xz;
+    let s = if way.norm() > 1e-9 {
+        ((centre - from.xz).dot(&way) / way.norm_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let nearest = from.xz + way * s;
+    let off = nearest - centre;
+    if (0.05..0.95).contains(&s) && off.norm() < clearance {
+        let side = if off.norm() > 1e-6 {
+            off.normalize()
+        } else {
+            Vec3::new(way.z, 0.0, -way.x).normalize()
+        };
+        let by = centre + side * (1.1 * clearance);
+        let onwards = to.xz - by;
+        let waypoint = Place {
+            xz: by,
+            heading: onwards.x.atan2(onwards.z),
+        };
+        walk_between(body, from, waypoint, object, out);
+        walk_between(body, waypoint, to, object, out);
+    } else {
+        walk_between(body, from, to, object, out);
+    }
+}
+
+/// Walks from `from` to `to` (turning towards where it goes, walking, turning to the final
+/// heading) while the object rests at `object`; appends the frames after the first.
+fn walk_between(body: &Body, from: Place, to: Place, object: RigidTransform, out: &mut Vec<Frame>) {
+    let gap = to.xz - from.xz;
+    let distance = gap.norm();
+    // Short moves are side steps: no turning towards them.
+    let travel = if distance > 0.3 {
+        gap.x.atan2(gap.z)
+    } else {
+        from.heading
+    };
+    let turn_in = turn_between(from.heading, travel);
+    let turn_out = turn_between(travel, to.heading);
+    let times = [
+        turn_in.abs() / TURN_SPEED,
+        if distance > 0.0 {
+            distance / WALK_SPEED + SPEED_UP
+        } else {
+            0.0
+        },
+        turn_out.abs() / TURN_SPEED,
+    ];
+    let total: f64 = times.iter().sum();
+    let steps = (total * FPS).ceil().max(1.0) as usize;
+    let (t1, t2) = (times[0], times[0] + times[1]);
+    let part = |t: f64, a: f64, b: f64| {
+        if b > a {
+            smooth((t - a) / (b - a))
+        } else {
+            f64::from(t >= b)
+        }
+    };
+    for k in 1..=steps {
+        let t = total * k as f64 / steps as f64;
+        let s_walk = if t2 > t1 {
+            cruise((t - t1).clamp(0.0, t2 - t1), t2 - t1)
+        } else {
+            f64::from(t >= t2)
+        };
+        let (s_in, s_out) = (part(t, 0.0, t1), part(t, t2, total));
+        let heading = from.heading + turn_in * s_in + turn_out * s_out;
+        let xz = from.xz + gap * s_walk;
+        let mut pose = standing_pose(body, Place { xz, heading });
+        // A stride per 1.4 m walked, small steps while turning in place.
+        let turned = turn_in.abs() * s_in + turn_out.abs() * s_out;
+        let stride = (distance * s_walk / 0.7 + turned * 0.3) * PI;
+        let walking = (4.0 * s_walk * (1.0 - s_walk)).min(1.0);
+        let turning = 0.3 * ((PI * s_in).sin() + (PI * s_out).sin());
+        pose.walk(stride, walking.max(turning).min(1.0));
+        pose.ground(body);
+        out.push(Frame {
+            pose,
+            object,
+            contact: Contact::None,
+        });
+    }
+}

@@ -15,9 +15,13 @@ use super::scenario::{
 
 /// Frames per second of the generated motion.
 const FPS: f64 = 30.0;
+/// Frames recorded before the first touch.
+const LEAD_IN: usize = 15;
 /// Walking speed between actions (m/s) and turning speed (rad/s).
 const WALK_SPEED: f64 = 0.9;
-const TURN_SPEED: f64 = 1.5;
+const TURN_SPEED: f64 = 2.5;
+/// Moves up to this long (m) are steps taken while turning.
+const SHORT_WALK: f64 = 1.0;
 /// Seconds to get up to walking speed (and to stop).
 const SPEED_UP: f64 = 0.5;
 /// Random draws of an action's path, the one that stays nearest the scene centre kept: the
@@ -54,17 +58,22 @@ pub fn generate(
         ),
         rng.random_range(0.0..TAU),
     );
-    // The recording starts with the person a step or two from where the first action begins
-    // (BEHAVE's cameras start once the person is at the object).
+    // The person starts a step or two from where the first action begins.
     let first = actions[rng.random_range(0..actions.len())];
     let (at, facing) = Script::stance(body, object, first, &rest, rng.random_range(0.0..TAU));
     let mut place = Place {
-        xz: at + forward(rng.random_range(0.0..TAU)) * rng.random_range(0.2..0.6),
+        xz: at - forward(facing) * rng.random_range(0.2..0.6),
         heading: facing + rng.random_range(-0.4..0.4),
     };
     let mut out: Vec<Frame> = Vec::with_capacity(frames + 300);
     let mut next = Some(first);
-    while out.len() < frames {
+    // The recording starts shortly before the first touch, as BEHAVE's do.
+    let start = |out: &[Frame]| {
+        out.iter()
+            .position(|f| f.contact != Contact::None)
+            .map(|first| first.saturating_sub(LEAD_IN))
+    };
+    while start(&out).is_none_or(|s| out.len() < s + frames) {
         let action = next
             .take()
             .unwrap_or_else(|| actions[rng.random_range(0..actions.len())]);
@@ -104,6 +113,8 @@ pub fn generate(
         };
         rest = last.object;
     }
+    let skip = start(&out).expect("the loop ends after a touch");
+    out.drain(..skip);
     out.truncate(frames);
     out
 }
@@ -120,11 +131,10 @@ fn nearest_centre<'a>(
 ) -> Script<'a> {
     let end = |s: &Script| -> f64 {
         let shift = match action {
-            Action::Carry => {
-                let (turn, distance) = s.carry_path();
+            Action::Carry | Action::BackWalk => {
+                let (turn, distance) = s.walk_path(action);
                 path_offset(place.heading, turn, distance, 1.0)
             }
-            Action::BackWalk => path_offset(place.heading, s.turn, s.distance * 1.5, 1.0),
             Action::Push => forward(place.heading) * (0.4 * s.distance),
             _ => Vec3::zeros(),
         };
@@ -226,23 +236,29 @@ fn walk_around(
 fn walk_between(body: &Body, from: Place, to: Place, object: RigidTransform, out: &mut Vec<Frame>) {
     let gap = to.xz - from.xz;
     let distance = gap.norm();
-    // Short moves are side steps: no turning towards them.
-    let travel = if distance > 0.3 {
-        gap.x.atan2(gap.z)
+    let walk_time = if distance > 0.0 {
+        distance / WALK_SPEED + SPEED_UP
     } else {
+        0.0
+    };
+    // A step or two: turning while stepping, not towards the step first.
+    let short = distance <= SHORT_WALK;
+    let travel = if short {
         from.heading
+    } else {
+        gap.x.atan2(gap.z)
     };
     let turn_in = turn_between(from.heading, travel);
     let turn_out = turn_between(travel, to.heading);
-    let times = [
-        turn_in.abs() / TURN_SPEED,
-        if distance > 0.0 {
-            distance / WALK_SPEED + SPEED_UP
-        } else {
-            0.0
-        },
-        turn_out.abs() / TURN_SPEED,
-    ];
+    let times = if short {
+        [0.0, walk_time.max(turn_out.abs() / TURN_SPEED), 0.0]
+    } else {
+        [
+            turn_in.abs() / TURN_SPEED,
+            walk_time,
+            turn_out.abs() / TURN_SPEED,
+        ]
+    };
     let total: f64 = times.iter().sum();
     let steps = (total * FPS).ceil().max(1.0) as usize;
     let (t1, t2) = (times[0], times[0] + times[1]);
@@ -260,7 +276,11 @@ fn walk_between(body: &Body, from: Place, to: Place, object: RigidTransform, out
         } else {
             f64::from(t >= t2)
         };
-        let (s_in, s_out) = (part(t, 0.0, t1), part(t, t2, total));
+        let (s_in, s_out) = if short {
+            (0.0, s_walk)
+        } else {
+            (part(t, 0.0, t1), part(t, t2, total))
+        };
         let heading = from.heading + turn_in * s_in + turn_out * s_out;
         let xz = from.xz + gap * s_walk;
         let mut pose = standing_pose(body, Place { xz, heading });

@@ -177,10 +177,10 @@ impl Action {
         match self {
             Action::Lift | Action::Hug => (6.0, 8.0),
             Action::Turn => (6.0, 8.0),
-            Action::Carry => (8.0, 12.0),
+            Action::Carry => (10.0, 14.0),
             Action::Push => (5.0, 7.0),
             Action::OneHand => (5.0, 6.5),
-            Action::BackWalk => (3.0, 6.0),
+            Action::BackWalk => (4.0, 7.0),
             Action::Sit => (7.0, 9.0),
             Action::SitBriefly => (5.5, 6.5),
             Action::Lean => (4.0, 5.0),
@@ -729,16 +729,22 @@ impl Script<'_> {
         )
     }
 
-    /// The turn and length of a carrying walk: twice an ordinary walk's.
-    pub fn carry_path(&self) -> (f64, f64) {
-        (2.0 * self.turn, 2.0 * self.distance)
+    /// The turn and length of `action`'s walk (zero for an action that does not walk): a
+    /// carry goes farther than an ordinary walk, and a walk with a backpack turns more.
+    pub fn walk_path(&self, action: Action) -> (f64, f64) {
+        match action {
+            Action::Carry => (2.0 * self.turn, 2.5 * self.distance),
+            Action::BackWalk => (2.0 * self.turn, 1.5 * self.distance),
+            _ => (0.0, 0.0),
+        }
     }
 
     /// Pick up, walk a curved path carrying it, put it down.
     fn carry(&self, u: f64) -> Frame {
         let grip = Grip::sides(self.object);
-        let (turn, distance) = self.carry_path();
-        let walk = phase(u, 0.3, 0.7);
+        let (turn, distance) = self.walk_path(Action::Carry);
+        // Reach, lift, a long walk with it (turning it in the hands), lower, stand up.
+        let walk = phase(u, 0.22, 0.78);
         let heading = self.heading + turn * walk;
         let travelled = distance * walk;
         let xz = self.start + path_offset(self.heading, turn, distance, walk);
@@ -755,18 +761,19 @@ impl Script<'_> {
             .get_or_init(|| bend_to_reach(self.body, &stand_pick, &grip, &pick).unwrap_or(1.0));
         let depth_place = *self.depth[1]
             .get_or_init(|| bend_to_reach(self.body, &stand_place, &grip, &place).unwrap_or(1.0));
-        let down_pick = phase(u, 0.05, 0.15) - phase(u, 0.15, 0.3);
-        let down_place = phase(u, 0.7, 0.85) - phase(u, 0.85, 0.95);
+        let down_pick = phase(u, 0.02, 0.12) - phase(u, 0.12, 0.22);
+        let down_place = phase(u, 0.78, 0.88) - phase(u, 0.88, 0.98);
         let mut pose = self.standing(xz, heading);
         pose.walk(travelled / 0.7 * PI, (walk * (1.0 - walk) * 4.0).min(1.0));
         pose.bend(depth_pick * down_pick + depth_place * down_place);
         pose.ground(self.body);
-        let held = (0.15..0.85).contains(&u);
-        let lifted = phase(u, 0.15, 0.3) * (1.0 - phase(u, 0.7, 0.85));
+        let held = (0.12..0.88).contains(&u);
+        let lifted = phase(u, 0.12, 0.22) * (1.0 - phase(u, 0.78, 0.88));
         let first_half = u < 0.5;
         let rest = if first_half { pick } else { place };
         let object = if held {
-            let carried = self.held_pose(&pose, heading, &grip, false, (0.0, 0.0));
+            let turned = self.spin * (PI * walk).sin();
+            let carried = self.held_pose(&pose, heading, &grip, false, (turned, 0.0));
             let grasped = if first_half {
                 self.bent(&stand_pick, depth_pick)
             } else {
@@ -783,7 +790,7 @@ impl Script<'_> {
             &grip,
             object,
             held,
-            phase(u, 0.05, 0.15).min(1.0 - phase(u, 0.85, 0.95)),
+            phase(u, 0.02, 0.12).min(1.0 - phase(u, 0.88, 0.98)),
             Contact::BothHands,
         )
     }
@@ -802,7 +809,7 @@ impl Script<'_> {
             - phase(u, 0.75, 0.8))
         .max(0.0);
         pose.walk(stride, 0.4 * moving);
-        pose.bend(lean * (phase(u, 0.1, 0.2) - phase(u, 0.8, 0.9)));
+        pose.bend(lean * (phase(u, 0.04, 0.2) - phase(u, 0.8, 0.96)));
         pose.ground(self.body);
         // The object keeps its distance in front of the pelvis: it slides with the person.
         let object = RigidTransform::new(self.rest.rotation, self.rest.translation + shift);
@@ -818,7 +825,7 @@ impl Script<'_> {
             &grip,
             object,
             held,
-            phase(u, 0.1, 0.2).min(1.0 - phase(u, 0.8, 0.9)),
+            phase(u, 0.04, 0.2).min(1.0 - phase(u, 0.8, 0.96)),
             Contact::BothHands,
         )
     }
@@ -918,11 +925,12 @@ impl Script<'_> {
     /// Walk with the object on the back.
     fn on_back(&self, u: f64) -> Frame {
         let walk = phase(u, 0.1, 0.9);
-        let heading = self.heading + self.turn * walk;
-        let xz = self.start + path_offset(self.heading, self.turn, self.distance * 1.5, walk);
+        let (turn, distance) = self.walk_path(Action::BackWalk);
+        let heading = self.heading + turn * walk;
+        let xz = self.start + path_offset(self.heading, turn, distance, walk);
         let mut pose = self.standing(xz, heading);
         pose.walk(
-            self.distance * 1.5 * walk / 0.7 * PI,
+            distance * walk / 0.7 * PI,
             (walk * (1.0 - walk) * 4.0).min(1.0),
         );
         pose.ground(self.body);

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use h2oca_geometry::{RigidTransform, Vec3};
-use h2oca_io::{NpzWriter, write_atomic};
+use h2oca_io::{NpzWriter, write_text};
 use serde_json::json;
 
 use crate::calib::Intrinsics;
@@ -21,7 +21,7 @@ fn ensure_parent(path: &Path) -> Result<()> {
 fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
     ensure_parent(path)?;
     let text = serde_json::to_string_pretty(value).expect("JSON values serialise");
-    write_atomic(path, |w| std::io::Write::write_all(w, text.as_bytes()))?;
+    write_text(path, &text)?;
     Ok(())
 }
 

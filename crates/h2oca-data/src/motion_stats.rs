@@ -59,16 +59,9 @@ pub fn interaction_type(name: &str) -> String {
     if SequenceName::parse(name).is_none() {
         return "unknown".into();
     }
-    let mut rest: Vec<&str> = name.split('_').skip(3).collect();
-    let is_part = |t: &str| {
-        t.strip_prefix("part")
-            .is_some_and(|n| !n.is_empty() && n.bytes().all(|c| c.is_ascii_digit()))
-    };
-    if rest.last().is_some_and(|t| is_part(t)) {
-        rest.pop();
-    }
-    match rest
-        .first()
+    match crate::split::base_sequence_name(name)
+        .split('_')
+        .nth(3)
         .map(|a| a.trim_end_matches(|c: char| c.is_ascii_digit()))
     {
         Some(action) if !action.is_empty() => action.to_string(),

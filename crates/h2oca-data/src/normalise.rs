@@ -129,7 +129,7 @@ impl Normaliser {
 
     pub fn save(&self, path: &Path) -> Result<()> {
         let text = serde_json::to_string_pretty(self).expect("serialisable");
-        h2oca_io::write_atomic(path, |w| std::io::Write::write_all(w, text.as_bytes()))?;
+        h2oca_io::write_text(path, &text)?;
         Ok(())
     }
 

@@ -37,12 +37,6 @@ impl VideoScore {
     }
 }
 
-fn write_text(path: &Path, text: &str) -> Result<(), EvalError> {
-    Ok(h2oca_io::write_atomic(path, |w| {
-        std::io::Write::write_all(w, text.as_bytes())
-    })?)
-}
-
 /// A table cell: integers as they are, small values to four decimals, others to two.
 fn cell(v: f64) -> String {
     if v.fract() == 0.0 && v.abs() < 1e9 {
@@ -90,7 +84,7 @@ pub fn write_per_video(dir: &Path, rows: &[VideoScore]) -> Result<(), EvalError>
         .chain(names)
         .collect();
     write_records(&dir.join("per_video.csv"), &header, records)?;
-    write_text(&dir.join("per_video.md"), &md)
+    Ok(h2oca_io::write_text(&dir.join("per_video.md"), &md)?)
 }
 
 /// One method's scores in one mode: the mean of each metric over its videos and the mean's
@@ -218,10 +212,10 @@ impl Summary {
     /// `dir/summary.json`: `{"input", "methods": {NAME: {MODE: {"videos", metric: mean,
     /// metric_ci95: [lo, hi]}}}, "other_inputs": {INPUT: {...}}}`.
     pub fn write(&self, dir: &Path) -> Result<(), EvalError> {
-        write_text(
+        Ok(h2oca_io::write_text(
             &dir.join("summary.json"),
             &serde_json::to_string_pretty(self).expect("a summary serialises"),
-        )
+        )?)
     }
 }
 

@@ -120,9 +120,7 @@ pub fn write(dir: &Path, title: &str, blocks: &[Block]) -> Result<(), EvalError>
         ("report.md", markdown(&all)),
         ("report.html", html(title, &all)),
     ] {
-        h2oca_io::write_atomic(&dir.join(name), |w| {
-            std::io::Write::write_all(w, text.as_bytes())
-        })?;
+        h2oca_io::write_text(&dir.join(name), &text)?;
     }
     Ok(())
 }

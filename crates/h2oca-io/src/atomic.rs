@@ -4,6 +4,11 @@ use std::path::Path;
 
 use crate::{IoError, Result};
 
+/// Writes `text` to `path` atomically (see [`write_atomic`]).
+pub fn write_text(path: &Path, text: &str) -> Result<()> {
+    write_atomic(path, |w| w.write_all(text.as_bytes()))
+}
+
 /// Writes `path` through a temporary file in the same folder, renamed over `path` only once
 /// `write` has succeeded and the data is flushed: readers see the old file or the whole new one.
 pub fn write_atomic(

@@ -11,7 +11,7 @@ mod npy_header;
 pub mod npz;
 pub mod ply;
 
-pub use atomic::{check_writable, write_atomic};
+pub use atomic::{check_writable, write_atomic, write_text};
 pub use error::{IoError, Result, format_shape};
 pub use npy_header::HeaderError;
 pub use npz::{Array, NpzFile, NpzWriter};

@@ -139,7 +139,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
     write_csv(&csv, &rows)?;
     let markdown = settings.out.join("ablation.md");
     let text = report::markdown(&blocks(settings, &rows));
-    h2oca_io::write_atomic(&markdown, |w| std::io::Write::write_all(w, text.as_bytes()))?;
+    h2oca_io::write_text(&markdown, &text)?;
     Ok(Ablation {
         rows,
         evaluation,

@@ -492,9 +492,7 @@ fn write_renders(
         });
     }
     let text = serde_json::to_string_pretty(&listed).expect("renders serialise");
-    h2oca_io::write_atomic(&dir.join("renders.json"), |w| {
-        std::io::Write::write_all(w, text.as_bytes())
-    })?;
+    h2oca_io::write_text(&dir.join("renders.json"), &text)?;
     Ok(listed)
 }
 

@@ -116,9 +116,7 @@ impl RunFolder {
 
     pub fn write_config(&self, config: &RunConfig) -> Result<()> {
         let text = toml::to_string(config).expect("a run configuration serialises");
-        Ok(h2oca_io::write_atomic(&self.config_path(), |w| {
-            std::io::Write::write_all(w, text.as_bytes())
-        })?)
+        Ok(h2oca_io::write_text(&self.config_path(), &text)?)
     }
 
     /// The epochs trained so far.

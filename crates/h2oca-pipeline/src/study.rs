@@ -215,8 +215,6 @@ pub fn trilateration(
         },
     };
     let text = serde_json::to_string_pretty(&result).expect("a summary serialises");
-    h2oca_io::write_atomic(&out.join("summary.json"), |w| {
-        std::io::Write::write_all(w, text.as_bytes())
-    })?;
+    h2oca_io::write_text(&out.join("summary.json"), &text)?;
     Ok(result)
 }

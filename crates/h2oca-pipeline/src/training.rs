@@ -44,9 +44,7 @@ impl SharedTraining {
 
     /// Writes the settings to their file (atomically).
     pub fn save(&self) -> Result<()> {
-        Ok(h2oca_io::write_atomic(&self.path, |w| {
-            std::io::Write::write_all(w, self.toml.as_bytes())
-        })?)
+        Ok(h2oca_io::write_text(&self.path, &self.toml)?)
     }
 
     /// A run's configuration: these settings, then the original's `variant`, then `cameras`.

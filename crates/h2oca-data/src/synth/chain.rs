@@ -10,7 +10,7 @@ use rand::Rng;
 use super::motion::{Body, PELVIS, Pose};
 use super::objects::ObjectTemplate;
 use super::scenario::{
-    Action, Contact, Frame, Interaction, Script, forward, on_floor, path_offset, smooth, yaw_of,
+    Action, Contact, Frame, Interaction, Script, forward, on_floor, smooth, yaw_of,
 };
 
 /// Frames per second of the generated motion.
@@ -94,7 +94,11 @@ pub fn generate(
             let (xz, heading) = Script::stance(body, object, action, &rest, heading);
             let target = Place { xz, heading };
             if out.is_empty() {
-                out.push(standing_frame(body, place, rest));
+                out.push(Frame {
+                    pose: Pose::grounded(body, place.xz, place.heading),
+                    object: rest,
+                    contact: Contact::None,
+                });
             }
             walk_around(body, object, place, target, rest, &mut out);
             place = target;
@@ -129,17 +133,7 @@ fn nearest_centre<'a>(
     rest: RigidTransform,
     rng: &mut impl Rng,
 ) -> Script<'a> {
-    let end = |s: &Script| -> f64 {
-        let shift = match action {
-            Action::Carry | Action::BackWalk => {
-                let (turn, distance) = s.walk_path(action);
-                path_offset(place.heading, turn, distance, 1.0)
-            }
-            Action::Push => forward(place.heading) * (0.4 * s.distance),
-            _ => Vec3::zeros(),
-        };
-        (place.xz + shift).norm()
-    };
+    let end = |s: &Script| (place.xz + s.travel(action)).norm();
     let mut best = Script::new(body, object, place.xz, place.heading, rest, rng);
     if matches!(action, Action::Carry | Action::BackWalk | Action::Push) {
         for _ in 1..PATH_TRIES {
@@ -154,20 +148,6 @@ fn nearest_centre<'a>(
         }
     }
     best
-}
-
-fn standing_pose(body: &Body, place: Place) -> Pose {
-    let mut pose = Pose::standing(Vec3::new(place.xz.x, 1.0, place.xz.z), place.heading);
-    pose.ground(body);
-    pose
-}
-
-fn standing_frame(body: &Body, place: Place, object: RigidTransform) -> Frame {
-    Frame {
-        pose: standing_pose(body, place),
-        object,
-        contact: Contact::None,
-    }
 }
 
 /// The fraction of a walk of `total` seconds done after `t`: speeding up evenly for
@@ -283,7 +263,7 @@ fn walk_between(body: &Body, from: Place, to: Place, object: RigidTransform, out
         };
         let heading = from.heading + turn_in * s_in + turn_out * s_out;
         let xz = from.xz + gap * s_walk;
-        let mut pose = standing_pose(body, Place { xz, heading });
+        let mut pose = Pose::grounded(body, xz, heading);
         // A stride per 1.4 m walked, small steps while turning in place.
         let turned = turn_in.abs() * s_in + turn_out.abs() * s_out;
         let stride = (distance * s_walk / 0.7 + turned * 0.3) * PI;

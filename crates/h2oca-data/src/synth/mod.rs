@@ -316,11 +316,7 @@ fn plan(
     }
     let chosen =
         |i: &Interaction| config.interactions.is_empty() || config.interactions.contains(i);
-    let takes = |name: &str, i: Interaction| {
-        templates
-            .iter()
-            .any(|t| t.name == name && !i.actions(t).is_empty())
-    };
+    let takes = |name: &str, i: Interaction| templates.iter().any(|t| t.name == name && i.takes(t));
     let mut units: Vec<(String, Interaction)> = BEHAVE_MIX
         .iter()
         .filter(|(i, _)| chosen(i))
@@ -338,7 +334,7 @@ fn plan(
             .flat_map(|i| {
                 templates
                     .iter()
-                    .filter(|t| !i.actions(t).is_empty())
+                    .filter(|t| i.takes(t))
                     .map(|t| (t.name.to_string(), *i))
             })
             .collect();
@@ -421,9 +417,7 @@ pub fn generate(
         std::fs::create_dir_all(out)
             .map_err(|e| DataError::dataset(out, format!("cannot create it: {e}")))?;
         let text = toml::to_string(config).expect("the config serialises");
-        h2oca_io::write_atomic(&config_path, |w| {
-            std::io::Write::write_all(w, text.as_bytes())
-        })?;
+        h2oca_io::write_text(&config_path, &text)?;
     }
 
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);

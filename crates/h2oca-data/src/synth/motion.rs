@@ -152,6 +152,14 @@ impl Pose {
         Self { local, pelvis }
     }
 
+    /// Standing straight with the pelvis over `xz` (on the floor plane), facing `heading`,
+    /// the soles on the floor.
+    pub fn grounded(body: &Body, xz: Vec3, heading: f64) -> Self {
+        let mut pose = Self::standing(Vec3::new(xz.x, 1.0, xz.z), heading);
+        pose.ground(body);
+        pose
+    }
+
     /// World frames of every joint (forward kinematics on the shaped rest joints).
     pub fn frames(&self, body: &Body) -> Vec<RigidTransform> {
         let joints = &body.shaped.joints;

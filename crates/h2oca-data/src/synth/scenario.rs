@@ -135,12 +135,9 @@ impl Interaction {
         }
     }
 
-    /// The interactions an object takes.
-    pub fn for_object(t: &ObjectTemplate) -> Vec<Interaction> {
-        Self::ALL
-            .into_iter()
-            .filter(|i| !i.actions(t).is_empty())
-            .collect()
+    /// Whether object `t` takes this interaction.
+    pub fn takes(self, t: &ObjectTemplate) -> bool {
+        !self.actions(t).is_empty()
     }
 }
 
@@ -353,8 +350,8 @@ fn hands_on(
     object: &RigidTransform,
     reach: f64,
 ) -> f64 {
-    let relaxed = relaxed_wrists(pose, body);
     let relaxed_frames = pose.frames(body);
+    let relaxed = SIDES.map(|s| relaxed_frames[s.wrist()].translation);
     let targets = grip.targets(object);
     let mut miss: f64 = 0.0;
     for (k, side) in SIDES.iter().enumerate() {
@@ -466,8 +463,8 @@ pub struct Script<'a> {
     rest: RigidTransform,
     /// How deep to bend to reach the object where it is picked up and put down (found once).
     depth: [std::cell::OnceCell<f64>; 2],
-    /// How far ahead a pushed object sits (found once).
-    gap: std::cell::OnceCell<(f64, f64)>,
+    /// How deep to bend over a pushed object (found once).
+    lean: std::cell::OnceCell<f64>,
 }
 
 impl<'a> Script<'a> {
@@ -492,7 +489,7 @@ impl<'a> Script<'a> {
             spin: rng.random_range(0.3..0.6) * if rng.random_bool(0.5) { 1.0 } else { -1.0 },
             rest,
             depth: Default::default(),
-            gap: Default::default(),
+            lean: Default::default(),
         }
     }
 
@@ -510,30 +507,17 @@ impl<'a> Script<'a> {
         let half = object.half_extent.z;
         match action {
             Action::Lift | Action::Turn | Action::Hug | Action::Carry => {
-                (at - forward(yaw) * (0.25 + half), yaw)
+                (at - forward(yaw) * (TWO_HANDS_AHEAD + half), yaw)
             }
             Action::Push => {
-                let probe = Script {
-                    body,
-                    object,
-                    heading: yaw,
-                    start: Vec3::zeros(),
-                    turn: 0.0,
-                    distance: 0.0,
-                    sway: 0.0,
-                    spin: 0.0,
-                    rest: *rest,
-                    depth: Default::default(),
-                    gap: Default::default(),
-                };
-                let (gap, _) = probe.push_stance(&Grip::near_face(object));
+                let (gap, _) = push_stance(body, object, Vec3::zeros(), yaw);
                 (at - forward(yaw) * gap, yaw)
             }
             Action::OneHand => (
                 at - forward(yaw) * (ONE_HAND_AHEAD + half) + left(yaw) * 0.2,
                 yaw,
             ),
-            Action::Lean => (at - forward(yaw) * (0.45 + half), yaw),
+            Action::Lean => (at - forward(yaw) * (LEAN_AHEAD + half), yaw),
             Action::Sit | Action::SitBriefly => {
                 let facing = yaw - PI;
                 (at - forward(facing) * SEAT_AHEAD, facing)
@@ -572,12 +556,39 @@ impl<'a> Script<'a> {
     }
 }
 
+/// How far ahead of the pelvis an object picked up with both hands rests (to its near side).
+const TWO_HANDS_AHEAD: f64 = 0.25;
+/// How far ahead of the pelvis a table to lean on stands (to its near side).
+const LEAN_AHEAD: f64 = 0.45;
+/// How far a push goes, and how far back the pull after it, in walk lengths.
+const PUSH_THERE: f64 = 0.8;
+const PULL_BACK: f64 = 0.4;
 /// How far ahead of the pelvis a one-hand object rests (to its near side).
 const ONE_HAND_AHEAD: f64 = 0.25;
 /// How far ahead of where the person starts a seat stands.
 const SEAT_AHEAD: f64 = 1.0;
 /// How far ahead of the right ankle a ball rests (to its near side).
 const KICK_AHEAD: f64 = 0.22;
+
+/// How far ahead of the pelvis of a person standing at `start` facing `heading` a pushed
+/// object's centre sits, and how deep to bend so that its near face is in easy reach: the
+/// farthest gap that some bend reaches.
+fn push_stance(body: &Body, object: &ObjectTemplate, start: Vec3, heading: f64) -> (f64, f64) {
+    let grip = Grip::near_face(object);
+    let stand = Pose::grounded(body, start, heading);
+    let half = object.half_extent.z;
+    for k in 0..=20 {
+        let gap = half + 0.5 - 0.02 * k as f64;
+        let placed = on_floor(object, start + forward(heading) * gap, heading);
+        // Leave a margin for the gait's sway.
+        if let Some(b) = bend_to_reach(body, &stand, &grip, &placed)
+            && b < 0.95
+        {
+            return (gap, (b + 0.05).min(1.0));
+        }
+    }
+    (half + 0.1, 1.0)
+}
 
 /// The heading (about y) that turns +z to the direction of `r`'s z axis on the floor.
 pub fn yaw_of(r: &Mat3) -> f64 {
@@ -586,12 +597,11 @@ pub fn yaw_of(r: &Mat3) -> f64 {
 
 impl Script<'_> {
     fn standing(&self, xz: Vec3, heading: f64) -> Pose {
-        let mut p = Pose::standing(Vec3::new(xz.x, 1.0, xz.z), heading);
-        p.ground(self.body);
-        p
+        Pose::grounded(self.body, xz, heading)
     }
 
-    /// Where the object rests at the start: on the floor in front of the person.
+    /// The object on the floor `gap` in front of a person at `xz` facing `heading` (its near
+    /// side), turned the person's way.
     fn floor_pose(&self, xz: Vec3, heading: f64, gap: f64) -> RigidTransform {
         on_floor(
             self.object,
@@ -731,11 +741,23 @@ impl Script<'_> {
 
     /// The turn and length of `action`'s walk (zero for an action that does not walk): a
     /// carry goes farther than an ordinary walk, and a walk with a backpack turns more.
-    pub fn walk_path(&self, action: Action) -> (f64, f64) {
+    fn walk_path(&self, action: Action) -> (f64, f64) {
         match action {
             Action::Carry => (2.0 * self.turn, 2.5 * self.distance),
             Action::BackWalk => (2.0 * self.turn, 1.5 * self.distance),
             _ => (0.0, 0.0),
+        }
+    }
+
+    /// How far `action` moves the person over the floor, start to end.
+    pub fn travel(&self, action: Action) -> Vec3 {
+        match action {
+            Action::Carry | Action::BackWalk => {
+                let (turn, distance) = self.walk_path(action);
+                path_offset(self.heading, turn, distance, 1.0)
+            }
+            Action::Push => forward(self.heading) * ((PUSH_THERE - PULL_BACK) * self.distance),
+            _ => Vec3::zeros(),
         }
     }
 
@@ -752,7 +774,7 @@ impl Script<'_> {
         let pick = self.rest;
         let place = RigidTransform::new(
             rot_y(turn) * pick.rotation,
-            self.floor_pose(end_xz, self.heading + turn, 0.25)
+            self.floor_pose(end_xz, self.heading + turn, TWO_HANDS_AHEAD)
                 .translation,
         );
         let stand_pick = self.standing(self.start, self.heading);
@@ -799,9 +821,11 @@ impl Script<'_> {
     /// far as its height needs.
     fn push_pull(&self, u: f64) -> Frame {
         let grip = Grip::near_face(self.object);
-        let (_, lean) = *self.gap.get_or_init(|| self.push_stance(&grip));
-        let there = phase(u, 0.2, 0.5) * self.distance * 0.8;
-        let back = phase(u, 0.55, 0.8) * self.distance * 0.4;
+        let lean = *self
+            .lean
+            .get_or_init(|| push_stance(self.body, self.object, self.start, self.heading).1);
+        let there = phase(u, 0.2, 0.5) * self.distance * PUSH_THERE;
+        let back = phase(u, 0.55, 0.8) * self.distance * PULL_BACK;
         let shift = forward(self.heading) * (there - back);
         let mut pose = self.standing(self.start + shift, self.heading);
         let stride = (there + back) / 0.6 * PI;
@@ -828,28 +852,6 @@ impl Script<'_> {
             phase(u, 0.04, 0.2).min(1.0 - phase(u, 0.8, 0.96)),
             Contact::BothHands,
         )
-    }
-
-    /// How far ahead of the pelvis the pushed object's centre sits, and how deep to bend so
-    /// that its near face is in easy reach: the farthest gap that some bend reaches.
-    fn push_stance(&self, grip: &Grip) -> (f64, f64) {
-        let stand = self.standing(self.start, self.heading);
-        let half = self.object.half_extent.z;
-        for k in 0..=20 {
-            let gap = half + 0.5 - 0.02 * k as f64;
-            let object = on_floor(
-                self.object,
-                self.start + forward(self.heading) * gap,
-                self.heading,
-            );
-            // Leave a margin for the gait's sway.
-            if let Some(b) = bend_to_reach(self.body, &stand, grip, &object)
-                && b < 0.95
-            {
-                return (gap, (b + 0.05).min(1.0));
-            }
-        }
-        (half + 0.1, 1.0)
     }
 
     /// Pick it up with the right hand, move it about, put it back.
@@ -1023,8 +1025,6 @@ impl Script<'_> {
         let base = self.start + fwd * (roll * pushing);
         let pose0 = self.standing(base, self.heading);
         let ankle0 = pose0.frames(self.body)[super::motion::RIGHT_ANKLE];
-        let rest0 =
-            self.standing(self.start, self.heading).frames(self.body)[super::motion::RIGHT_ANKLE];
         // The ball rests just ahead of the right foot; the ankle meets it 10 cm ahead of its
         // stance, 2 cm up, and keeps that place relative to the body while pushing.
         let ball_rest = self.rest;
@@ -1049,6 +1049,8 @@ impl Script<'_> {
         let held = (0.45..0.6).contains(&u);
         let object = if held {
             // Rigid with the ankle frame: the ball goes where the foot goes.
+            let rest0 = self.standing(self.start, self.heading).frames(self.body)
+                [super::motion::RIGHT_ANKLE];
             let start_contact =
                 RigidTransform::new(rest0.rotation, rest0.translation + fwd * 0.1 + up * 0.02);
             let ankle = pose.frames(self.body)[super::motion::RIGHT_ANKLE];

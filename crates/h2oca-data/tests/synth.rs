@@ -459,7 +459,7 @@ fn an_interrupted_run_resumes_to_the_same_bytes() {
 }
 
 #[test]
-fn fit_jitter_is_white_noise_of_its_size_on_the_object_alone() {
+fn fit_jitter_is_white_noise_of_its_size_on_the_object_and_the_human() {
     use h2oca_data::synth::FitJitter;
     let (exact, jittered) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let config = SynthConfig {
@@ -483,15 +483,22 @@ fn fit_jitter_is_white_noise_of_its_size_on_the_object_alone() {
         Dataset::open(jittered.path()).unwrap(),
     );
     let (mut turns, mut shifts) = (Vec::new(), Vec::new());
+    let (mut joint_turns, mut body_shifts) = (Vec::new(), Vec::new());
     for name in a.sequence_names() {
         let (sa, sb) = (
             a.read_sequence(&name, &mut Vec::new()).unwrap(),
             b.read_sequence(&name, &mut Vec::new()).unwrap(),
         );
-        // The human and the motion are the same; only the object's fit differs.
-        assert_eq!(sa.trans, sb.trans, "{name}");
-        assert!((0..sa.len()).all(|t| sa.pose(t) == sb.pose(t)), "{name}");
+        // The motion is the same; the fits differ by the jitter.
+        assert_eq!(sa.object_trans.len(), sb.object_trans.len(), "{name}");
         for t in 0..sa.len() {
+            let (pa, pb) = (sa.pose(t), sb.pose(t));
+            for j in 0..22 {
+                let r = |p: &[f64]| rotation::exp(&Vec3::new(p[3 * j], p[3 * j + 1], p[3 * j + 2]));
+                let rel = r(pa).transpose() * r(pb);
+                joint_turns.extend(rotation::log(&rel).iter().map(|x| x.to_degrees()));
+            }
+            body_shifts.extend((sb.trans[t] - sa.trans[t]).iter().map(|x| x * 1e3));
             let pose = |s: &h2oca_data::sequence::Sequence| {
                 RigidTransform::new(rotation::exp(&s.object_angles[t]), s.object_trans[t])
             };
@@ -515,6 +522,16 @@ fn fit_jitter_is_white_noise_of_its_size_on_the_object_alone() {
         (rms(&shifts) / jitter.translation_mm - 1.0).abs() < 0.05,
         "translation jitter {} mm per axis",
         rms(&shifts)
+    );
+    assert!(
+        (rms(&joint_turns) / jitter.human_rotation_deg - 1.0).abs() < 0.05,
+        "joint jitter {} deg per axis",
+        rms(&joint_turns)
+    );
+    assert!(
+        (rms(&body_shifts) / jitter.human_translation_mm - 1.0).abs() < 0.05,
+        "body jitter {} mm per axis",
+        rms(&body_shifts)
     );
     // White: consecutive frames' draws are uncorrelated.
     let lag: f64 = turns.windows(4).map(|w| w[0] * w[3]).sum::<f64>() / turns.len() as f64;

@@ -54,18 +54,19 @@ pub struct SynthArgs {
     /// Avatar-regressor noise on the human parameters: JITTER_CM,JITTER_DEG,BIAS_CM,BIAS_DEG.
     #[arg(long, value_delimiter = ',', num_args = 1)]
     avatar_noise: Option<Vec<f64>>,
-    /// The object fits' per-frame jitter, ROTATION_DEG,TRANSLATION_MM (standard deviation per
-    /// axis); BEHAVE's, measured on its sample, by default.
+    /// The fits' per-frame jitter, OBJECT_DEG,OBJECT_MM[,HUMAN_DEG,HUMAN_MM] (standard
+    /// deviation per axis of the object's rotation and translation, and of each joint's
+    /// rotation and the body's translation); BEHAVE's, measured on its sample, by default.
     #[arg(
         long,
         value_delimiter = ',',
         num_args = 1,
-        conflicts_with = "exact_objects"
+        conflicts_with = "exact_fits"
     )]
     fit_jitter: Option<Vec<f64>>,
-    /// Write the object poses exactly, without the fits' jitter.
+    /// Write the object's and the human's poses exactly, without the fits' jitter.
     #[arg(long)]
-    exact_objects: bool,
+    exact_fits: bool,
     /// Also write a debug view of each sequence's motion (seen by camera 1 and from above) to
     /// <out>/debug/<sequence>.png.
     #[arg(long)]
@@ -110,17 +111,21 @@ pub fn run(args: SynthArgs) -> Result<()> {
         ),
     };
     let fit_jitter = match args.fit_jitter.as_deref() {
-        _ if args.exact_objects => None,
+        _ if args.exact_fits => None,
         None => Some(FitJitter::behave()),
-        Some([deg, mm]) if [deg, mm].iter().all(|x| x.is_finite() && **x >= 0.0) => {
+        Some(v) if matches!(v.len(), 2 | 4) && v.iter().all(|x| x.is_finite() && *x >= 0.0) => {
+            let behave = FitJitter::behave();
             Some(FitJitter {
-                rotation_deg: *deg,
-                translation_mm: *mm,
+                rotation_deg: v[0],
+                translation_mm: v[1],
+                human_rotation_deg: v.get(2).copied().unwrap_or(behave.human_rotation_deg),
+                human_translation_mm: v.get(3).copied().unwrap_or(behave.human_translation_mm),
             })
         }
-        Some(_) => {
-            bail!("--fit-jitter: expected two non-negative numbers ROTATION_DEG,TRANSLATION_MM")
-        }
+        Some(_) => bail!(
+            "--fit-jitter: expected two or four non-negative numbers \
+             OBJECT_DEG,OBJECT_MM[,HUMAN_DEG,HUMAN_MM]"
+        ),
     };
     let config = SynthConfig {
         sequences: args.sequences,

@@ -77,14 +77,19 @@ impl Default for SynthConfig {
     }
 }
 
-/// White noise on each frame's object pose, as BEHAVE's per-frame object fits have it: a
-/// rotation about a random axis (normal per axis in the object's frame) and a shift.
+/// White noise on each frame's fits, as BEHAVE's per-frame fits of the object and of the
+/// human have it: the object turned about a random axis (normal per axis in its frame) and
+/// shifted; each joint's rotation turned likewise and the body shifted.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FitJitter {
-    /// Standard deviation per axis, degrees.
+    /// The object's: standard deviation per axis, degrees.
     pub rotation_deg: f64,
-    /// Standard deviation per axis, millimetres.
+    /// The object's: standard deviation per axis, millimetres.
     pub translation_mm: f64,
+    /// Each joint's rotation: standard deviation per axis, degrees.
+    pub human_rotation_deg: f64,
+    /// The body's translation: standard deviation per axis, millimetres.
+    pub human_translation_mm: f64,
 }
 
 impl FitJitter {
@@ -93,22 +98,37 @@ impl FitJitter {
     /// the noise's, are 0.46, 1.18 and 0.78 degrees about the object's three axes (0.86 as one
     /// figure) and 0.24, 0.18 and 0.35 mm along them (0.27); the lag-one correlation of the
     /// rotation's second differences (-0.51 to -0.63, white noise's is -0.67) says the noise
-    /// is close to white.
+    /// is close to white. The same measure on the SMPL-H fit gives 0.71 degrees (root mean
+    /// square over the 22 body joints' three axes: 0.3 at the spine, 0.7 at the shoulders,
+    /// 0.9 to 1.0 at the elbows and wrists) and 0.55 mm for the translation.
     pub fn behave() -> Self {
         Self {
             rotation_deg: 0.86,
             translation_mm: 0.27,
+            human_rotation_deg: 0.71,
+            human_translation_mm: 0.55,
         }
     }
 
-    /// `pose` as a fit with this jitter would give it.
-    fn apply(&self, pose: &RigidTransform, rng: &mut impl Rng) -> RigidTransform {
+    /// The object's `pose` as a fit with this jitter would give it.
+    fn apply_object(&self, pose: &RigidTransform, rng: &mut impl Rng) -> RigidTransform {
         let turn = normal3(rng) * self.rotation_deg.to_radians();
         let shift = normal3(rng) * (self.translation_mm / 1000.0);
         RigidTransform::new(
             pose.rotation * h2oca_geometry::rotation::exp(&turn),
             pose.translation + shift,
         )
+    }
+
+    /// The human's SMPL parameters (axis-angle per joint, translation) as a fit with this
+    /// jitter would give them.
+    fn apply_human(&self, pose: &mut [f64], trans: &mut Vec3, rng: &mut impl Rng) {
+        for joint in pose.chunks_exact_mut(3) {
+            let turn = normal3(rng) * self.human_rotation_deg.to_radians();
+            let a = Vec3::new(joint[0], joint[1], joint[2]);
+            joint.copy_from_slice(h2oca_geometry::rotation::compose(&turn, &a).as_slice());
+        }
+        *trans += normal3(rng) * (self.human_translation_mm / 1000.0);
     }
 }
 
@@ -567,6 +587,9 @@ fn write_sequence(
             occlusion.push(cam.hidden_fraction(&object_points) as f32);
         }
         contact.push(f.contact as u8);
+        if let Some(jitter) = &config.fit_jitter {
+            jitter.apply_human(&mut pose72, &mut tr, &mut jitter_rng);
+        }
         if let Some(drift) = &noise {
             drift.apply(t, &mut pose72, &mut tr, rng);
         }
@@ -579,7 +602,7 @@ fn write_sequence(
         trans.push(trans_w);
         let mut object_w = world_from_scene.compose(&f.object);
         if let Some(jitter) = &config.fit_jitter {
-            object_w = jitter.apply(&object_w, &mut jitter_rng);
+            object_w = jitter.apply_object(&object_w, &mut jitter_rng);
         }
         angles.push(object_w.axis_angle());
         positions.push(object_w.translation);

@@ -12,6 +12,7 @@ use std::ops::Range;
 use h2oca_geometry::{RigidTransform, Vec3, rotation};
 use serde::{Deserialize, Serialize};
 
+use crate::anchors::{self, ANCHOR_INPUTS, Anchor};
 use crate::view::{JOINTS, Track};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -62,6 +63,10 @@ pub struct Features {
     pub joints: Vec<[f64; 72]>,
     pub object_rotation: Vec<Vec3>,
     pub object_translation: Vec<Vec3>,
+    /// The object's centre in the anchor joints' frames ([`anchors::anchor_inputs`]).
+    pub anchor_inputs: Vec<[f64; ANCHOR_INPUTS]>,
+    /// What moved the object to each frame from the one before (`Still` at a segment's start).
+    pub anchors: Vec<Anchor>,
     /// The track's gap-free runs of frames.
     pub segments: Vec<std::ops::Range<usize>>,
 }
@@ -121,14 +126,17 @@ fn has_previous(n: usize, segments: &[Range<usize>]) -> Vec<bool> {
 }
 
 /// The rows of one frame that a rigid change of frame moves linearly, or not at all: the pose
-/// (whose root triple a camera replaces, see [`ViewRow`]), the joints and the object's
-/// translation. In a camera `(A, b)` the joints and translation rows are `A x` (`A x + b` in
-/// absolute coordinates), so one sequence's shared rows serve all of its cameras.
+/// (whose root triple a camera replaces, see [`ViewRow`]), the joints, the object's
+/// translation and its anchor rows. In a camera `(A, b)` the joints and translation rows are
+/// `A x` (`A x + b` in absolute coordinates), and the anchor rows do not change, so one
+/// sequence's shared rows serve all of its cameras.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SharedRow {
     pub pose: [f64; 72],
     pub joints: [f64; 72],
     pub object_translation: Vec3,
+    pub anchor_inputs: [f64; ANCHOR_INPUTS],
+    pub anchor: Anchor,
 }
 
 impl Default for SharedRow {
@@ -137,6 +145,8 @@ impl Default for SharedRow {
             pose: [0.0; 72],
             joints: [0.0; 72],
             object_translation: Vec3::zeros(),
+            anchor_inputs: [0.0; ANCHOR_INPUTS],
+            anchor: Anchor::Still,
         }
     }
 }
@@ -155,7 +165,23 @@ pub fn for_each_shared_row(motion: Motion<'_>, encoding: Encoding, mut f: impl F
     let rot: RotationOffset = encoding.rotation.into();
     let has_previous = motion.has_previous();
     let mut row = SharedRow::default();
+    let frames: Vec<_> = motion
+        .pose
+        .iter()
+        .zip(motion.joints)
+        .map(|(p, j)| anchors::body_frames(p, j))
+        .collect();
+    let mut labels = vec![Anchor::Still; motion.len()];
+    for seg in motion.segments {
+        labels[seg.clone()].copy_from_slice(&anchors::labels(
+            &frames[seg.clone()],
+            &motion.object[seg.clone()],
+        ));
+    }
     for (t, pose) in motion.pose.iter().enumerate() {
+        let anchor_inputs =
+            anchors::anchor_inputs(&anchors::root_rotation(pose), &frames[t], &motion.object[t]);
+        let anchor = labels[t];
         if encoding.system == CoordinateSystem::Absolute {
             row.pose = *pose;
             for (k, p) in motion.joints[t].iter().enumerate() {
@@ -191,6 +217,8 @@ pub fn for_each_shared_row(motion: Motion<'_>, encoding: Encoding, mut f: impl F
                     .cross_one(&row.object_translation, &triple(&row.joints, 0));
             }
         }
+        row.anchor_inputs = anchor_inputs;
+        row.anchor = anchor;
         f(&row);
     }
 }
@@ -254,12 +282,16 @@ pub fn motion_features_with(motion: Motion<'_>, objects: &[Vec3], encoding: Enco
         joints: Vec::with_capacity(n),
         object_rotation: Vec::with_capacity(n),
         object_translation: Vec::with_capacity(n),
+        anchor_inputs: Vec::with_capacity(n),
+        anchors: Vec::with_capacity(n),
         segments: motion.segments.to_vec(),
     };
     for_each_shared_row(motion, encoding, |row| {
         out.pose.push(row.pose);
         out.joints.push(row.joints);
         out.object_translation.push(row.object_translation);
+        out.anchor_inputs.push(row.anchor_inputs);
+        out.anchors.push(row.anchor);
     });
     let roots: Vec<Vec3> = motion.pose.iter().map(|p| triple(p, 0)).collect();
     let mut t = 0;

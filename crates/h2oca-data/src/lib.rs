@@ -5,6 +5,7 @@
 //! One reader serves real BEHAVE and the built-in synthetic dataset, which is written in the
 //! same layout ([`layout`]).
 
+pub mod anchors;
 pub mod calib;
 pub mod coords;
 pub mod dataset;

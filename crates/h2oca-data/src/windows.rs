@@ -1,5 +1,6 @@
 //! Sliding windows over tracks: the model's inputs `[B, 12, 72]` pose, `[B, 12, 72]` joints,
-//! `[B, 12, 3]` object rotation and `[B, 12, 3]` object translation, f32, row-major.
+//! `[B, 12, 3]` object rotation and `[B, 12, 3]` object translation, `[B, 12, 9]` anchor
+//! inputs, f32, row-major, and `[B, 12]` anchors (what moved the object to each frame).
 //!
 //! Every start `s` with `s + width <= segment length` is used, stride 1 by default, so no
 //! window is lost at the end (the original skipped the last one). Windows never cross a gap
@@ -17,6 +18,7 @@ use std::ops::Range;
 
 use h2oca_geometry::{RigidTransform, Vec3};
 
+use crate::anchors::{ANCHOR_INPUTS, Anchor};
 use crate::calib::Camera;
 use crate::coords::{self, CoordinateSystem, Encoding, Features, Motion, SharedRow, ViewRow};
 use crate::view::{Track, WorldMotion};
@@ -66,16 +68,20 @@ pub struct Windows {
     pub joints: Vec<f32>,
     pub object_rotation: Vec<f32>,
     pub object_translation: Vec<f32>,
+    pub anchor_inputs: Vec<f32>,
+    /// [`Anchor::index`] of each frame.
+    pub anchors: Vec<u8>,
     pub origin: Vec<WindowOrigin>,
 }
 
 impl Windows {
-    fn columns_mut(&mut self) -> [&mut Vec<f32>; 4] {
+    fn columns_mut(&mut self) -> [&mut Vec<f32>; 5] {
         [
             &mut self.pose,
             &mut self.joints,
             &mut self.object_rotation,
             &mut self.object_translation,
+            &mut self.anchor_inputs,
         ]
     }
 
@@ -86,6 +92,20 @@ impl Windows {
     pub fn is_empty(&self) -> bool {
         self.origin.is_empty()
     }
+
+    /// Adds `other`'s windows (of the same width) after these.
+    pub fn append(&mut self, other: &Windows) {
+        assert_eq!(self.width, other.width, "windows of another width");
+        self.pose.extend_from_slice(&other.pose);
+        self.joints.extend_from_slice(&other.joints);
+        self.object_rotation
+            .extend_from_slice(&other.object_rotation);
+        self.object_translation
+            .extend_from_slice(&other.object_translation);
+        self.anchor_inputs.extend_from_slice(&other.anchor_inputs);
+        self.anchors.extend_from_slice(&other.anchors);
+        self.origin.extend_from_slice(&other.origin);
+    }
 }
 
 /// The rows of one sequence's frames that its cameras share (see [`SharedRow`]), f32.
@@ -94,6 +114,8 @@ struct Shared {
     pose: Vec<f32>,
     joints: Vec<f32>,
     object_translation: Vec<f32>,
+    anchor_inputs: Vec<f32>,
+    anchors: Vec<u8>,
     /// Whether each row starts a segment (zero in the offset systems).
     segment_start: Vec<bool>,
 }
@@ -111,6 +133,8 @@ impl Shared {
             &mut self.object_translation,
             row.object_translation.as_slice(),
         );
+        extend_f32(&mut self.anchor_inputs, &row.anchor_inputs);
+        self.anchors.push(row.anchor as u8);
     }
 }
 
@@ -151,6 +175,10 @@ impl View {
                 .extend_from_slice(&self.object_rotation[r * 3..(r + 1) * 3]);
             out.object_translation
                 .extend(self.moved(&shared.object_translation[r * 3..(r + 1) * 3]));
+            out.anchor_inputs.extend_from_slice(
+                &shared.anchor_inputs[r * ANCHOR_INPUTS..(r + 1) * ANCHOR_INPUTS],
+            );
+            out.anchors.push(shared.anchors[r]);
         }
     }
 
@@ -222,6 +250,8 @@ impl WindowSet {
                     pose: f.pose[t],
                     joints: f.joints[t],
                     object_translation: f.object_translation[t],
+                    anchor_inputs: f.anchor_inputs[t],
+                    anchor: f.anchors[t],
                 });
             }
         });
@@ -289,6 +319,8 @@ impl WindowSet {
             pose: Vec::with_capacity(n * 72),
             joints: Vec::with_capacity(n * 72),
             object_translation: Vec::with_capacity(n * 3),
+            anchor_inputs: Vec::with_capacity(n * ANCHOR_INPUTS),
+            anchors: Vec::with_capacity(n),
             segment_start: vec![false; n],
         };
         rows(&mut store);
@@ -438,6 +470,8 @@ impl WindowSet {
             joints: Vec::with_capacity(indices.len() * w * 72),
             object_rotation: Vec::with_capacity(indices.len() * w * 3),
             object_translation: Vec::with_capacity(indices.len() * w * 3),
+            anchor_inputs: Vec::with_capacity(indices.len() * w * ANCHOR_INPUTS),
+            anchors: Vec::with_capacity(indices.len() * w),
             origin: Vec::with_capacity(indices.len()),
         };
         let zero_first = self.zero_first();
@@ -446,9 +480,14 @@ impl WindowSet {
             let view = &self.views[view];
             let shared = &self.shared[view.shared];
             if zero_first {
-                for (dst, c) in out.columns_mut().into_iter().zip([72, 72, 3, 3]) {
+                for (dst, c) in out
+                    .columns_mut()
+                    .into_iter()
+                    .zip([72, 72, 3, 3, ANCHOR_INPUTS])
+                {
                     dst.extend(std::iter::repeat_n(0.0, c));
                 }
+                out.anchors.push(Anchor::Still as u8);
                 view.extend(shared, row + 1..row + w, &mut out);
             } else {
                 view.extend(shared, row..row + w, &mut out);
@@ -500,6 +539,8 @@ mod tests {
             joints: (0..n).map(|t| [t as f64 + k; 72]).collect(),
             object_rotation: vec![Vec3::new(k, 0.0, 0.0); n],
             object_translation: (0..n).map(|t| Vec3::new(0.0, t as f64, k)).collect(),
+            anchor_inputs: (0..n).map(|t| [t as f64 - k; ANCHOR_INPUTS]).collect(),
+            anchors: vec![Anchor::Free; n],
             segments: vec![0..n / 2, n / 2..n],
         };
         let (a, b) = (track(30, 1.0), track(40, 2.0));

@@ -63,11 +63,22 @@ pub struct Scores {
     pub procrustes_w1_cm: f64,
     /// Mean point error after one similarity per 10 s window, in cm.
     pub procrustes_w10s_cm: f64,
+    /// The drift: mean ADD (m) over the frames within a quarter second of 1 s, 3 s and 10 s
+    /// after the first predicted frame (NaN where the video is shorter; averages over videos
+    /// skip those).
+    pub add_1s_m: f64,
+    pub add_3s_m: f64,
+    pub add_10s_m: f64,
 }
+
+/// The times after the first predicted frame that [`Scores`]'s drift is read at, seconds.
+pub const DRIFT_AT_S: [f64; 3] = [1.0, 3.0, 10.0];
+/// Metrics averaged over videos (all but `frames`).
+const AVERAGED: usize = 18;
 
 impl Scores {
     /// The metrics by name, in the order of the per-video table's columns.
-    pub fn columns(&self) -> [(&'static str, f64); 16] {
+    pub fn columns(&self) -> [(&'static str, f64); AVERAGED + 1] {
         [
             ("frames", self.frames as f64),
             ("adds_auc", self.adds_auc),
@@ -85,23 +96,33 @@ impl Scores {
             ("cd_original_cm", self.cd_original_cm),
             ("procrustes_w1_cm", self.procrustes_w1_cm),
             ("procrustes_w10s_cm", self.procrustes_w10s_cm),
+            ("add_1s_m", self.add_1s_m),
+            ("add_3s_m", self.add_3s_m),
+            ("add_10s_m", self.add_10s_m),
         ]
     }
 
-    /// The mean of each metric over `scores` (`frames` summed), summed in the order given.
+    /// The mean of each metric over `scores` (`frames` summed), summed in the order given;
+    /// the drift's over the videos long enough to have it.
     pub fn mean<'a>(scores: impl IntoIterator<Item = &'a Scores>) -> Scores {
-        let mut n = 0usize;
+        let mut n = [0usize; AVERAGED];
         let mut total = Scores::default();
         for s in scores {
-            n += 1;
             total.frames += s.frames;
-            for (sum, value) in total.averaged_mut().into_iter().zip(s.averaged()) {
-                *sum += value;
+            for (k, (sum, value)) in total
+                .averaged_mut()
+                .into_iter()
+                .zip(s.averaged())
+                .enumerate()
+            {
+                if k < AVERAGED - DRIFT_AT_S.len() || value.is_finite() {
+                    *sum += value;
+                    n[k] += 1;
+                }
             }
         }
-        let n = n as f64;
-        for sum in total.averaged_mut() {
-            *sum /= n;
+        for (sum, n) in total.averaged_mut().into_iter().zip(n) {
+            *sum = if n == 0 { f64::NAN } else { *sum / n as f64 };
         }
         total
     }
@@ -136,11 +157,11 @@ impl Scores {
             }
             return (low, high);
         }
-        let finite: Vec<bool> = (0..15)
+        let finite: Vec<bool> = (0..AVERAGED)
             .map(|k| scores.iter().all(|s| s.averaged()[k].is_finite()))
             .collect();
         let mut rng = ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
-        let means: Vec<[f64; 15]> = (0..BOOTSTRAP_RESAMPLES)
+        let means: Vec<[f64; AVERAGED]> = (0..BOOTSTRAP_RESAMPLES)
             .map(|_| {
                 let picked: Vec<&Scores> = (0..n)
                     .flat_map(|_| groups[rng.random_range(0..n)].iter().copied())
@@ -148,7 +169,7 @@ impl Scores {
                 Scores::mean(picked).averaged()
             })
             .collect();
-        for k in 0..15 {
+        for k in 0..AVERAGED {
             let mut values: Vec<f64> = means.iter().map(|m| m[k]).collect();
             values.sort_by(f64::total_cmp);
             let q = |q| {
@@ -165,11 +186,11 @@ impl Scores {
     }
 
     /// The metrics that are averaged over videos (all but `frames`).
-    fn averaged(&self) -> [f64; 15] {
+    fn averaged(&self) -> [f64; AVERAGED] {
         self.clone().averaged_mut().map(|v| *v)
     }
 
-    fn averaged_mut(&mut self) -> [&mut f64; 15] {
+    fn averaged_mut(&mut self) -> [&mut f64; AVERAGED] {
         [
             &mut self.add_auc,
             &mut self.add_auc_50cm,
@@ -186,6 +207,9 @@ impl Scores {
             &mut self.cd_original_cm,
             &mut self.procrustes_w1_cm,
             &mut self.procrustes_w10s_cm,
+            &mut self.add_1s_m,
+            &mut self.add_3s_m,
+            &mut self.add_10s_m,
         ]
     }
 }
@@ -248,6 +272,20 @@ pub fn score(
             .unwrap_or(f64::NAN)
     };
     let long_window = (PROCRUSTES_WINDOW_S * fps).round().max(1.0) as usize;
+    // The drift: ADD around fixed times after the first predicted frame.
+    let first = counted.iter().position(|&c| c);
+    let drift = |after_s: f64| {
+        let Some(first) = first else { return f64::NAN };
+        let centre = first as f64 + after_s * fps;
+        let near: Vec<f64> = per_frame
+            .iter()
+            .enumerate()
+            .filter(|(t, _)| (*t as f64 - centre).abs() <= 0.25 * fps)
+            .filter_map(|(_, e)| e.map(|e| e.add))
+            .collect();
+        mean(&near)
+    };
+    let [add_1s_m, add_3s_m, add_10s_m] = DRIFT_AT_S.map(drift);
     let scores = Scores {
         frames: errors.len(),
         add_auc: metrics::auc(&add, AUC_MAX_M),
@@ -265,6 +303,9 @@ pub fn score(
         cd_original_cm: 50.0 * mean(&column(|e| e.chamfer)),
         procrustes_w1_cm: procrustes(1),
         procrustes_w10s_cm: procrustes(long_window),
+        add_1s_m,
+        add_3s_m,
+        add_10s_m,
     };
     (scores, per_frame)
 }

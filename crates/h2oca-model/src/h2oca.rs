@@ -13,6 +13,7 @@ use thiserror::Error;
 use crate::encoding::{DecoderMask, PositionalEncoding};
 use crate::ops;
 use crate::transformer::{EncoderLayer, Transformer, TransformerSizes};
+use h2oca_data::anchors::{ANCHOR_INPUTS, ANCHORS};
 
 /// The object tokens of the masked frames (their content is never seen).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -27,9 +28,11 @@ pub enum MaskedTokens {
 }
 
 /// Every size and choice of the network. The defaults are the original's sizes and choices but
-/// for two fixes ([`Self::original`] is the original exactly): masked tokens that keep their
-/// position, and heads that predict the change from constant velocity. On the built-in dataset
-/// the original's network never beats constant velocity; with both fixes it does.
+/// for two fixes and two additions ([`Self::original`] is the original exactly): masked tokens
+/// that keep their position, heads that predict the change from constant velocity, anchor
+/// inputs and a gate. On the built-in dataset the original's network never beats constant
+/// velocity; with both fixes it does in the next-n modes, and with the gate it tracks
+/// recursively (the README's ablation says by how much).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct H2ocaConfig {
@@ -52,6 +55,13 @@ pub struct H2ocaConfig {
     /// Heads predict the change from the last visible object offset (the constant-velocity
     /// guess) instead of the offset itself. Off in the original.
     pub residual: bool,
+    /// The decoder also reads where the object is in the wrists' and the chest's frames
+    /// (`h2oca_data::anchors::anchor_inputs`), added to its object tokens. Off in the original.
+    pub anchor_inputs: bool,
+    /// A head that picks what moves the object in each masked frame
+    /// (`h2oca_data::anchors::Anchor`: nothing, a wrist, both, the chest, or the regression
+    /// heads' offsets), which the tracker then applies. Off in the original.
+    pub gate: bool,
 }
 
 impl Default for H2ocaConfig {
@@ -71,6 +81,8 @@ impl Default for H2ocaConfig {
             decoder_mask: DecoderMask::Original,
             masked_tokens: MaskedTokens::Position,
             residual: true,
+            anchor_inputs: true,
+            gate: true,
         }
     }
 }
@@ -188,6 +200,8 @@ impl H2ocaConfig {
         Self {
             masked_tokens: MaskedTokens::Zero,
             residual: false,
+            anchor_inputs: false,
+            gate: false,
             ..Self::default()
         }
     }
@@ -305,6 +319,7 @@ impl H2ocaConfig {
         Prediction {
             rotation: whole(rotation, context[0]),
             translation: whole(translation, context[1]),
+            gate: None,
         }
     }
 
@@ -324,6 +339,12 @@ impl H2ocaConfig {
             mlp_obj_trans,
             mlp_output_pose,
             mlp_output_trans,
+            mlp_obj_anchor: self
+                .anchor_inputs
+                .then(|| LinearConfig::new(ANCHOR_INPUTS, self.d_model).init(device)),
+            mlp_output_gate: self
+                .gate
+                .then(|| LinearConfig::new(self.d_model, ANCHORS).init(device)),
             transformer_model_pose: Transformer::new(&self.sizes(), device),
             transformer_model_trans: Transformer::new(&self.sizes(), device),
             config: self.clone(),
@@ -332,10 +353,12 @@ impl H2ocaConfig {
 }
 
 /// The network's output: object rotation and translation offsets for every frame
-/// (`[B, window, 3]`; the last `masked` are the predictions).
+/// (`[B, window, 3]`; the last `masked` are the predictions), and with a gate its logits over
+/// the anchors for the masked frames (`[B, masked, ANCHORS]`).
 pub struct Prediction {
     pub rotation: Tensor<3>,
     pub translation: Tensor<3>,
+    pub gate: Option<Tensor<3>>,
 }
 
 #[derive(Module, Debug)]
@@ -346,6 +369,10 @@ pub struct H2oca {
     pub mlp_obj_trans: Linear,
     pub mlp_output_pose: Linear,
     pub mlp_output_trans: Linear,
+    /// The anchor inputs' embedding (with `anchor_inputs`).
+    pub mlp_obj_anchor: Option<Linear>,
+    /// The gate's head (with `gate`).
+    pub mlp_output_gate: Option<Linear>,
     pub transformer_model_pose: Transformer,
     pub transformer_model_trans: Transformer,
     #[module(skip)]
@@ -353,13 +380,27 @@ pub struct H2oca {
 }
 
 impl H2oca {
-    /// Inputs `[B, window, pose_dim]`, `[B, window, joint_dim]`, `[B, window, 3]` twice.
+    /// Inputs `[B, window, pose_dim]`, `[B, window, joint_dim]`, `[B, window, 3]` twice
+    /// (no anchor inputs: see [`Self::forward_anchored`]).
     pub fn forward(
         &self,
         pose: Tensor<3>,
         joints: Tensor<3>,
         object_rotation: Tensor<3>,
         object_translation: Tensor<3>,
+    ) -> Prediction {
+        self.forward_anchored(pose, joints, object_rotation, object_translation, None)
+    }
+
+    /// [`Self::forward`] with the anchor inputs `[B, window, ANCHOR_INPUTS]` (read when the
+    /// network has `anchor_inputs`; without them its object tokens have no anchor term).
+    pub fn forward_anchored(
+        &self,
+        pose: Tensor<3>,
+        joints: Tensor<3>,
+        object_rotation: Tensor<3>,
+        object_translation: Tensor<3>,
+        anchor_inputs: Option<Tensor<3>>,
     ) -> Prediction {
         let c = &self.config;
         let device = pose.device();
@@ -376,9 +417,22 @@ impl H2oca {
         let context = [&object_rotation, &object_translation];
         let src_pose = ops::linear(&self.mlp_smpl_pose, pose) + pe.clone();
         let src_joints = ops::linear(&self.mlp_smpl_joints, joints) + pe;
-        let tgt_rot = c.object_tokens(ops::linear(&self.mlp_obj_pose, object_rotation.clone()));
-        let tgt_trans =
-            c.object_tokens(ops::linear(&self.mlp_obj_trans, object_translation.clone()));
+        let anchor = match (&self.mlp_obj_anchor, anchor_inputs) {
+            (Some(embed), Some(x)) => Some(ops::linear(embed, x)),
+            _ => None,
+        };
+        let with_anchor = |x: Tensor<3>| match &anchor {
+            Some(a) => x + a.clone(),
+            None => x,
+        };
+        let tgt_rot = c.object_tokens(with_anchor(ops::linear(
+            &self.mlp_obj_pose,
+            object_rotation.clone(),
+        )));
+        let tgt_trans = c.object_tokens(with_anchor(ops::linear(
+            &self.mlp_obj_trans,
+            object_translation.clone(),
+        )));
         let from = c.visible();
         let rot =
             self.transformer_model_pose
@@ -386,11 +440,19 @@ impl H2oca {
         let trans =
             self.transformer_model_trans
                 .forward_from(src_joints, tgt_trans, Some(mask), from);
-        c.prediction(
-            ops::linear(&self.mlp_output_pose, rot),
-            ops::linear(&self.mlp_output_trans, trans),
-            context,
-        )
+        // The gate reads both branches.
+        let gate = self
+            .mlp_output_gate
+            .as_ref()
+            .map(|head| ops::linear(head, rot.clone() + trans.clone()));
+        Prediction {
+            gate,
+            ..c.prediction(
+                ops::linear(&self.mlp_output_pose, rot),
+                ops::linear(&self.mlp_output_trans, trans),
+                context,
+            )
+        }
     }
 }
 
@@ -493,10 +555,34 @@ impl Network {
         object_rotation: Tensor<3>,
         object_translation: Tensor<3>,
     ) -> Prediction {
+        self.forward_anchored(pose, joints, object_rotation, object_translation, None)
+    }
+
+    /// [`Self::forward`] with the anchor inputs (see [`H2oca::forward_anchored`]; the
+    /// encoder-only network reads neither them nor the human input).
+    pub fn forward_anchored(
+        &self,
+        pose: Tensor<3>,
+        joints: Tensor<3>,
+        object_rotation: Tensor<3>,
+        object_translation: Tensor<3>,
+        anchor_inputs: Option<Tensor<3>>,
+    ) -> Prediction {
         match self {
-            Self::H2oca(m) => m.forward(pose, joints, object_rotation, object_translation),
+            Self::H2oca(m) => m.forward_anchored(
+                pose,
+                joints,
+                object_rotation,
+                object_translation,
+                anchor_inputs,
+            ),
             Self::EncoderOnly(m) => m.forward(object_rotation, object_translation),
         }
+    }
+
+    /// Whether the network has a gate (the tracker then moves the object as it picks).
+    pub fn has_gate(&self) -> bool {
+        matches!(self, Self::H2oca(m) if m.mlp_output_gate.is_some())
     }
 }
 

@@ -40,6 +40,11 @@ pub struct LossConfig {
     pub rotation_weight: f64,
     /// lambda2, the translation term's weight.
     pub translation_weight: f64,
+    /// The gate's cross-entropy weight (networks with a gate).
+    pub gate_weight: f64,
+    /// How much more a frame whose anchor differs from the last visible frame's counts in the
+    /// gate's loss: grasps and releases are rare, and a tracker that misses one stays wrong.
+    pub gate_change_weight: f64,
 }
 
 impl Default for LossConfig {
@@ -49,15 +54,19 @@ impl Default for LossConfig {
             frames: LossFrames::Masked,
             rotation_weight: 1.0,
             translation_weight: 1.0,
+            gate_weight: 1.0,
+            gate_change_weight: 10.0,
         }
     }
 }
 
-/// The loss and its two terms (scalars, `[1]`).
+/// The loss and its terms (scalars, `[1]`).
 pub struct Losses {
     pub total: Tensor<1>,
     pub rotation: Tensor<1>,
     pub translation: Tensor<1>,
+    /// The gate's cross-entropy (networks with a gate, given the anchors).
+    pub gate: Option<Tensor<1>>,
 }
 
 /// Rotation matrices `[N, 3, 3]` of rotation vectors `[N, 3]`:
@@ -105,6 +114,20 @@ impl LossConfig {
         translation: Tensor<3>,
         masked: usize,
     ) -> Losses {
+        self.loss_with_anchors(prediction, rotation, translation, None, masked)
+    }
+
+    /// [`Self::loss`] plus, for a network with a gate, the cross-entropy of its logits against
+    /// `anchors`, one-hot `[B, W, ANCHORS]`, over the same frames, frames whose anchor changed
+    /// since the last visible one weighted by `gate_change_weight`.
+    pub fn loss_with_anchors(
+        &self,
+        prediction: &Prediction,
+        rotation: Tensor<3>,
+        translation: Tensor<3>,
+        anchors: Option<Tensor<3>>,
+        masked: usize,
+    ) -> Losses {
         let [b, w, _] = rotation.dims();
         let first = w - masked.min(w);
         let last = match self.frames {
@@ -131,10 +154,37 @@ impl LossConfig {
             }
         };
         let trans = (pt - tt).powf_scalar(2.0).mean();
+        let gate = match (&prediction.gate, anchors) {
+            (Some(logits), Some(anchors)) => {
+                // The logits cover the masked frames alone.
+                let k = anchors.dims()[2];
+                let frames = last - first;
+                let before = anchors
+                    .clone()
+                    .slice(s![.., first - 1..first, ..])
+                    .expand([b, frames, k])
+                    .reshape([n, k]);
+                let picked = anchors.slice(s![.., first..last, ..]).reshape([n, k]);
+                // 1 where the anchor is the one before, 0 where it changed.
+                let same = (picked.clone() * before).sum_dim(1);
+                let weight = (same.clone().neg() + 1.0) * self.gate_change_weight + same;
+                let logits = logits.clone().slice(s![.., 0..frames, ..]).reshape([n, k]);
+                let log_p = burn::tensor::activation::log_softmax(logits, 1);
+                let per_frame = -(log_p * picked).sum_dim(1);
+                Some((per_frame * weight.clone()).sum() / weight.sum())
+            }
+            _ => None,
+        };
+        let mut total =
+            rot.clone() * self.rotation_weight + trans.clone() * self.translation_weight;
+        if let Some(g) = &gate {
+            total = total + g.clone() * self.gate_weight;
+        }
         Losses {
-            total: rot.clone() * self.rotation_weight + trans.clone() * self.translation_weight,
+            total,
             rotation: rot,
             translation: trans,
+            gate,
         }
     }
 }

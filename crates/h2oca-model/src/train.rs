@@ -9,6 +9,7 @@
 
 use burn::optim::{AdamConfig, AdamWConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
+use h2oca_data::anchors::{ANCHOR_INPUTS, ANCHORS};
 use h2oca_data::normalise::{Moments, Normaliser};
 use h2oca_data::windows::{WindowSet, Windows};
 use rand::SeedableRng;
@@ -113,6 +114,9 @@ pub struct TrainConfig {
     pub beta_2: f64,
     /// PyTorch's Adam/AdamW default (burn's own is 1e-5).
     pub epsilon: f64,
+    /// Noise (standard deviation, metres) on the anchor inputs of teacher-forced windows: a
+    /// tracker's own object drifts from the truth, and its gate must read such inputs too.
+    pub anchor_noise_m: f64,
     pub seed: u64,
 }
 
@@ -134,6 +138,7 @@ impl Default for TrainConfig {
             beta_1: 0.9,
             beta_2: 0.999,
             epsilon: 1e-8,
+            anchor_noise_m: 0.02,
             seed: 0,
         }
     }
@@ -207,6 +212,26 @@ fn tensor(values: &[f32], dims: [usize; 3], device: &Device) -> Tensor<3> {
     Tensor::<1>::from_floats(values, device).reshape(dims)
 }
 
+/// Adds zero-mean noise of standard deviation `sigma` (uniform, so bounded) to `values`.
+fn jitter(values: &mut [f32], sigma: f64, rng: &mut ChaCha8Rng) {
+    if sigma <= 0.0 {
+        return;
+    }
+    let half_width = (sigma * 3f64.sqrt()) as f32;
+    for v in values {
+        *v += (rand::Rng::random::<f32>(rng) * 2.0 - 1.0) * half_width;
+    }
+}
+
+/// One row of `ANCHORS` per anchor index.
+fn one_hot(anchors: &[u8]) -> Vec<f32> {
+    let mut out = vec![0.0; anchors.len() * ANCHORS];
+    for (row, &a) in out.chunks_exact_mut(ANCHORS).zip(anchors) {
+        row[usize::from(a).min(ANCHORS - 1)] = 1.0;
+    }
+    out
+}
+
 /// One batch on a device: the human inputs normalised, the object offsets raw. The network
 /// works in normalised units on both sides: its object context is normalised on the way in and
 /// its outputs mapped back to offsets on the way out, so its heads need not produce millimetres.
@@ -217,6 +242,10 @@ pub struct Batch {
     pub joints: Tensor<3>,
     pub target_rotation: Tensor<3>,
     pub target_translation: Tensor<3>,
+    /// Where the object is in the anchor joints' frames `[B, W, ANCHOR_INPUTS]`.
+    pub anchor_inputs: Tensor<3>,
+    /// What moved the object to each frame, one-hot `[B, W, ANCHORS]`.
+    pub target_anchors: Tensor<3>,
 }
 
 impl Batch {
@@ -238,7 +267,20 @@ impl Batch {
             joints: tensor(&human.joints, [b, w, 72], device),
             target_rotation: tensor(&raw.object_rotation, [b, w, 3], device),
             target_translation: tensor(&raw.object_translation, [b, w, 3], device),
+            anchor_inputs: tensor(&raw.anchor_inputs, [b, w, ANCHOR_INPUTS], device),
+            target_anchors: tensor(&one_hot(&raw.anchors), [b, w, ANCHORS], device),
         }
+    }
+
+    /// The loss of `prediction` against this batch's targets.
+    pub fn loss(&self, config: &TrainConfig, prediction: &Prediction) -> crate::loss::Losses {
+        config.loss.loss_with_anchors(
+            prediction,
+            self.target_rotation.clone(),
+            self.target_translation.clone(),
+            Some(self.target_anchors.clone()),
+            config.model.masked,
+        )
     }
 
     /// The network's prediction, in offsets, from raw object context offsets `[B, W, 3]`.
@@ -248,15 +290,28 @@ impl Batch {
         rotation: Tensor<3>,
         translation: Tensor<3>,
     ) -> Prediction {
-        let out = model.forward(
+        self.predict_anchored(model, rotation, translation, self.anchor_inputs.clone())
+    }
+
+    /// [`Self::predict`] with the anchor inputs given (a rollout's own, not the truth's).
+    pub fn predict_anchored(
+        &self,
+        model: &Network,
+        rotation: Tensor<3>,
+        translation: Tensor<3>,
+        anchor_inputs: Tensor<3>,
+    ) -> Prediction {
+        let out = model.forward_anchored(
             self.pose.clone(),
             self.joints.clone(),
             self.rotation_scale.normalise(rotation),
             self.translation_scale.normalise(translation),
+            Some(anchor_inputs),
         );
         Prediction {
             rotation: self.rotation_scale.denormalise(out.rotation),
             translation: self.translation_scale.denormalise(out.translation),
+            gate: out.gate,
         }
     }
 
@@ -439,12 +494,7 @@ impl Trainer {
     pub fn train_step(&mut self, windows: &Windows) -> Result<f64, TrainError> {
         let batch = Batch::new(windows, Some(&self.normaliser), &self.device);
         let model = self.model.take().expect("a model between steps");
-        let losses = self.config.loss.loss(
-            &batch.predict_forced(&model),
-            batch.target_rotation.clone(),
-            batch.target_translation.clone(),
-            self.config.model.masked,
-        );
+        let losses = batch.loss(&self.config, &batch.predict_forced(&model));
         self.step(model, losses.total)
     }
 
@@ -458,7 +508,11 @@ impl Trainer {
         order.shuffle(rng);
         let (mut total, mut steps) = (0.0, 0);
         for chunk in order.chunks(self.config.batch_size.max(1)) {
-            let value = self.train_step(&train.batch(chunk))?;
+            let mut windows = train.batch(chunk);
+            if self.config.model.anchor_inputs {
+                jitter(&mut windows.anchor_inputs, self.config.anchor_noise_m, rng);
+            }
+            let value = self.train_step(&windows)?;
             total += value;
             steps += 1;
             on_step(chunk.len(), value);
@@ -505,12 +559,7 @@ impl Trainer {
                     Batch::new(&train.batch(&indices), Some(&self.normaliser), &self.device);
                 let (rot, trans) = batch.context(context.take());
                 let prediction = batch.predict(&model, rot.clone(), trans.clone());
-                let losses = self.config.loss.loss(
-                    &prediction,
-                    batch.target_rotation.clone(),
-                    batch.target_translation.clone(),
-                    self.config.model.masked,
-                );
+                let losses = batch.loss(&self.config, &prediction);
                 let (pr, pt) = if detach {
                     (
                         prediction.rotation.detach(),
@@ -608,12 +657,7 @@ fn mean_loss(
     let (mut total, mut count) = (0.0, 0usize);
     for chunk in indices.chunks(256) {
         let batch = Batch::new(&set.batch(chunk), normaliser, device);
-        let losses = config.loss.loss(
-            &predict(&batch),
-            batch.target_rotation,
-            batch.target_translation,
-            config.model.masked,
-        );
+        let losses = batch.loss(config, &predict(&batch));
         total += f64::from(losses.total.into_scalar::<f32>()) * chunk.len() as f64;
         count += chunk.len();
     }
@@ -639,6 +683,7 @@ pub fn zero_offset_loss(set: &WindowSet, config: &TrainConfig, device: &Device) 
         Prediction {
             rotation: Tensor::zeros(dims, device),
             translation: Tensor::zeros(dims, device),
+            gate: None,
         }
     })
 }

@@ -36,6 +36,7 @@ fn losses_match_hand_computation() {
     let zeros = Prediction {
         rotation: Tensor::zeros([1, 12, 3], &device),
         translation: Tensor::zeros([1, 12, 3], &device),
+        gate: None,
     };
     let (c, s) = (0.5f64.cos(), 0.5f64.sin());
     let six = (2.0 * (1.0 - c).powi(2) + 2.0 * s * s) / 6.0;
@@ -71,4 +72,50 @@ fn losses_match_hand_computation() {
     }
     .loss(&zeros, target(&rot), target(&trans), 4);
     assert!((scalar(plain.rotation) - 0.25 / 12.0).abs() < 1e-7);
+}
+
+#[test]
+fn the_gate_loss_weighs_changed_anchors() {
+    let device = Device::flex();
+    const K: usize = 6;
+    // Frame 7 (the last visible) rests; frames 8 and 9 are carried by both hands (3), 10 and 11
+    // rest again (0). The logits give each frame's own anchor a logit of k (frame 8 + k).
+    let labels = [3usize, 3, 0, 0];
+    let mut anchors = vec![0.0f32; 12 * K];
+    for t in 0..12 {
+        let a = if (8..12).contains(&t) {
+            labels[t - 8]
+        } else {
+            0
+        };
+        anchors[t * K + a] = 1.0;
+    }
+    let mut logits = vec![0.0f32; 4 * K];
+    for (k, &a) in labels.iter().enumerate() {
+        logits[k * K + a] = k as f32;
+    }
+    let zero = Tensor::zeros([1, 12, 3], &device);
+    let prediction = Prediction {
+        rotation: zero.clone(),
+        translation: zero.clone(),
+        gate: Some(tensor3(&logits, [1, 4, K], &device)),
+    };
+    let config = LossConfig {
+        rotation_weight: 0.0,
+        translation_weight: 0.0,
+        ..LossConfig::default()
+    };
+    let losses = config.loss_with_anchors(
+        &prediction,
+        zero.clone(),
+        zero,
+        Some(tensor3(&anchors, [1, 12, K], &device)),
+        4,
+    );
+    let ce = |k: usize| -((k as f64).exp() / ((k as f64).exp() + (K - 1) as f64)).ln();
+    let w = config.gate_change_weight;
+    let want = (w * ce(0) + w * ce(1) + ce(2) + ce(3)) / (2.0 * w + 2.0);
+    let got = scalar(losses.gate.expect("a gate term"));
+    assert!((got - want).abs() < 1e-5, "{got} {want}");
+    assert!((scalar(losses.total) - want).abs() < 1e-5);
 }

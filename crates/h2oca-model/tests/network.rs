@@ -9,6 +9,8 @@ fn small() -> H2ocaConfig {
         d_model: 16,
         heads: 2,
         feed_forward: 32,
+        anchor_inputs: false,
+        gate: false,
         ..H2ocaConfig::default()
     }
 }
@@ -16,8 +18,14 @@ fn small() -> H2ocaConfig {
 #[test]
 fn the_original_has_3_712_262_parameters() {
     let device = Device::flex();
-    let model = H2ocaConfig::default().init(&device);
+    let model = H2ocaConfig::original().init(&device);
     assert_eq!(model.num_params(), 3_712_262);
+    // The default adds the anchor inputs' embedding and the gate's head.
+    let added = (9 * 128 + 128) + (128 * 6 + 6);
+    assert_eq!(
+        H2ocaConfig::default().init(&device).num_params(),
+        3_712_262 + added
+    );
     // Every size is a field: a narrower model counts accordingly. Embeddings, heads, then per
     // transformer 2 encoder layers (attention, feed-forward, 2 norms), a norm, 1 decoder layer
     // (2 attentions, feed-forward, 3 norms), a norm.

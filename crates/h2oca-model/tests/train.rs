@@ -123,6 +123,10 @@ fn validation_loss_falls_below_predicting_zero_offsets() {
             heads: 2,
             feed_forward: 64,
             dropout: 0.0,
+            // The offsets alone, against the zero-offset floor (a gate's loss has no such
+            // floor).
+            anchor_inputs: false,
+            gate: false,
             ..H2ocaConfig::default()
         },
         epochs: 3,

@@ -1,7 +1,8 @@
 //! The ablation of thesis Table 4.1: H2O-CA trained with the next-frame loss, with the next-4
-//! loss and chained, and the encoder-only baseline, each on the same data with the same
-//! settings, scored at n=1, n=4 and recursively, with clean and with regressor-like human
-//! input.
+//! loss and chained, and the encoder-only baseline; then the ingredients that make it track
+//! recursively (anchor inputs, the gate), each on and off. Every setup on the same data with the
+//! same settings, scored at n=1, n=4 and recursively, with clean and with regressor-like human
+//! input, with the drift (mean ADD 1 s, 3 s and 10 s after the hot start) beside the AUCs.
 
 use std::path::PathBuf;
 
@@ -17,35 +18,61 @@ use crate::video::HumanInput;
 use crate::{PipelineError, Progress, Result, output_folder};
 use h2oca_eval::table::write_csv;
 
-/// One setup of Table 4.1: its run folder, how it trains, the thesis's name for it.
+/// One setup: its run folder, how it trains, its name in the table, and which of the
+/// network's additions it has (see `H2ocaConfig::anchor_inputs` and `gate`).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
     pub variant: Variant,
     pub label: &'static str,
+    pub anchor_inputs: bool,
+    pub gate: bool,
 }
 
-pub const SETUPS: [Setup; 4] = [
-    Setup {
-        folder: "next-frame-loss",
-        variant: Variant::NextFrame,
-        label: "H2O-CA w/ next-frame loss",
-    },
-    Setup {
-        folder: "next-4-loss",
-        variant: Variant::H2oca,
-        label: "H2O-CA (next-4 loss)",
-    },
-    Setup {
-        folder: "chain",
-        variant: Variant::Chain,
-        label: "H2O-CA chain",
-    },
-    Setup {
-        folder: "encoder-only",
-        variant: Variant::Encoder,
-        label: "H2O-Encoder",
-    },
+impl Setup {
+    const fn thesis(folder: &'static str, variant: Variant, label: &'static str) -> Self {
+        Self {
+            folder,
+            variant,
+            label,
+            anchor_inputs: false,
+            gate: false,
+        }
+    }
+
+    const fn ingredients(
+        folder: &'static str,
+        label: &'static str,
+        anchor_inputs: bool,
+        gate: bool,
+    ) -> Self {
+        Self {
+            folder,
+            variant: Variant::H2oca,
+            label,
+            anchor_inputs,
+            gate,
+        }
+    }
+}
+
+pub const SETUPS: [Setup; 7] = [
+    Setup::thesis(
+        "next-frame-loss",
+        Variant::NextFrame,
+        "H2O-CA w/ next-frame loss",
+    ),
+    Setup::thesis("next-4-loss", Variant::H2oca, "H2O-CA (next-4 loss)"),
+    Setup::thesis("chain", Variant::Chain, "H2O-CA chain"),
+    Setup::thesis("encoder-only", Variant::Encoder, "H2O-Encoder"),
+    Setup::ingredients("anchor-inputs", "+ anchor inputs", true, false),
+    Setup::ingredients("gate", "+ gate", false, true),
+    Setup::ingredients(
+        "anchor-inputs-gate",
+        "+ anchor inputs + gate (default)",
+        true,
+        true,
+    ),
 ];
 
 /// The modes scored, with the table's name for each.
@@ -76,6 +103,10 @@ pub struct AblationRow {
     pub cd_cm: f64,
     pub trans_err_cm: f64,
     pub rot_err_deg: f64,
+    /// The drift: mean ADD 1 s, 3 s and 10 s after the hot start, cm.
+    pub add_1s_cm: f64,
+    pub add_3s_cm: f64,
+    pub add_10s_cm: f64,
 }
 
 /// What the ablation measured.
@@ -95,9 +126,11 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
     let mut models = Vec::new();
     for setup in SETUPS {
         let run = runs.join(setup.folder);
-        let config = settings
+        let mut config = settings
             .training
             .run_config(setup.variant, settings.cameras.as_deref())?;
+        config.train.model.anchor_inputs = setup.anchor_inputs;
+        config.train.model.gate = setup.gate;
         progress.note(format_args!(
             "training {} in {}",
             setup.label,
@@ -143,6 +176,9 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
                     cd_cm: s.cd_cm,
                     trans_err_cm: s.trans_err_cm,
                     rot_err_deg: s.rot_err_deg,
+                    add_1s_cm: 100.0 * s.add_1s_m,
+                    add_3s_cm: 100.0 * s.add_3s_m,
+                    add_10s_cm: 100.0 * s.add_10s_m,
                 });
             }
         }
@@ -163,7 +199,16 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
 /// The Markdown page: the table (metrics to two decimals, clean and regressor input side by
 /// side) and the settings.
 fn blocks(settings: &AblateSettings, rows: &[AblationRow]) -> Vec<Block> {
-    let metrics = ["ADD AUC %", "ADD-S AUC %", "CD cm", "trans cm", "rot deg"];
+    let metrics = [
+        "ADD AUC %",
+        "ADD-S AUC %",
+        "CD cm",
+        "trans cm",
+        "rot deg",
+        "ADD 1 s cm",
+        "ADD 3 s cm",
+        "ADD 10 s cm",
+    ];
     let mut head = vec!["setup".to_string(), "next-n".to_string()];
     for metric in metrics {
         for input in HumanInput::ALL {
@@ -177,6 +222,9 @@ fn blocks(settings: &AblateSettings, rows: &[AblationRow]) -> Vec<Block> {
             r.cd_cm,
             r.trans_err_cm,
             r.rot_err_deg,
+            r.add_1s_cm,
+            r.add_3s_cm,
+            r.add_10s_cm,
         ]
     };
     // The rows come in groups of one setup and mode, an input each.
@@ -195,7 +243,10 @@ fn blocks(settings: &AblateSettings, rows: &[AblationRow]) -> Vec<Block> {
         format!(" (cameras {})", c.join(","))
     });
     vec![
-        Block::Heading(1, "Ablation (thesis Table 4.1)".into()),
+        Block::Heading(
+            1,
+            "Ablation (thesis Table 4.1, and what makes H2O-CA track)".into(),
+        ),
         Block::Paragraph(format!(
             "Each setup trained on the training split of `{}` with the settings below and \
              scored on its test split{cameras}: n=1 and n=4 reset the object to the ground truth \

@@ -66,6 +66,8 @@ fn random_windows(b: usize, config: &H2ocaConfig, rng: &mut ChaCha8Rng) -> Windo
         joints: values(b * w * config.joint_dim, 0.02),
         object_rotation: values(b * w * 3, 0.05),
         object_translation: values(b * w * 3, 0.01),
+        anchor_inputs: values(b * w * h2oca_data::anchors::ANCHOR_INPUTS, 0.5),
+        anchors: vec![0; b * w],
         origin: vec![WindowOrigin { track: 0, start: 0 }; b],
     }
 }

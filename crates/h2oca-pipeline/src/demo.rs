@@ -220,22 +220,40 @@ fn result_blocks(evaluation: &Evaluation) -> Vec<Block> {
              cm Chamfer on BEHAVE); the first 8 frames of each are given, the rest predicted. \
              next-N resets to the ground truth every N frames; recursive never does. Best per \
              mode and column in bold; 95 % intervals by bootstrap, resampling whole recordings. Per \
-             video: eval/per_video.md."
+             video: eval/per_video.md. Recursive tracking comes first: it is the tracker a \
+             user has; next-N needs the object's ground truth every N frames (the thesis's \
+             protocol)."
                 .into(),
         ),
         results_table(summary),
     ];
-    let verdicts: Vec<String> = ["next-1", "next-4"]
+    // Recursive tracking first: it is what a user runs (the next-n modes need the object's
+    // ground truth every n frames).
+    let against: [(&str, &[&str]); 3] = [
+        (
+            "recursive",
+            &[
+                "hold",
+                "rigid-attachment",
+                "nearest-neighbour",
+                "constant-velocity",
+                "encoder-only",
+            ],
+        ),
+        ("next-1", &["constant-velocity", "encoder-only"]),
+        ("next-4", &["constant-velocity", "encoder-only"]),
+    ];
+    let verdicts: Vec<String> = against
         .iter()
-        .flat_map(|mode| {
-            ["constant-velocity", "encoder-only"]
+        .flat_map(|(mode, others)| {
+            others
                 .iter()
                 .filter_map(|other| comparison(summary, other, mode))
                 .collect::<Vec<_>>()
         })
         .collect();
     blocks.push(Block::Paragraph(verdicts.join(" ")));
-    for mode in ["next-1", "next-4", "recursive"] {
+    for mode in ["recursive", "next-4", "next-1"] {
         blocks.push(Block::Image(
             format!("eval/add_recall_{mode}.png"),
             format!("ADD recall, {mode}"),
@@ -265,7 +283,10 @@ fn results_table(summary: &Summary) -> Block {
     ];
     let inputs: Vec<&Summary> = summary.inputs().collect();
     let mut rows = Vec::new();
-    for mode in summary.modes() {
+    let mut modes = summary.modes();
+    // The recursive mode, the tracker a user runs, heads the table.
+    modes.sort_by_key(|m| *m != "recursive");
+    for mode in modes {
         let names: Vec<&String> = summary
             .methods
             .iter()

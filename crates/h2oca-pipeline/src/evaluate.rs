@@ -190,13 +190,12 @@ pub struct Evaluation {
     pub renders: Vec<RenderedVideo>,
 }
 
-/// The mode the animations show: next-4 when evaluated (the thesis's reset interval), else the
-/// first.
+/// The mode the animations show: recursive when evaluated (the tracker a user runs), else next-4
+/// (the thesis's reset interval), else the first.
 fn render_mode(modes: &[Mode]) -> Option<Mode> {
-    modes
-        .iter()
-        .copied()
-        .find(|m| *m == Mode::Next(4))
+    let has = |wanted: Mode| modes.iter().copied().find(|m| *m == wanted);
+    has(Mode::Recursive)
+        .or_else(|| has(Mode::Next(4)))
         .or_else(|| modes.first().copied())
 }
 

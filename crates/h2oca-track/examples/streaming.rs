@@ -1,5 +1,6 @@
-//! The streaming tracker on a synthetic sequence: start from the first 8 frames, then one
-//! object pose per frame of the person. `cargo run --release -p h2oca-track --example streaming
+//! The streaming tracker on a 30 s synthetic sequence: start from the first 8 frames, then one
+//! object pose per frame of the person, never corrected, and its mean ADD beside holding the
+//! object where it started. `cargo run --release -p h2oca-track --example streaming
 //! -- [MODEL]`, MODEL a model.safetensors written by `h2oca train` (without one, an untrained
 //! network shows the calls; its poses mean nothing).
 
@@ -37,7 +38,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = tempfile::tempdir()?;
     let synth = SynthConfig {
         sequences: 1,
-        frames: 120,
+        frames: 900,
         ..SynthConfig::default()
     };
     generate(&synth, dir.path(), false, &|| {})?;
@@ -63,32 +64,35 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             },
         })
         .collect();
-    let mut tracker = Tracker::new(&model, template, &start)?;
-    let mut total = 0.0;
+    let mut tracker = Tracker::new(&model, template.clone(), &start)?;
+    // ADD: the mean distance between the template's vertices posed two ways.
+    let add = |a: &h2oca_geometry::RigidTransform, b: &h2oca_geometry::RigidTransform| {
+        let (pa, pb) = (template.posed(a), template.posed(b));
+        pa.iter().zip(&pb).map(|(x, y)| (x - y).norm()).sum::<f64>() / pa.len() as f64
+    };
+    let (mut total, mut held_still) = (0.0, 0.0);
     for t in 8..track.len() {
         let pose = tracker.push(&human(t))?;
-        let error = (pose.translation - track.object_pose[t].translation).norm();
+        let error = add(&pose.transform(), &track.object_pose[t]);
         total += error;
-        if t % 10 == 0 {
+        held_still += add(&track.object_pose[7], &track.object_pose[t]);
+        if t % 90 == 0 {
             println!(
-                "frame {t:3}: translation {:.3?} ({:.1} cm from the truth), {} template vertices",
+                "frame {t:3}: translation {:.3?}, ADD {:.1} cm, {} template vertices",
                 pose.translation.as_slice(),
                 100.0 * error,
                 tracker.vertices(&pose).len()
             );
         }
-        // Every 40 frames another sensor sees the object.
-        if t % 40 == 0 {
-            tracker.observe(&ObjectPose {
-                rotation: track.object_pose[t].axis_angle(),
-                translation: track.object_pose[t].translation,
-            })?;
-        }
     }
+    let frames = (track.len() - 8) as f64;
     println!(
-        "{} frames tracked, mean centre error {:.1} cm",
+        "{} frames ({:.0} s) tracked from the first 8 alone: mean ADD {:.1} cm (holding the \
+         object where it started: {:.1} cm)",
         track.len() - 8,
-        100.0 * total / (track.len() - 8) as f64
+        frames / 30.0,
+        100.0 * total / frames,
+        100.0 * held_still / frames
     );
     Ok(())
 }

@@ -18,6 +18,7 @@
 //! coordinate system defines them (offsets summed or composed, cross-offsets uncrossed first).
 
 pub mod baselines;
+mod gated;
 pub mod load;
 pub mod neighbour;
 pub mod server;
@@ -26,6 +27,7 @@ pub mod stream;
 use std::fmt;
 use std::str::FromStr;
 
+pub use gated::{GATE_FRAMES, PUT_DOWN, TAKE_UP};
 pub use h2oca_data::Trajectory;
 use h2oca_data::coords::{self, CoordinateSystem, Encoding, Features, HumanRows};
 use h2oca_data::view::Track;
@@ -87,6 +89,31 @@ pub struct Tracker {
     pub batch_size: usize,
 }
 
+/// The network's output for a batch of windows: `[B, W, 3]` rotation and translation rows, in
+/// the encoding's units (the masked frames'; the visible frames' rows are zero), and with a
+/// gate its logits `[B, masked, ANCHORS]`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Rows {
+    pub rotation: Vec<f32>,
+    pub translation: Vec<f32>,
+    pub gate: Option<Vec<f32>>,
+}
+
+impl Rows {
+    /// Window `k`'s rows, of a batch of windows `width` frames wide with `masked` predicted.
+    pub fn window(&self, k: usize, width: usize, masked: usize) -> Rows {
+        let cut = |all: &[f32], per: usize| all[k * per..(k + 1) * per].to_vec();
+        Rows {
+            rotation: cut(&self.rotation, width * 3),
+            translation: cut(&self.translation, width * 3),
+            gate: self
+                .gate
+                .as_ref()
+                .map(|g| cut(g, masked * h2oca_data::anchors::ANCHORS)),
+        }
+    }
+}
+
 /// What the network said for one frame: its object row, and whether the frame starts a chain
 /// (its absolute pose integrates from the ground truth of the frame before).
 #[derive(Debug, Clone, Copy)]
@@ -121,6 +148,11 @@ impl Tracker {
         self.network.architecture()
     }
 
+    /// Whether the network picks what moves the object (see [`Anchor`](h2oca_data::anchors::Anchor)).
+    pub fn has_gate(&self) -> bool {
+        self.network.has_gate()
+    }
+
     /// Masked (predicted) frames per window.
     pub fn masked(&self) -> usize {
         self.network.config().masked
@@ -132,21 +164,26 @@ impl Tracker {
         c.window - c.masked
     }
 
-    /// The network's object rows for `windows`, each with its own object rows as context:
-    /// `[B, W, 3]` rotation and translation rows, in the encoding's units (the masked frames';
-    /// the visible frames' rows are zero).
-    pub fn predict_windows(&self, windows: &Windows) -> (Vec<f32>, Vec<f32>) {
+    /// The network's object rows for `windows`, each with its own object rows as context.
+    pub fn predict_windows(&self, windows: &Windows) -> Rows {
         let batch = Batch::new(
             windows,
             Some(&self.inputs.normaliser),
             &self.network.device(),
         );
         let p = batch.predict_forced(&self.network);
-        (values(p.rotation), values(p.translation))
+        Rows {
+            rotation: values(p.rotation),
+            translation: values(p.translation),
+            gate: p.gate.map(values),
+        }
     }
 
     /// The trajectories of `tracks` in `mode`, all tracks batched together.
     pub fn track(&self, tracks: &[Track], mode: Mode) -> Vec<Trajectory> {
+        if self.network.has_gate() {
+            return self.track_gated(tracks, mode);
+        }
         let c = self.network.config();
         let spec = WindowSpec {
             width: c.window,

@@ -29,6 +29,7 @@ use tungstenite::protocol::frame::CloseFrame;
 use tungstenite::protocol::frame::coding::CloseCode;
 use tungstenite::{Message, WebSocket};
 
+use crate::Rows;
 use crate::stream::{HumanFrame, Model, ObjectPose, StartFrame, Stream, StreamError};
 
 /// What one server allows.
@@ -262,9 +263,6 @@ pub fn serve(
     Ok(summary)
 }
 
-/// The network's rotation and translation rows for one window.
-type Rows = (Vec<f32>, Vec<f32>);
-
 /// One window to predict, and where its rows go.
 struct Job {
     windows: Windows,
@@ -293,21 +291,13 @@ fn inference(model: &Model, queue: &Mutex<mpsc::Receiver<Job>>, max_batch: usize
             ..Windows::default()
         };
         for job in &jobs {
-            let w = &job.windows;
-            batch.pose.extend_from_slice(&w.pose);
-            batch.joints.extend_from_slice(&w.joints);
-            batch.object_rotation.extend_from_slice(&w.object_rotation);
-            batch
-                .object_translation
-                .extend_from_slice(&w.object_translation);
-            batch.origin.extend_from_slice(&w.origin);
+            batch.append(&job.windows);
         }
-        let (rotation, translation) = model.predict(&batch);
-        let per = batch.width * 3;
+        let rows = model.predict(&batch);
+        let (width, masked) = (batch.width, model.masked());
         for (k, job) in jobs.into_iter().enumerate() {
-            let rows = |all: &[f32]| all[k * per..(k + 1) * per].to_vec();
             // A session that has gone away no longer listens.
-            let _ = job.reply.send((rows(&rotation), rows(&translation)));
+            let _ = job.reply.send(rows.window(k, width, masked));
         }
     }
 }
@@ -477,7 +467,7 @@ impl Session {
                 let rows = self.predict(state, windows);
                 let stream = state.stream.as_mut().expect("checked above");
                 let pose = match rows {
-                    Some((r, t)) => stream.complete(&r, &t).map_err(Refusal::Frame)?,
+                    Some(rows) => stream.complete(&rows).map_err(Refusal::Frame)?,
                     None => return Err(Refusal::ShuttingDown),
                 };
                 state.frames += 1;

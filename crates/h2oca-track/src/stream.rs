@@ -38,6 +38,8 @@ use h2oca_data::windows::{WindowSet, WindowSpec, Windows};
 use h2oca_geometry::{RigidTransform, Vec3, rotation};
 
 use crate::Tracker as Network;
+use crate::{Rows, gated};
+use h2oca_data::anchors;
 
 /// One frame of the person: SMPL's 72 pose values, 10 shape coefficients and translation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,8 +107,13 @@ impl Model {
     }
 
     /// The network's rows for `windows` (see [`Network::predict_windows`]).
-    pub fn predict(&self, windows: &Windows) -> (Vec<f32>, Vec<f32>) {
+    pub fn predict(&self, windows: &Windows) -> Rows {
         self.network.predict_windows(windows)
+    }
+
+    /// Masked (predicted) frames per window.
+    pub fn masked(&self) -> usize {
+        self.network.masked()
     }
 
     fn shape(&self) -> Shape {
@@ -114,6 +121,7 @@ impl Model {
             visible: self.network.visible(),
             masked: self.network.masked(),
             encoding: self.network.inputs().encoding,
+            gate: self.network.has_gate(),
         }
     }
 }
@@ -124,6 +132,8 @@ struct Shape {
     visible: usize,
     masked: usize,
     encoding: Encoding,
+    /// The network picks what moves the object (see [`crate::gated`]).
+    gate: bool,
 }
 
 impl Shape {
@@ -158,6 +168,8 @@ pub struct Stream {
     /// The last pose known rather than predicted (the start's last frame, or the last
     /// observation), and its frame.
     anchor: (u64, ObjectPose),
+    /// The gate's decisions as of the last committed frame (networks with a gate).
+    gate: gated::Gate,
     /// The person's rows of the window awaiting its prediction.
     pending: Option<HumanRowsOwned>,
 }
@@ -180,6 +192,7 @@ impl Stream {
             frames: 0,
             shaped: None,
             anchor: (shape.visible as u64 - 1, start[shape.visible - 1].object),
+            gate: gated::Gate::new(anchors::Anchor::Still),
             pending: None,
         };
         for f in start {
@@ -197,6 +210,7 @@ impl Stream {
             stream.frames += 1;
         }
         stream.anchor.1 = *stream.committed.back().expect("a start frame");
+        stream.gate = stream.given_gate();
         Ok(stream)
     }
 
@@ -236,16 +250,24 @@ impl Stream {
     }
 
     /// The newest frame's object pose from the network's rows for the prepared window
-    /// (`[1, W, 3]` rotation and translation rows).
-    pub fn complete(
-        &mut self,
-        rotation: &[f32],
-        translation: &[f32],
-    ) -> Result<ObjectPose, StreamError> {
+    /// (`[1, W, 3]` rotation and translation rows, and the gate's logits if it has one).
+    pub fn complete(&mut self, rows: &Rows) -> Result<ObjectPose, StreamError> {
         let Some(human) = self.pending.take() else {
             return Err(StreamError::NothingPending);
         };
-        if let Err(error) = check_prediction(self.shape.width() * 3, rotation, translation) {
+        let (rotation, translation) = (&rows.rotation[..], &rows.translation[..]);
+        let gate = self.shape.gate.then(|| rows.gate.as_deref().unwrap_or(&[]));
+        let checked = check_prediction(self.shape.width() * 3, rotation, translation).and_then(
+            |()| match gate {
+                Some(g) => check_rows(
+                    "the network's gate",
+                    self.shape.masked * anchors::ANCHORS,
+                    g,
+                ),
+                None => Ok(()),
+            },
+        );
+        if let Err(error) = checked {
             // The frame is dropped: the stream is as it was before `prepare`.
             self.human.pop_back();
             self.ahead -= 1;
@@ -261,16 +283,22 @@ impl Stream {
             )
         };
         let newest = visible + self.ahead - 1;
-        let integrated = self.integrate(
-            &human,
-            &(visible..=newest)
-                .map(|p| row(rotation, p))
-                .collect::<Vec<_>>(),
-            &(visible..=newest)
-                .map(|p| row(translation, p))
-                .collect::<Vec<_>>(),
-        );
+        let rotation_rows: Vec<Vec3> = (visible..=newest).map(|p| row(rotation, p)).collect();
+        let translation_rows: Vec<Vec3> = (visible..=newest).map(|p| row(translation, p)).collect();
+        let (integrated, gate_after) = match gate {
+            Some(gate) => self.follow(&human, gate, &rotation_rows, &translation_rows),
+            None => (
+                self.integrate(
+                    &human,
+                    *self.committed.back().expect("never empty"),
+                    &rotation_rows,
+                    &translation_rows,
+                ),
+                self.gate,
+            ),
+        };
         if self.ahead == masked {
+            self.gate = gate_after;
             // Every masked frame's person is known: the first is committed.
             self.committed.pop_front();
             self.committed.push_back(integrated[0]);
@@ -326,6 +354,7 @@ impl Stream {
             self.human.pop_front();
         }
         self.ahead = 0;
+        self.gate = self.given_gate();
         Ok(())
     }
 
@@ -406,10 +435,94 @@ impl Stream {
         (windows, features)
     }
 
-    /// Absolute poses of the masked frames `visible..visible + rows.len()` from their rows.
+    /// The gate as the given frames (the start's, or an observation's path) leave it.
+    fn given_gate(&self) -> gated::Gate {
+        // The committed frames' people: those before the frames ahead.
+        let seen = self.human.len() - self.ahead;
+        let n = self.committed.len().min(seen);
+        let people = self.human.iter().take(seen).skip(seen - n);
+        let pose: Vec<[f64; 72]> = people.clone().map(|h| h.pose).collect();
+        let joints: Vec<[Vec3; JOINTS]> = people.map(|h| h.joints).collect();
+        let objects: Vec<RigidTransform> = self
+            .committed
+            .iter()
+            .skip(self.committed.len() - n)
+            .map(ObjectPose::transform)
+            .collect();
+        gated::Gate::new(gated::given_anchor(&pose, &joints, &objects))
+    }
+
+    /// Absolute poses of the masked frames `visible..visible + rows.len()` moved as the gate's
+    /// logits `gate` pick (`Free` frames by their rows), from the last committed pose; and the
+    /// gate's state after the first of them.
+    fn follow(
+        &self,
+        human: &HumanRowsOwned,
+        gate: &[f32],
+        rotation: &[Vec3],
+        translation: &[Vec3],
+    ) -> (Vec<ObjectPose>, gated::Gate) {
+        let v = self.shape.visible;
+        let mut state = self.gate;
+        let mut after_first = state;
+        let frames = |p: usize| {
+            let h = &self.human[p];
+            anchors::body_frames(&h.pose, &h.joints)
+        };
+        let mut last = *self.committed.back().expect("never empty");
+        let mut out = Vec::with_capacity(rotation.len());
+        for k in 0..rotation.len() {
+            let anchor = state.decide(&gate[k * anchors::ANCHORS..(k + 1) * anchors::ANCHORS]);
+            if k == 0 {
+                after_first = state;
+            }
+            let (human_before, human_now) = (frames(v + k - 1), frames(v + k));
+            let (pose, r) = gated::moved(
+                anchor,
+                [&human_before, &human_now],
+                (&last.transform(), &last.rotation),
+                || {
+                    // The frame's own row, integrated from the pose before it.
+                    let one = ObjectPose {
+                        rotation: last.rotation,
+                        translation: last.translation,
+                    };
+                    let rows = (
+                        human.0[v + k - 1..=v + k].to_vec(),
+                        human.1[v + k - 1..=v + k].to_vec(),
+                    );
+                    let p =
+                        self.integrate_rows(&rows, 1, one, &rotation[k..=k], &translation[k..=k]);
+                    p[0].transform()
+                },
+            );
+            last = ObjectPose {
+                rotation: r,
+                translation: pose.translation,
+            };
+            out.push(last);
+        }
+        (out, after_first)
+    }
+
+    /// Absolute poses of the masked frames `visible..visible + rows.len()` from their rows,
+    /// integrated from `last`, the pose before the first of them.
     fn integrate(
         &self,
         human: &HumanRowsOwned,
+        last: ObjectPose,
+        rotation: &[Vec3],
+        translation: &[Vec3],
+    ) -> Vec<ObjectPose> {
+        self.integrate_rows(human, self.shape.visible, last, rotation, translation)
+    }
+
+    /// Absolute poses from rows whose first is the frame at `first` of `human`'s rows.
+    fn integrate_rows(
+        &self,
+        human: &HumanRowsOwned,
+        first: usize,
+        last: ObjectPose,
         rotation: &[Vec3],
         translation: &[Vec3],
     ) -> Vec<ObjectPose> {
@@ -424,8 +537,7 @@ impl Stream {
                 })
                 .collect();
         }
-        let last = self.committed.back().expect("never empty");
-        let v = self.shape.visible;
+        let v = first;
         // Cross-offsets need the person's rows of the same frames (and the one before).
         let n = rotation.len();
         let with_zero = |rows: &[Vec3]| {
@@ -460,15 +572,20 @@ fn check_prediction(
     rotation: &[f32],
     translation: &[f32],
 ) -> Result<(), StreamError> {
-    for got in [rotation.len(), translation.len()] {
-        if got != expected {
-            return Err(StreamError::Prediction { expected, got });
-        }
-    }
-    if rotation.iter().chain(translation).any(|x| !x.is_finite()) {
-        return Err(StreamError::NonFinite {
-            what: "the network's prediction",
+    check_rows("the network's prediction", expected, rotation)?;
+    check_rows("the network's prediction", expected, translation)
+}
+
+/// Rows from the network (`what`): `expected` values, all finite.
+fn check_rows(what: &'static str, expected: usize, rows: &[f32]) -> Result<(), StreamError> {
+    if rows.len() != expected {
+        return Err(StreamError::Prediction {
+            expected,
+            got: rows.len(),
         });
+    }
+    if rows.iter().any(|x| !x.is_finite()) {
+        return Err(StreamError::NonFinite { what });
     }
     Ok(())
 }
@@ -553,8 +670,8 @@ impl<'m> Tracker<'m> {
     /// The object's pose in the person's newest frame.
     pub fn push(&mut self, frame: &HumanFrame) -> Result<ObjectPose, StreamError> {
         let windows = self.stream.prepare(self.model, frame)?;
-        let (rotation, translation) = self.model.predict(&windows);
-        self.stream.complete(&rotation, &translation)
+        let rows = self.model.predict(&windows);
+        self.stream.complete(&rows)
     }
 
     /// The object seen again (by another sensor) in the newest frame.

@@ -12,7 +12,7 @@ use h2oca_model::burn::prelude::*;
 use h2oca_model::weights::Inputs;
 use h2oca_model::{Architecture, H2ocaConfig, Network};
 use h2oca_track::stream::{HumanFrame, Model, ObjectPose, StartFrame, Stream, StreamError};
-use h2oca_track::{Mode, Tracker};
+use h2oca_track::{Mode, Rows, Tracker};
 
 mod common;
 
@@ -21,17 +21,29 @@ fn track_and_body() -> (Track, BodyModel) {
     (tracks.remove(0), body)
 }
 
-/// A small network; `silent` zeroes its heads, so that it predicts zero offsets, or with
-/// `residual` the last visible ones again (constant velocity).
+/// A small network without a gate; `silent` zeroes its heads, so that it predicts zero
+/// offsets, or with `residual` the last visible ones again (constant velocity).
 fn model(system: CoordinateSystem, residual: bool, silent: bool, body: BodyModel) -> Model {
-    let device = Device::flex();
     let config = H2ocaConfig {
+        residual,
+        anchor_inputs: false,
+        gate: false,
+        ..small()
+    };
+    model_of(config, system, silent, body)
+}
+
+fn small() -> H2ocaConfig {
+    H2ocaConfig {
         d_model: 16,
         heads: 2,
         feed_forward: 32,
-        residual,
         ..H2ocaConfig::default()
-    };
+    }
+}
+
+fn model_of(config: H2ocaConfig, system: CoordinateSystem, silent: bool, body: BodyModel) -> Model {
+    let device = Device::flex();
     let mut network = Network::new(Architecture::H2oca, &config, &device);
     if silent && let Network::H2oca(h) = &mut network {
         for head in [&mut h.mlp_output_pose, &mut h.mlp_output_trans] {
@@ -69,10 +81,17 @@ fn start(track: &Track, from: usize) -> Vec<StartFrame> {
         .collect()
 }
 
+fn rows(rotation: &[f32], translation: &[f32]) -> Rows {
+    Rows {
+        rotation: rotation.to_vec(),
+        translation: translation.to_vec(),
+        gate: None,
+    }
+}
+
 fn push(model: &Model, stream: &mut Stream, frame: &HumanFrame) -> Result<ObjectPose, StreamError> {
     let windows = stream.prepare(model, frame)?;
-    let (r, t) = model.predict(&windows);
-    stream.complete(&r, &t)
+    stream.complete(&model.predict(&windows))
 }
 
 #[test]
@@ -111,6 +130,34 @@ fn committed_frames_are_the_recursive_trackers_predictions() {
         let moved = (offline.translation[track.len() - 4] - offline.translation[7]).norm();
         assert!(moved > 1e-3, "{system:?}: {moved}");
     }
+}
+
+#[test]
+fn a_gated_stream_commits_the_offline_trackers_poses() {
+    let (track, body) = track_and_body();
+    // An untrained gate: its picks change from frame to frame, so the stream must follow the
+    // offline tracker's decisions, debouncing included, frame by frame.
+    let model = model_of(small(), CoordinateSystem::Offsets, false, body);
+    assert!(model.network.has_gate());
+    let offline = &model
+        .network
+        .track(std::slice::from_ref(&track), Mode::Recursive)[0];
+    let mut stream = Stream::new(&model, &start(&track, 0)).unwrap();
+    let mut compared = 0;
+    for t in 8..track.len() {
+        push(&model, &mut stream, &human(&track, t)).unwrap();
+        let (frame, pose) = stream.committed();
+        if frame >= 8 {
+            let f = frame as usize;
+            let gap_r = coords::rotation_gap(&pose.rotation, &offline.rotation[f]);
+            let gap_t = (pose.translation - offline.translation[f]).norm();
+            assert!(gap_r < 1e-4 && gap_t < 1e-4, "frame {f}: {gap_r} {gap_t}");
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, track.len() - 11);
+    let moved = (offline.translation[track.len() - 4] - offline.translation[7]).norm();
+    assert!(moved > 1e-3, "the gate moved the object: {moved}");
 }
 
 #[test]
@@ -231,7 +278,7 @@ fn bad_input_is_refused_and_the_stream_goes_on() {
     ));
     assert_eq!(stream.frame(), 7, "a refused frame is not counted");
     assert!(matches!(
-        stream.complete(&[0.0; 36], &[0.0; 36]),
+        stream.complete(&rows(&[0.0; 36], &[0.0; 36])),
         Err(StreamError::NothingPending)
     ));
     stream.prepare(&model, &human(&track, 8)).unwrap();
@@ -240,7 +287,7 @@ fn bad_input_is_refused_and_the_stream_goes_on() {
         Err(StreamError::Pending)
     ));
     assert!(matches!(
-        stream.complete(&[0.0; 6], &[0.0; 36]),
+        stream.complete(&rows(&[0.0; 6], &[0.0; 36])),
         Err(StreamError::Prediction {
             expected: 36,
             got: 6
@@ -255,7 +302,7 @@ fn bad_input_is_refused_and_the_stream_goes_on() {
     let mut nan = [0.0f32; 36];
     nan[35] = f32::NAN;
     assert!(matches!(
-        stream.complete(&[0.0; 36], &nan),
+        stream.complete(&rows(&[0.0; 36], &nan)),
         Err(StreamError::NonFinite { .. })
     ));
     // Through the masked frames and past them, the stream goes on exactly as one that never

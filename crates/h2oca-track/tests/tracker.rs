@@ -2,6 +2,7 @@
 //! and an identity normalisation predict zero offsets, so every predicted frame must hold the
 //! pose it integrates from.
 
+use h2oca_data::anchors::{self, ANCHORS, Anchor};
 use h2oca_data::coords::{CoordinateSystem, Encoding};
 use h2oca_data::normalise::Normaliser;
 use h2oca_data::view::Track;
@@ -11,7 +12,7 @@ use h2oca_model::burn::prelude::*;
 use h2oca_model::weights::Inputs;
 use h2oca_model::{Architecture, H2ocaConfig, Network};
 use h2oca_track::baselines::{self, Baseline};
-use h2oca_track::{Mode, Tracker};
+use h2oca_track::{GATE_FRAMES, Mode, Tracker};
 
 mod common;
 
@@ -19,11 +20,14 @@ fn tracks() -> Vec<Track> {
     common::synthetic_tracks(2, 40, 3, 0..2).0
 }
 
+/// A small network without a gate (its rows are integrated).
 fn small() -> H2ocaConfig {
     H2ocaConfig {
         d_model: 16,
         heads: 2,
         feed_forward: 32,
+        anchor_inputs: false,
+        gate: false,
         ..H2ocaConfig::default()
     }
 }
@@ -320,6 +324,72 @@ fn the_nearest_neighbour_of_a_training_window_is_itself() {
                 let err = (traj.translation[t] - p.translation).norm();
                 assert!(err < 1e-4, "{mode} frame {t}: {err}");
             }
+        }
+    }
+}
+
+/// A gated network whose gate always picks `anchor` (its head's weights zero, its bias
+/// favouring `anchor`).
+fn gated_network(anchor: Anchor) -> Network {
+    let device = Device::flex();
+    let config = H2ocaConfig {
+        anchor_inputs: true,
+        gate: true,
+        ..small()
+    };
+    let mut network = Network::new(Architecture::H2oca, &config, &device);
+    if let Network::H2oca(h) = &mut network {
+        let head = h.mlp_output_gate.as_mut().expect("a gate");
+        head.weight = Param::from_tensor(Tensor::zeros([16, ANCHORS], &device));
+        let mut bias = [0.0f32; ANCHORS];
+        bias[anchor.index()] = 10.0;
+        head.bias = Some(Param::from_tensor(Tensor::from_floats(bias, &device)));
+    }
+    network
+}
+
+#[test]
+fn a_gate_that_picks_rest_holds_and_one_that_picks_a_hand_carries() {
+    let tracks = tracks();
+    let still = tracker(gated_network(Anchor::Still), CoordinateSystem::Offsets);
+    let body = h2oca_body::builtin::model();
+    for (a, track) in still.track(&tracks, Mode::Recursive).iter().zip(&tracks) {
+        let b = baselines::track(Baseline::Hold, track, Mode::Recursive, 8, 4, &body).unwrap();
+        assert_eq!(a.predicted, b.predicted);
+        for t in 0..a.rotation.len() {
+            assert!(same(&a.translation[t], &b.translation[t]), "frame {t}");
+            assert!(
+                rotation::angle_between(
+                    &rotation::exp(&a.rotation[t]),
+                    &rotation::exp(&b.rotation[t])
+                ) < 1e-9
+            );
+        }
+    }
+    // Carried by the right wrist, the object keeps its pose in the wrist's frame from the last
+    // given frame on.
+    let carried = tracker(gated_network(Anchor::RightHand), CoordinateSystem::Offsets);
+    for (track, trajectory) in tracks.iter().zip(carried.track(&tracks, Mode::Recursive)) {
+        let in_wrist = |t: usize| {
+            let wrist = anchors::body_frames(&track.pose[t], &track.joints[t])[1];
+            let object = RigidTransform::from_axis_angle(
+                &trajectory.rotation[t],
+                &trajectory.translation[t],
+            );
+            wrist.inverse().compose(&object)
+        };
+        let predicted: Vec<usize> = (0..track.len())
+            .filter(|&t| trajectory.predicted[t])
+            .collect();
+        assert!(predicted.len() > 20);
+        // The gate's first pick waits for confirmation (GATE_FRAMES frames in a row).
+        for t in predicted {
+            if !trajectory.predicted[t + 1 - GATE_FRAMES] {
+                continue;
+            }
+            let (a, b) = (in_wrist(t - 1), in_wrist(t));
+            assert!((a.translation - b.translation).norm() < 1e-9, "frame {t}");
+            assert!(rotation::angle_between(&a.rotation, &b.rotation) < 1e-9);
         }
     }
 }

@@ -224,7 +224,7 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
     assert_eq!(renders.len(), 3);
     for (r, which) in renders.iter().zip(["best", "median", "worst"]) {
         assert_eq!(r["which"], which);
-        assert_eq!(r["mode"], "next-1");
+        assert_eq!(r["mode"], "recursive");
         let gif = std::fs::read(eval_dir.join(r["file"].as_str().unwrap())).unwrap();
         assert_eq!(&gif[..6], b"GIF89a");
     }
@@ -436,7 +436,8 @@ fn bench_reports_every_figure_as_json() {
         "1",
     ]));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(v["params"], 3_712_262);
+    // The original's 3,712,262 and the anchor inputs' embedding and the gate's head.
+    assert_eq!(v["params"], 3_712_262 + (9 + 1) * 128 + (128 + 1) * 6);
     assert_eq!(v["threads"], 1);
     assert!(v["backend"].as_str().unwrap().starts_with("flex"));
     for key in [
@@ -484,16 +485,19 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(
         lines[0],
-        "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg"
+        "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Four setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 4 * 3 * 2, "{csv}");
+    // Seven setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 7 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
             "H2O-CA (next-4 loss)",
             "H2O-CA chain",
             "H2O-Encoder",
+            "+ anchor inputs",
+            "+ gate",
+            "+ anchor inputs + gate (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -508,10 +512,13 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         let add: f64 = fields[3].parse().unwrap();
         assert!((0.0..=100.0).contains(&add), "{line}");
         assert!(
-            fields[3..]
+            fields[3..8]
                 .iter()
                 .all(|v| v.parse::<f64>().unwrap().is_finite())
         );
+        // The drift: finite where the videos are long enough (these are 2 s).
+        let drift: Vec<f64> = fields[8..].iter().map(|v| v.parse().unwrap()).collect();
+        assert!(drift[0].is_finite() && drift[2].is_nan(), "{line}");
     }
     // Each setup was trained as its variant, on the camera asked for.
     let chain = std::fs::read_to_string(out.join("runs/chain/config.toml")).unwrap();
@@ -525,6 +532,17 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     assert!(
         next.contains("frames = \"next-frame\"") && next.contains("cameras = [1]"),
         "{next}"
+    );
+    // The thesis's setups are its network; the ingredients' are each on or off.
+    let thesis = std::fs::read_to_string(out.join("runs/next-4-loss/config.toml")).unwrap();
+    assert!(
+        thesis.contains("anchor_inputs = false") && thesis.contains("gate = false"),
+        "{thesis}"
+    );
+    let gated = std::fs::read_to_string(out.join("runs/anchor-inputs-gate/config.toml")).unwrap();
+    assert!(
+        gated.contains("anchor_inputs = true") && gated.contains("gate = true"),
+        "{gated}"
     );
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");

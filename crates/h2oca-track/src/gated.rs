@@ -1,0 +1,350 @@
+//! Tracking with a gate: in each predicted frame the network picks what moves the object
+//! ([`Anchor`]) and the object moves so: not at all, rigidly with a wrist, both wrists or the
+//! chest, or by the regression heads' offsets (`Free`). A resting object then stays exactly
+//! where it is, and a held one keeps its place in the hand, so errors do not pile up frame
+//! by frame the way integrated offsets do.
+//!
+//! The windows' object context is the tracker's own poses, so every input the network reads
+//! (offsets and anchor inputs alike) is recomputed from them at every step.
+
+use h2oca_data::anchors::{self, ANCHORS, Anchor};
+use h2oca_data::coords::{self, CoordinateSystem, HumanRows, Motion};
+use h2oca_data::view::Track;
+use h2oca_data::windows::{WindowSet, WindowSpec};
+use h2oca_geometry::{RigidTransform, Vec3, rotation};
+use h2oca_model::train::Batch;
+
+use crate::{Mode, Tracker, Trajectory, values};
+
+/// One chain of windows being rolled out: the track, the first window's start, and the
+/// object's poses from that start on (the given ones, then the tracker's).
+struct Lane {
+    track: usize,
+    start: usize,
+    windows: usize,
+    /// Whether the chain's last window ends its segment (its tail frames are predicted too).
+    ends_segment: bool,
+    poses: Vec<RigidTransform>,
+    /// The poses' rotation vectors, each continuing the one before.
+    rotations: Vec<Vec3>,
+    gate: Gate,
+}
+
+/// Frames in a row the gate must pick a new anchor in before the tracker takes it: a single
+/// frame's pick is often a flicker, and a tracker that starts carrying a resting object, or
+/// lets go of a held one, stays wrong. A real grasp costs the tracker that many frames of the
+/// hand's (still slow) motion.
+pub const GATE_FRAMES: usize = 2;
+
+/// The gate's decisions along one chain: the anchor in use, and the new pick waiting for
+/// confirmation with the frames it has been picked in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Gate {
+    current: Anchor,
+    pending: Option<(Anchor, usize)>,
+}
+
+impl Gate {
+    pub(crate) fn new(current: Anchor) -> Self {
+        Self {
+            current,
+            pending: None,
+        }
+    }
+
+    /// The anchor for the next frame, from the network's logits for it.
+    pub(crate) fn decide(&mut self, logits: &[f32]) -> Anchor {
+        let pick = pick(logits, self.current);
+        if pick == self.current {
+            self.pending = None;
+            return pick;
+        }
+        let count = match self.pending {
+            Some((a, n)) if a == pick => n + 1,
+            _ => 1,
+        };
+        if count >= GATE_FRAMES {
+            self.current = pick;
+            self.pending = None;
+        } else {
+            self.pending = Some((pick, count));
+        }
+        self.current
+    }
+}
+
+/// What a predicted frame needs besides the gate: the body frames of the frame and the one
+/// before, and the network's own row for `Free`.
+struct Step<'a> {
+    track: &'a Track,
+    frames: &'a [[RigidTransform; 3]],
+    t: usize,
+    rotation_row: Vec3,
+    translation_row: Vec3,
+}
+
+impl Tracker {
+    /// [`Tracker::track`] for a network with a gate.
+    pub(crate) fn track_gated(&self, tracks: &[Track], mode: Mode) -> Vec<Trajectory> {
+        let c = self.network.config();
+        let (width, visible) = (c.window, self.visible());
+        let spec = WindowSpec {
+            width,
+            masked: c.masked,
+            stride: 1,
+        };
+        let encoding = self.inputs.encoding;
+        let frames: Vec<Vec<[RigidTransform; 3]>> = tracks
+            .iter()
+            .map(|t| {
+                t.pose
+                    .iter()
+                    .zip(&t.joints)
+                    .map(|(p, j)| anchors::body_frames(p, j))
+                    .collect()
+            })
+            .collect();
+        let mut out: Vec<Trajectory> = tracks.iter().map(given).collect();
+        let mut lanes = self.lanes(tracks, spec, mode);
+        let device = self.network.device();
+        for group in lanes.chunks_mut(self.batch_size.max(1)) {
+            group.sort_by_key(|l| std::cmp::Reverse(l.windows));
+            for k in 0..group[0].windows {
+                let active = group.iter().take_while(|l| l.windows > k).count();
+                let features: Vec<coords::Features> = group[..active]
+                    .iter()
+                    .map(|lane| {
+                        let track = &tracks[lane.track];
+                        let s = lane.start + k;
+                        // Lane index `k + i` is the window's frame `i`; the frames not yet
+                        // predicted hold the newest pose (the network does not read them).
+                        let held = |i: usize| (k + i).min(lane.poses.len() - 1);
+                        let object: Vec<RigidTransform> =
+                            (0..width).map(|i| lane.poses[held(i)]).collect();
+                        let rotations: Vec<Vec3> =
+                            (0..width).map(|i| lane.rotations[held(i)]).collect();
+                        let whole = 0..width;
+                        coords::motion_features_with(
+                            Motion {
+                                pose: &track.pose[s..s + width],
+                                joints: &track.joints[s..s + width],
+                                object: &object,
+                                segments: std::slice::from_ref(&whole),
+                            },
+                            &rotations,
+                            encoding,
+                        )
+                    })
+                    .collect();
+                let windows = WindowSet::build(&features, encoding.system, spec).all();
+                let batch = Batch::new(&windows, Some(&self.inputs.normaliser), &device);
+                let p = batch.predict_anchored(
+                    &self.network,
+                    batch.target_rotation.clone(),
+                    batch.target_translation.clone(),
+                    batch.anchor_inputs.clone(),
+                );
+                let gate = values(p.gate.expect("a network with a gate"));
+                let (pr, pt) = (values(p.rotation), values(p.translation));
+                for (lane_index, lane) in group[..active].iter_mut().enumerate() {
+                    let last_window = k + 1 == lane.windows;
+                    let last = if last_window && lane.ends_segment {
+                        width
+                    } else {
+                        visible + 1
+                    };
+                    for pos in visible..last {
+                        let logits =
+                            &gate[(lane_index * c.masked + pos - visible) * ANCHORS..][..ANCHORS];
+                        let at = (lane_index * width + pos) * 3;
+                        let row =
+                            |v: &[f32]| Vec3::new(v[at] as f64, v[at + 1] as f64, v[at + 2] as f64);
+                        let t = lane.start + k + pos;
+                        let step = Step {
+                            track: &tracks[lane.track],
+                            frames: &frames[lane.track],
+                            t,
+                            rotation_row: row(&pr),
+                            translation_row: row(&pt),
+                        };
+                        let anchor = lane.gate.decide(logits);
+                        let (pose, rotation) = self.advance(lane, anchor, &step);
+                        let trajectory = &mut out[lane.track];
+                        trajectory.rotation[t] = rotation;
+                        trajectory.translation[t] = pose.translation;
+                        trajectory.predicted[t] = true;
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The chains of windows the mode walks, each starting from the ground truth.
+    fn lanes(&self, tracks: &[Track], spec: WindowSpec, mode: Mode) -> Vec<Lane> {
+        let visible = self.visible();
+        let mut lanes = Vec::new();
+        for (index, track) in tracks.iter().enumerate() {
+            for segment in &track.segments {
+                let count = spec.starts(segment.len()).count();
+                let chunk = match mode {
+                    Mode::Next(n) => n,
+                    Mode::Recursive => count.max(1),
+                };
+                let mut first = 0;
+                while first < count {
+                    let windows = chunk.min(count - first);
+                    let start = segment.start + first;
+                    let poses: Vec<RigidTransform> =
+                        track.object_pose[start..start + visible].to_vec();
+                    let mut rotations: Vec<Vec3> = Vec::with_capacity(poses.len());
+                    for p in &poses {
+                        let r = p.axis_angle();
+                        rotations.push(match rotations.last() {
+                            Some(before) => rotation::nearest_equivalent(&r, before),
+                            None => r,
+                        });
+                    }
+                    lanes.push(Lane {
+                        track: index,
+                        start,
+                        windows,
+                        ends_segment: first + windows == count,
+                        gate: Gate::new(given_anchor(
+                            &track.pose[start..start + visible],
+                            &track.joints[start..start + visible],
+                            &poses,
+                        )),
+                        poses,
+                        rotations,
+                    });
+                    first += windows;
+                }
+            }
+        }
+        lanes
+    }
+
+    /// Moves `lane`'s object on to frame `step.t` as `anchor` says; the new pose and its
+    /// rotation vector.
+    fn advance(&self, lane: &mut Lane, anchor: Anchor, step: &Step<'_>) -> (RigidTransform, Vec3) {
+        let t = step.t;
+        let before = *lane.poses.last().expect("a lane starts from given poses");
+        let before_rotation = *lane.rotations.last().expect("as many as poses");
+        let (pose, rotation) = moved(
+            anchor,
+            [&step.frames[t - 1], &step.frames[t]],
+            (&before, &before_rotation),
+            || {
+                let encoding = self.inputs.encoding;
+                if encoding.system == CoordinateSystem::Absolute {
+                    RigidTransform::from_axis_angle(&step.rotation_row, &step.translation_row)
+                } else {
+                    // The human rows of frames t - 1 and t, for cross-offsets.
+                    let pair = 0..2;
+                    let f = coords::motion_features(
+                        Motion {
+                            pose: &step.track.pose[t - 1..=t],
+                            joints: &step.track.joints[t - 1..=t],
+                            object: &step.track.object_pose[t - 1..=t],
+                            segments: std::slice::from_ref(&pair),
+                        },
+                        encoding,
+                    );
+                    let (r, tr) = coords::integrate_object(
+                        encoding,
+                        (before_rotation, before.translation),
+                        &[Vec3::zeros(), step.rotation_row],
+                        &[Vec3::zeros(), step.translation_row],
+                        Some(HumanRows {
+                            pose: &f.pose,
+                            joints: &f.joints,
+                        }),
+                    );
+                    RigidTransform::from_axis_angle(&r[1], &tr[1])
+                }
+            },
+        );
+        lane.poses.push(pose);
+        lane.rotations.push(rotation);
+        (pose, rotation)
+    }
+}
+
+/// The object's pose one frame on, moved as `anchor` says from `before` (a pose and its
+/// rotation vector) by the body frames of the two frames, or `free`'s pose for `Free`; and the
+/// new pose's rotation vector, continuing the one before.
+pub(crate) fn moved(
+    anchor: Anchor,
+    frames: [&[RigidTransform; 3]; 2],
+    before: (&RigidTransform, &Vec3),
+    free: impl FnOnce() -> RigidTransform,
+) -> (RigidTransform, Vec3) {
+    let pose = match anchor {
+        Anchor::Free => free(),
+        a => anchors::follow(a, frames[0], frames[1], before.0),
+    };
+    let rotation = rotation::nearest_equivalent(&pose.axis_angle(), before.1);
+    (pose, rotation)
+}
+
+/// What moved the object in the last of the given frames (their poses and the person's).
+pub(crate) fn given_anchor(
+    pose: &[[f64; 72]],
+    joints: &[[Vec3; h2oca_data::view::JOINTS]],
+    objects: &[RigidTransform],
+) -> Anchor {
+    let frames: Vec<_> = pose
+        .iter()
+        .zip(joints)
+        .map(|(p, j)| anchors::body_frames(p, j))
+        .collect();
+    *anchors::labels(&frames, objects)
+        .last()
+        .expect("at least one given frame")
+}
+
+/// A resting object is taken up when the gate gives motion of any kind at least this
+/// probability, and a moving one put down when it gives rest more than [`PUT_DOWN`]: a missed
+/// grasp leaves the object behind for good, while a wrong one is cut short by the next frames.
+/// Chosen on the built-in dataset's validation split (recursive ADD AUC 23.7 % at 0.5 and
+/// 0.5, 35.5 % at these).
+pub const TAKE_UP: f32 = 0.2;
+pub const PUT_DOWN: f32 = 0.85;
+
+/// The anchor the logits pick, the object's motion being `current`'s (see [`TAKE_UP`]), by
+/// the most likely anchor that moves it when it moves.
+fn pick(logits: &[f32], current: Anchor) -> Anchor {
+    let top = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let p: Vec<f32> = logits.iter().map(|l| (l - top).exp()).collect();
+    let still = p[0] / p.iter().sum::<f32>();
+    let moving = argmax(&[&[f32::NEG_INFINITY], &logits[1..]].concat());
+    let rests = if current == Anchor::Still {
+        1.0 - still < TAKE_UP
+    } else {
+        still > PUT_DOWN
+    };
+    if rests { Anchor::Still } else { moving }
+}
+
+/// The anchor with the highest logit.
+fn argmax(logits: &[f32]) -> Anchor {
+    let best = logits
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map_or(0, |(k, _)| k);
+    Anchor::from_index(best)
+}
+
+/// A trajectory of the ground truth, no frame predicted yet.
+fn given(track: &Track) -> Trajectory {
+    Trajectory {
+        sequence: track.sequence.clone(),
+        camera: track.camera,
+        frame_times: track.frame_times.clone(),
+        rotation: track.object_axis_angles(),
+        translation: track.object_translations(),
+        predicted: vec![false; track.len()],
+    }
+}

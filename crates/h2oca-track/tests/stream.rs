@@ -94,6 +94,37 @@ fn push(model: &Model, stream: &mut Stream, frame: &HumanFrame) -> Result<Object
     stream.complete(&model.predict(&windows))
 }
 
+/// Pushes `track`'s frames through a stream of `model` and checks that every committed pose
+/// is the recursive tracker's, and that the network moved the object (`what` names the case).
+fn commits_the_offline_poses(model: &Model, track: &Track, what: &str) {
+    let offline = &model
+        .network
+        .track(std::slice::from_ref(track), Mode::Recursive)[0];
+    let mut stream = Stream::new(model, &start(track, 0)).unwrap();
+    let mut compared = 0;
+    for t in 8..track.len() {
+        push(model, &mut stream, &human(track, t)).unwrap();
+        assert_eq!(stream.frame(), t as u64);
+        let (frame, pose) = stream.committed();
+        // The first commit is frame 8, once frame 11's person has arrived.
+        assert_eq!(frame, (t as u64).saturating_sub(3).max(7), "{what}");
+        if frame >= 8 {
+            let f = frame as usize;
+            let gap_r = coords::rotation_gap(&pose.rotation, &offline.rotation[f]);
+            let gap_t = (pose.translation - offline.translation[f]).norm();
+            assert!(
+                gap_r < 1e-4 && gap_t < 1e-4,
+                "{what} frame {f}: {gap_r} {gap_t}"
+            );
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, track.len() - 11);
+    // The network moves the object: the comparison is not of two held poses.
+    let moved = (offline.translation[track.len() - 4] - offline.translation[7]).norm();
+    assert!(moved > 1e-3, "{what}: {moved}");
+}
+
 #[test]
 fn committed_frames_are_the_recursive_trackers_predictions() {
     let (track, body) = track_and_body();
@@ -103,32 +134,7 @@ fn committed_frames_are_the_recursive_trackers_predictions() {
         CoordinateSystem::Absolute,
     ] {
         let model = model(system, true, false, body.clone());
-        let offline = &model
-            .network
-            .track(std::slice::from_ref(&track), Mode::Recursive)[0];
-        let mut stream = Stream::new(&model, &start(&track, 0)).unwrap();
-        let mut compared = 0;
-        for t in 8..track.len() {
-            push(&model, &mut stream, &human(&track, t)).unwrap();
-            assert_eq!(stream.frame(), t as u64);
-            let (frame, pose) = stream.committed();
-            // The first commit is frame 8, once frame 11's person has arrived.
-            assert_eq!(frame, (t as u64).saturating_sub(3).max(7), "{system:?}");
-            if frame >= 8 {
-                let f = frame as usize;
-                let gap_r = coords::rotation_gap(&pose.rotation, &offline.rotation[f]);
-                let gap_t = (pose.translation - offline.translation[f]).norm();
-                assert!(
-                    gap_r < 1e-4 && gap_t < 1e-4,
-                    "{system:?} frame {f}: {gap_r} {gap_t}"
-                );
-                compared += 1;
-            }
-        }
-        assert_eq!(compared, track.len() - 11);
-        // The network moves the object: the comparison is not of two held poses.
-        let moved = (offline.translation[track.len() - 4] - offline.translation[7]).norm();
-        assert!(moved > 1e-3, "{system:?}: {moved}");
+        commits_the_offline_poses(&model, &track, &format!("{system:?}"));
     }
 }
 
@@ -136,28 +142,10 @@ fn committed_frames_are_the_recursive_trackers_predictions() {
 fn a_gated_stream_commits_the_offline_trackers_poses() {
     let (track, body) = track_and_body();
     // An untrained gate: its picks change from frame to frame, so the stream must follow the
-    // offline tracker's decisions, debouncing included, frame by frame.
+    // offline tracker's decisions, confirmations included, frame by frame.
     let model = model_of(small(), CoordinateSystem::Offsets, false, body);
     assert!(model.network.has_gate());
-    let offline = &model
-        .network
-        .track(std::slice::from_ref(&track), Mode::Recursive)[0];
-    let mut stream = Stream::new(&model, &start(&track, 0)).unwrap();
-    let mut compared = 0;
-    for t in 8..track.len() {
-        push(&model, &mut stream, &human(&track, t)).unwrap();
-        let (frame, pose) = stream.committed();
-        if frame >= 8 {
-            let f = frame as usize;
-            let gap_r = coords::rotation_gap(&pose.rotation, &offline.rotation[f]);
-            let gap_t = (pose.translation - offline.translation[f]).norm();
-            assert!(gap_r < 1e-4 && gap_t < 1e-4, "frame {f}: {gap_r} {gap_t}");
-            compared += 1;
-        }
-    }
-    assert_eq!(compared, track.len() - 11);
-    let moved = (offline.translation[track.len() - 4] - offline.translation[7]).norm();
-    assert!(moved > 1e-3, "the gate moved the object: {moved}");
+    commits_the_offline_poses(&model, &track, "gated");
 }
 
 #[test]

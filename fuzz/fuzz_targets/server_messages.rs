@@ -26,8 +26,7 @@ fuzz_target!(|data: &[u8]| {
                 // A refused prediction (not finite, for absurd inputs) drops the frame and
                 // the stream must go on: the next frames are played through it.
                 if let Ok(windows) = s.prepare(model, &frame) {
-                    let (r, t) = model.predict(&windows);
-                    let _ = s.complete(&r, &t);
+                    let _ = s.complete(&model.predict(&windows));
                 }
             }
             (Ok(Request::Observe(pose)), Some(s)) => {

@@ -187,10 +187,7 @@ impl Tracker {
         for (index, track) in tracks.iter().enumerate() {
             for segment in &track.segments {
                 let count = spec.starts(segment.len()).count();
-                let chunk = match mode {
-                    Mode::Next(n) => n,
-                    Mode::Recursive => count.max(1),
-                };
+                let chunk = mode.chain_length(count);
                 let mut first = 0;
                 while first < count {
                     let windows = chunk.min(count - first);

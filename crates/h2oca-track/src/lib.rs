@@ -63,6 +63,16 @@ impl FromStr for Mode {
     }
 }
 
+impl Mode {
+    /// Windows per chain (the run between two resets) in a run of `windows` windows.
+    pub fn chain_length(self, windows: usize) -> usize {
+        match self {
+            Self::Next(n) => n,
+            Self::Recursive => windows.max(1),
+        }
+    }
+}
+
 impl fmt::Display for Mode {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -215,11 +225,9 @@ impl Tracker {
             .into_iter()
             .flat_map(|run| {
                 let run: Vec<usize> = run.collect();
-                let n = match mode {
-                    Mode::Next(n) => n,
-                    Mode::Recursive => run.len().max(1),
-                };
-                run.chunks(n).map(<[usize]>::to_vec).collect::<Vec<_>>()
+                run.chunks(mode.chain_length(run.len()))
+                    .map(<[usize]>::to_vec)
+                    .collect::<Vec<_>>()
             })
             .collect();
         for group in chains.chunks_mut(self.batch_size.max(1)) {

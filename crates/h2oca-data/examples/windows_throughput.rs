@@ -34,6 +34,7 @@ fn main() -> Result<(), Error> {
             &names,
             &body,
             None,
+            &[],
             Encoding::default(),
             WindowSpec::default(),
         )?;

@@ -198,6 +198,35 @@ pub fn labels(frames: &[[RigidTransform; 3]], objects: &[RigidTransform]) -> Vec
         .collect()
 }
 
+/// The object's path as a tracker whose every decision comes `lag` frames late would make it
+/// (`frames`, `objects` and `labels` of one gap-free run): at each frame it moves as the label
+/// `lag` frames before says, from its own pose, a free frame by the ground truth's step then.
+pub fn lagged(
+    frames: &[[RigidTransform; 3]],
+    objects: &[RigidTransform],
+    labels: &[Anchor],
+    lag: usize,
+) -> Vec<RigidTransform> {
+    let mut out = Vec::with_capacity(objects.len());
+    for t in 0..objects.len() {
+        let pose = match t.checked_sub(lag) {
+            _ if t == 0 => objects[0],
+            Some(s) if s > 0 => {
+                let before = out[t - 1];
+                match labels[s] {
+                    Anchor::Free => objects[s]
+                        .compose(&objects[s - 1].inverse())
+                        .compose(&before),
+                    a => follow(a, &frames[t - 1], &frames[t], &before),
+                }
+            }
+            _ => out[t - 1],
+        };
+        out.push(pose);
+    }
+    out
+}
+
 /// Where the object's centre is from each anchor joint, in the pelvis's frame (`root`, the
 /// pose's root rotation): the wrists' own rotations jitter by degrees in fits, the pelvis's
 /// much less.
@@ -279,6 +308,43 @@ mod tests {
             "{picked:?}"
         );
         assert_eq!(Anchor::from_index(Anchor::Chest.index()), Anchor::Chest);
+    }
+
+    #[test]
+    fn a_late_copy_rests_lag_frames_longer_then_keeps_its_place_in_the_hand() {
+        let object =
+            RigidTransform::from_axis_angle(&Vec3::new(0.1, 0.2, 0.3), &Vec3::new(0.3, 1.0, 0.1));
+        let f: Vec<_> = (0..30)
+            .map(|t| frames(0.02 * t as f64, 0.05 * t as f64))
+            .collect();
+        // At rest until frame 10, then in the left hand.
+        let truth: Vec<_> = (0..30)
+            .map(|t| follow(Anchor::LeftHand, &f[10], &f[t.max(10)], &object))
+            .collect();
+        let labels: Vec<_> = (0..30)
+            .map(|t| {
+                if t > 10 {
+                    Anchor::LeftHand
+                } else {
+                    Anchor::Still
+                }
+            })
+            .collect();
+        let close = |a: &RigidTransform, b: &RigidTransform| {
+            (a.translation - b.translation).norm() < 1e-12
+                && (a.rotation - b.rotation).norm() < 1e-12
+        };
+        // On time, the copy is the truth.
+        let on_time = lagged(&f, &truth, &labels, 0);
+        assert!(on_time.iter().zip(&truth).all(|(a, b)| close(a, b)));
+        // Three frames late, it rests until frame 13, then moves rigidly with the wrist.
+        let late = lagged(&f, &truth, &labels, 3);
+        assert!(late[..=13].iter().all(|p| close(p, &object)));
+        let in_hand = |t: usize| f[t][0].inverse().compose(&late[t]);
+        for t in 14..30 {
+            assert!(close(&in_hand(t), &in_hand(13)), "frame {t}");
+        }
+        assert!((late[29].translation - truth[29].translation).norm() > 0.05);
     }
 
     #[test]

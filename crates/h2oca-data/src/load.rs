@@ -18,12 +18,14 @@ pub struct Loaded {
 }
 
 /// The windows of `names`, in that order (so the result does not depend on the thread count),
-/// from the cameras in `cameras` (all of each date's when `None`).
+/// from the cameras in `cameras` (all of each date's when `None`); after each sequence's own,
+/// those of its late copies, one per lag in `lags` (see [`WorldMotion::lagged`]).
 pub fn windows(
     data: &Dataset,
     names: &[String],
     model: &BodyModel,
     cameras: Option<&[usize]>,
+    lags: &[usize],
     encoding: Encoding,
     spec: WindowSpec,
 ) -> Result<Loaded> {
@@ -45,7 +47,7 @@ pub fn windows(
                 .map(|(i, name)| {
                     (
                         i,
-                        sequence_windows(data, name, model, cameras, encoding, spec),
+                        sequence_windows(data, name, model, cameras, lags, encoding, spec),
                     )
                 })
                 .collect()
@@ -74,6 +76,7 @@ fn sequence_windows(
     name: &str,
     model: &BodyModel,
     cameras: Option<&[usize]>,
+    lags: &[usize],
     encoding: Encoding,
     spec: WindowSpec,
 ) -> Result<Loaded> {
@@ -95,7 +98,11 @@ fn sequence_windows(
         .cloned()
         .collect();
     let mut set = WindowSet::new(encoding.system, spec);
-    set.push_cameras(&WorldMotion::new(&seq, model)?, &chosen, encoding);
+    let world = WorldMotion::new(&seq, model)?;
+    set.push_cameras(&world, &chosen, encoding);
+    for &lag in lags {
+        set.push_cameras(&world.lagged(lag), &chosen, encoding);
+    }
     Ok(Loaded {
         set,
         problems,

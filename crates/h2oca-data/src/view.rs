@@ -214,6 +214,46 @@ impl<'a> WorldMotion<'a> {
         })
     }
 
+    /// The same person with the object on another path (one pose per frame, in the world).
+    pub fn with_object(&self, object: Vec<RigidTransform>) -> Self {
+        assert_eq!(object.len(), self.object.len(), "a pose per frame");
+        Self {
+            seq: self.seq,
+            pose72: self.pose72.clone(),
+            roots: self.roots.clone(),
+            object_rotations: object
+                .iter()
+                .map(|p| rotation::matrix_to_quaternion(&p.rotation))
+                .collect(),
+            j0: self.j0.clone(),
+            joints: self.joints.clone(),
+            object,
+        }
+    }
+
+    /// The object's path as a tracker whose decisions all come `lag` frames late makes it
+    /// (see [`crate::anchors::lagged`]).
+    pub fn lagged(&self, lag: usize) -> Self {
+        let motion = self.motion();
+        let frames: Vec<_> = motion
+            .pose
+            .iter()
+            .zip(motion.joints)
+            .map(|(p, j)| crate::anchors::body_frames(p, j))
+            .collect();
+        let mut object = self.object.clone();
+        for seg in motion.segments {
+            let labels = crate::anchors::labels(&frames[seg.clone()], &self.object[seg.clone()]);
+            object[seg.clone()].copy_from_slice(&crate::anchors::lagged(
+                &frames[seg.clone()],
+                &self.object[seg.clone()],
+                &labels,
+                lag,
+            ));
+        }
+        self.with_object(object)
+    }
+
     /// The frames in the world.
     pub fn motion(&self) -> Motion<'_> {
         Motion {

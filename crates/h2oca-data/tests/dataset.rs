@@ -308,6 +308,34 @@ fn cameras_sharing_world_rows_equal_each_camera_pushed_alone() {
 }
 
 #[test]
+fn late_copies_add_windows_of_the_same_person_with_a_late_object() {
+    let (_dir, data) = dataset();
+    let model = builtin::model();
+    let names = &data.sequence_names()[..1];
+    let (enc, spec) = (Encoding::default(), WindowSpec::default());
+    let load = |lags: &[usize]| {
+        h2oca_data::load::windows(&data, names, &model, Some(&[1]), lags, enc, spec)
+            .unwrap()
+            .set
+            .all()
+    };
+    let (plain, late) = (load(&[]), load(&[3]));
+    // The sequence's windows, then its copy's: the person the same, the object not.
+    assert_eq!(late.len(), 2 * plain.len());
+    let (pose, object) = (plain.pose.len(), plain.object_translation.len());
+    assert_eq!(late.pose[..pose], plain.pose[..]);
+    assert_eq!(late.pose[pose..], plain.pose[..]);
+    assert_eq!(
+        late.object_translation[..object],
+        plain.object_translation[..]
+    );
+    assert_ne!(
+        late.object_translation[object..],
+        plain.object_translation[..]
+    );
+}
+
+#[test]
 fn windows_cover_every_start_without_rereading() {
     let (_dir, data) = dataset();
     let model = builtin::model();

@@ -117,6 +117,12 @@ pub struct TrainConfig {
     /// Noise (standard deviation, metres) on the anchor inputs of teacher-forced windows: a
     /// tracker's own object drifts from the truth, and its gate must read such inputs too.
     pub anchor_noise_m: f64,
+    /// Lags, in frames, of the late copies of every training sequence: each copy's object takes
+    /// the path a tracker whose every decision comes that late makes it take
+    /// (`h2oca_data::anchors::lagged`), so that the network learns to take up an object it has
+    /// let fall behind the hand, and to put down one it carried on past the release. Empty for
+    /// the thesis's training.
+    pub lagged_copies: Vec<usize>,
     pub seed: u64,
 }
 
@@ -139,6 +145,7 @@ impl Default for TrainConfig {
             beta_2: 0.999,
             epsilon: 1e-8,
             anchor_noise_m: 0.02,
+            lagged_copies: vec![3],
             seed: 0,
         }
     }

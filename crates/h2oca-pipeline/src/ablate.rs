@@ -18,8 +18,9 @@ use crate::video::HumanInput;
 use crate::{PipelineError, Progress, Result, output_folder};
 use h2oca_eval::table::write_csv;
 
-/// One setup: its run folder, how it trains, its name in the table, and which of the
-/// network's additions it has (see `H2ocaConfig::anchor_inputs` and `gate`).
+/// One setup: its run folder, how it trains, its name in the table, which of the network's
+/// additions it has (see `H2ocaConfig::anchor_inputs` and `gate`) and whether it trains on the
+/// late copies too (`TrainConfig::lagged_copies`).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
@@ -27,6 +28,7 @@ pub struct Setup {
     pub label: &'static str,
     pub anchor_inputs: bool,
     pub gate: bool,
+    pub lagged: bool,
 }
 
 impl Setup {
@@ -37,6 +39,7 @@ impl Setup {
             label,
             anchor_inputs: false,
             gate: false,
+            lagged: false,
         }
     }
 
@@ -45,6 +48,7 @@ impl Setup {
         label: &'static str,
         anchor_inputs: bool,
         gate: bool,
+        lagged: bool,
     ) -> Self {
         Self {
             folder,
@@ -52,11 +56,12 @@ impl Setup {
             label,
             anchor_inputs,
             gate,
+            lagged,
         }
     }
 }
 
-pub const SETUPS: [Setup; 7] = [
+pub const SETUPS: [Setup; 8] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -65,11 +70,19 @@ pub const SETUPS: [Setup; 7] = [
     Setup::thesis("next-4-loss", Variant::H2oca, "H2O-CA (next-4 loss)"),
     Setup::thesis("chain", Variant::Chain, "H2O-CA chain"),
     Setup::thesis("encoder-only", Variant::Encoder, "H2O-Encoder"),
-    Setup::ingredients("anchor-inputs", "+ anchor inputs", true, false),
-    Setup::ingredients("gate", "+ gate", false, true),
+    Setup::ingredients("anchor-inputs", "+ anchor inputs", true, false, false),
+    Setup::ingredients("gate", "+ gate", false, true, false),
     Setup::ingredients(
         "anchor-inputs-gate",
-        "+ anchor inputs + gate (default)",
+        "+ anchor inputs + gate",
+        true,
+        true,
+        false,
+    ),
+    Setup::ingredients(
+        "anchor-inputs-gate-lagged",
+        "+ anchor inputs + gate + late copies (default)",
+        true,
         true,
         true,
     ),
@@ -131,6 +144,9 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
             .run_config(setup.variant, settings.cameras.as_deref())?;
         config.train.model.anchor_inputs = setup.anchor_inputs;
         config.train.model.gate = setup.gate;
+        if !setup.lagged {
+            config.train.lagged_copies.clear();
+        }
         progress.note(format_args!(
             "training {} in {}",
             setup.label,

@@ -247,6 +247,7 @@ fn nearest_neighbour(
         &neighbour_sequences(data, &evaluated),
         &body,
         settings.cameras.as_deref(),
+        &[],
         tracker.inputs().encoding,
         spec,
     )?;

@@ -74,11 +74,17 @@ fn split_windows(
         masked: run.train.model.masked,
         stride: 1,
     };
+    // Late copies teach the training split only: validation scores the sequences as they are.
+    let lags: &[usize] = match part {
+        SplitPart::Train => &run.train.lagged_copies,
+        _ => &[],
+    };
     let loaded = h2oca_data::load::windows(
         data,
         &names,
         &model,
         run.cameras.as_deref(),
+        lags,
         run.encoding,
         spec,
     )?;

@@ -19,8 +19,9 @@ impl SharedTraining {
     /// The demo's settings (the quick demo's smaller networks and fewer epochs), kept at `path`.
     pub fn demo(quick: bool, path: impl Into<PathBuf>) -> Self {
         // The full run's feed-forward width is a quarter of the original's 2048, which holds
-        // 3.1M of its 3.7M parameters: 12 epochs then fit in the 45 minutes the demo is allowed.
-        let (d_model, ff, epochs) = if quick { (64, 256, 4) } else { (128, 512, 12) };
+        // 3.1M of its 3.7M parameters. Each sequence and its late copy make the training
+        // split twice the dataset's: 6 epochs then fit in the 45 minutes the demo is allowed.
+        let (d_model, ff, epochs) = if quick { (64, 256, 2) } else { (128, 512, 6) };
         Self {
             toml: format!(
                 "[train]\nepochs = {epochs}\nbatch_size = 64\nlearning_rate = 5e-4\n\

@@ -56,6 +56,7 @@ pub fn build_windows(settings: &WindowsSettings) -> Result<WindowsReport> {
         &names,
         &model,
         settings.cameras.as_deref(),
+        &[],
         settings.encoding,
         settings.spec,
     )?;

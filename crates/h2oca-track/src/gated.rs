@@ -32,15 +32,15 @@ struct Lane {
 
 /// Frames in a row the gate must pick a new anchor in before the tracker takes it: a single
 /// frame's pick is often a flicker, and a tracker that starts carrying a resting object, or
-/// lets go of a held one, stays wrong. A real grasp costs the tracker that many frames of the
-/// hand's (still slow) motion.
-pub const GATE_FRAMES: usize = 2;
+/// lets go of a held one, stays wrong. The frames a real grasp or release is late by are made
+/// up in [`hindsight`].
+pub const GATE_FRAMES: usize = 3;
 
 /// The gate's decisions along one chain: the anchor in use, and the new pick waiting for
 /// confirmation with the frames it has been picked in.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Gate {
-    current: Anchor,
+    pub(crate) current: Anchor,
     pending: Option<(Anchor, usize)>,
 }
 
@@ -167,8 +167,9 @@ impl Tracker {
                             rotation_row: row(&pr),
                             translation_row: row(&pt),
                         };
+                        let previous = lane.gate.current;
                         let anchor = lane.gate.decide(logits);
-                        let (pose, rotation) = self.advance(lane, anchor, &step);
+                        let (pose, rotation) = self.advance(lane, previous, anchor, &step);
                         let trajectory = &mut out[lane.track];
                         trajectory.rotation[t] = rotation;
                         trajectory.translation[t] = pose.translation;
@@ -224,10 +225,28 @@ impl Tracker {
 
     /// Moves `lane`'s object on to frame `step.t` as `anchor` says; the new pose and its
     /// rotation vector.
-    fn advance(&self, lane: &mut Lane, anchor: Anchor, step: &Step<'_>) -> (RigidTransform, Vec3) {
+    fn advance(
+        &self,
+        lane: &mut Lane,
+        previous: Anchor,
+        anchor: Anchor,
+        step: &Step<'_>,
+    ) -> (RigidTransform, Vec3) {
         let t = step.t;
         let before = *lane.poses.last().expect("a lane starts from given poses");
         let before_rotation = *lane.rotations.last().expect("as many as poses");
+        let n = HINDSIGHT.min(lane.poses.len());
+        if let Some(pose) = hindsight(
+            previous,
+            anchor,
+            &step.frames[t - n..=t],
+            &lane.poses[lane.poses.len() - n..],
+        ) {
+            let rotation = rotation::nearest_equivalent(&pose.axis_angle(), &before_rotation);
+            lane.poses.push(pose);
+            lane.rotations.push(rotation);
+            return (pose, rotation);
+        }
         let (pose, rotation) = moved(
             anchor,
             [&step.frames[t - 1], &step.frames[t]],
@@ -285,6 +304,45 @@ pub(crate) fn moved(
     (pose, rotation)
 }
 
+/// Frames back a change of anchor looks for the frame it happened in.
+pub const HINDSIGHT: usize = 8;
+
+/// Where the object is now had the gate's change from `previous` to `anchor` been made in the
+/// frame it most likely happened in, a decision being confirmed some frames after the grasp or
+/// the release (`frames`: the body frames of the last frames, now's last; `poses`: the
+/// object's in all of them but now). A grasp happens where the hand came closest to the
+/// resting object; a release where the carried object moved least. `None` for other changes.
+pub(crate) fn hindsight(
+    previous: Anchor,
+    anchor: Anchor,
+    frames: &[[RigidTransform; 3]],
+    poses: &[RigidTransform],
+) -> Option<RigidTransform> {
+    let carries = |a: Anchor| !matches!(a, Anchor::Still | Anchor::Free);
+    let now = frames.last()?;
+    let best = |score: &dyn Fn(usize) -> f64, from: usize| {
+        (from..poses.len()).min_by(|&a, &b| score(a).total_cmp(&score(b)))
+    };
+    if previous == Anchor::Still && carries(anchor) {
+        let point = |f: &[RigidTransform; 3]| match anchor {
+            Anchor::LeftHand => f[0].translation,
+            Anchor::RightHand => f[1].translation,
+            Anchor::BothHands => (f[0].translation + f[1].translation) * 0.5,
+            _ => f[2].translation,
+        };
+        let s = best(&|i| (point(&frames[i]) - poses[i].translation).norm(), 0)?;
+        Some(anchors::follow(anchor, &frames[s], now, &poses[s]))
+    } else if carries(previous) && anchor == Anchor::Still {
+        let s = best(
+            &|i| (poses[i].translation - poses[i - 1].translation).norm(),
+            1,
+        )?;
+        Some(poses[s])
+    } else {
+        None
+    }
+}
+
 /// What moved the object in the last of the given frames (their poses and the person's).
 pub(crate) fn given_anchor(
     pose: &[[f64; 72]],
@@ -304,9 +362,10 @@ pub(crate) fn given_anchor(
 /// A resting object is taken up when the gate gives motion of any kind at least this
 /// probability, and a moving one put down when it gives rest more than [`PUT_DOWN`]: a missed
 /// grasp leaves the object behind for good, while a wrong one is cut short by the next frames.
-/// Chosen on the built-in dataset's validation split (recursive ADD AUC 23.7 % at 0.5 and
-/// 0.5, 35.5 % at these).
-pub const TAKE_UP: f32 = 0.2;
+/// Chosen with [`GATE_FRAMES`] on the built-in dataset's validation split, with the network
+/// trained on late copies and [`hindsight`] on (recursive ADD AUC 42.7 % at 0.2, 0.85 and 2
+/// frames; 52.8 % at these and 3).
+pub const TAKE_UP: f32 = 0.3;
 pub const PUT_DOWN: f32 = 0.85;
 
 /// The anchor the logits pick, the object's motion being `current`'s (see [`TAKE_UP`]), by
@@ -343,5 +402,55 @@ fn given(track: &Track) -> Trajectory {
         rotation: track.object_axis_angles(),
         translation: track.object_translations(),
         predicted: vec![false; track.len()],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use h2oca_geometry::Mat3;
+
+    /// Body frames with the wrists at `left` and `right` and the chest above them.
+    fn body(left: Vec3, right: Vec3) -> [RigidTransform; 3] {
+        [
+            RigidTransform::new(Mat3::identity(), left),
+            RigidTransform::new(Mat3::identity(), right),
+            RigidTransform::new(Mat3::identity(), Vec3::new(0.0, 1.4, 0.0)),
+        ]
+    }
+
+    #[test]
+    fn a_late_grasp_starts_where_the_hand_reached_the_object() {
+        let rest = RigidTransform::new(Mat3::identity(), Vec3::new(0.5, 0.8, 0.0));
+        // The right wrist comes down to the object by frame 3, then lifts it 2 cm a frame.
+        let heights = [1.2, 1.0, 0.9, 0.85, 0.87, 0.89, 0.91];
+        let frames: Vec<_> = heights
+            .iter()
+            .map(|&y| body(Vec3::new(-0.5, 1.0, 0.0), Vec3::new(0.5, y, 0.0)))
+            .collect();
+        let poses = vec![rest; heights.len() - 1];
+        let taken = hindsight(Anchor::Still, Anchor::RightHand, &frames, &poses).unwrap();
+        let expected = anchors::follow(Anchor::RightHand, &frames[3], &frames[6], &rest);
+        assert!((taken.translation - expected.translation).norm() < 1e-12);
+        assert!((taken.translation.y - 0.86).abs() < 1e-12, "{taken:?}");
+    }
+
+    #[test]
+    fn a_late_release_puts_the_object_where_it_moved_least() {
+        let frames = vec![body(Vec3::zeros(), Vec3::zeros()); 6];
+        let at = |y: f64| RigidTransform::new(Mat3::identity(), Vec3::new(0.0, y, 0.0));
+        // Lowered, set down at frame 3 (the smallest step), then carried on up by the hand.
+        let poses = [at(1.0), at(0.9), at(0.85), at(0.84), at(0.9)];
+        let put = hindsight(Anchor::BothHands, Anchor::Still, &frames, &poses).unwrap();
+        assert_eq!(put.translation, poses[3].translation);
+        // A change from one hand to the other, or to free, moves the object as it is.
+        for (from, to) in [
+            (Anchor::LeftHand, Anchor::RightHand),
+            (Anchor::BothHands, Anchor::Free),
+            (Anchor::Free, Anchor::Still),
+            (Anchor::Still, Anchor::Free),
+        ] {
+            assert!(hindsight(from, to, &frames, &poses).is_none(), "{from:?}");
+        }
     }
 }

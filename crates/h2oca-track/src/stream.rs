@@ -472,11 +472,30 @@ impl Stream {
         let mut last = *self.committed.back().expect("never empty");
         let mut out = Vec::with_capacity(rotation.len());
         for k in 0..rotation.len() {
+            let previous = state.current;
             let anchor = state.decide(&gate[k * anchors::ANCHORS..(k + 1) * anchors::ANCHORS]);
             if k == 0 {
                 after_first = state;
             }
             let (human_before, human_now) = (frames(v + k - 1), frames(v + k));
+            let history: Vec<RigidTransform> = self
+                .committed
+                .iter()
+                .chain(&out)
+                .map(ObjectPose::transform)
+                .collect();
+            let n = gated::HINDSIGHT.min(history.len());
+            let body: Vec<[RigidTransform; 3]> = (v + k - n..=v + k).map(frames).collect();
+            if let Some(pose) =
+                gated::hindsight(previous, anchor, &body, &history[history.len() - n..])
+            {
+                last = ObjectPose {
+                    rotation: rotation::nearest_equivalent(&pose.axis_angle(), &last.rotation),
+                    translation: pose.translation,
+                };
+                out.push(last);
+                continue;
+            }
             let (pose, r) = gated::moved(
                 anchor,
                 [&human_before, &human_now],

@@ -487,8 +487,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Seven setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 7 * 3 * 2, "{csv}");
+    // Eight setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 8 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -497,7 +497,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "H2O-Encoder",
             "+ anchor inputs",
             "+ gate",
-            "+ anchor inputs + gate (default)",
+            "+ anchor inputs + gate",
+            "+ anchor inputs + gate + late copies (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -536,14 +537,21 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     // The thesis's setups are its network; the ingredients' are each on or off.
     let thesis = std::fs::read_to_string(out.join("runs/next-4-loss/config.toml")).unwrap();
     assert!(
-        thesis.contains("anchor_inputs = false") && thesis.contains("gate = false"),
+        thesis.contains("anchor_inputs = false")
+            && thesis.contains("gate = false")
+            && thesis.contains("lagged_copies = []"),
         "{thesis}"
     );
     let gated = std::fs::read_to_string(out.join("runs/anchor-inputs-gate/config.toml")).unwrap();
     assert!(
-        gated.contains("anchor_inputs = true") && gated.contains("gate = true"),
+        gated.contains("anchor_inputs = true")
+            && gated.contains("gate = true")
+            && gated.contains("lagged_copies = []"),
         "{gated}"
     );
+    let default =
+        std::fs::read_to_string(out.join("runs/anchor-inputs-gate-lagged/config.toml")).unwrap();
+    assert!(default.contains("lagged_copies = [3]"), "{default}");
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");
 }

@@ -62,6 +62,10 @@ pub struct H2ocaConfig {
     /// (`h2oca_data::anchors::Anchor`: nothing, a wrist, both, the chest, or the regression
     /// heads' offsets), which the tracker then applies. Off in the original.
     pub gate: bool,
+    /// With a gate: the tracker looks back for the frame a grasp or a release it confirms late
+    /// happened in, and moves the object from there (`h2oca_track::gated::hindsight`). Off in
+    /// the original.
+    pub hindsight: bool,
 }
 
 impl Default for H2ocaConfig {
@@ -83,6 +87,7 @@ impl Default for H2ocaConfig {
             residual: true,
             anchor_inputs: true,
             gate: true,
+            hindsight: true,
         }
     }
 }
@@ -202,6 +207,7 @@ impl H2ocaConfig {
             residual: false,
             anchor_inputs: false,
             gate: false,
+            hindsight: false,
             ..Self::default()
         }
     }

@@ -19,8 +19,8 @@ use crate::{PipelineError, Progress, Result, output_folder};
 use h2oca_eval::table::write_csv;
 
 /// One setup: its run folder, how it trains, its name in the table, which of the network's
-/// additions it has (see `H2ocaConfig::anchor_inputs` and `gate`) and whether it trains on the
-/// late copies too (`TrainConfig::lagged_copies`).
+/// additions it has (see `H2ocaConfig::anchor_inputs`, `gate` and `hindsight`) and whether it
+/// trains on the late copies too (`TrainConfig::lagged_copies`).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
@@ -29,6 +29,7 @@ pub struct Setup {
     pub anchor_inputs: bool,
     pub gate: bool,
     pub lagged: bool,
+    pub hindsight: bool,
 }
 
 impl Setup {
@@ -40,28 +41,25 @@ impl Setup {
             anchor_inputs: false,
             gate: false,
             lagged: false,
+            hindsight: false,
         }
     }
 
-    const fn ingredients(
-        folder: &'static str,
-        label: &'static str,
-        anchor_inputs: bool,
-        gate: bool,
-        lagged: bool,
-    ) -> Self {
+    /// A setup with the ingredients `[anchor inputs, gate, late copies, hindsight]` on or off.
+    const fn ingredients(folder: &'static str, label: &'static str, on: [bool; 4]) -> Self {
         Self {
             folder,
             variant: Variant::H2oca,
             label,
-            anchor_inputs,
-            gate,
-            lagged,
+            anchor_inputs: on[0],
+            gate: on[1],
+            lagged: on[2],
+            hindsight: on[3],
         }
     }
 }
 
-pub const SETUPS: [Setup; 8] = [
+pub const SETUPS: [Setup; 9] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -70,21 +68,26 @@ pub const SETUPS: [Setup; 8] = [
     Setup::thesis("next-4-loss", Variant::H2oca, "H2O-CA (next-4 loss)"),
     Setup::thesis("chain", Variant::Chain, "H2O-CA chain"),
     Setup::thesis("encoder-only", Variant::Encoder, "H2O-Encoder"),
-    Setup::ingredients("anchor-inputs", "+ anchor inputs", true, false, false),
-    Setup::ingredients("gate", "+ gate", false, true, false),
+    Setup::ingredients(
+        "anchor-inputs",
+        "+ anchor inputs",
+        [true, false, false, false],
+    ),
+    Setup::ingredients("gate", "+ gate", [false, true, false, false]),
     Setup::ingredients(
         "anchor-inputs-gate",
         "+ anchor inputs + gate",
-        true,
-        true,
-        false,
+        [true, true, false, false],
     ),
     Setup::ingredients(
         "anchor-inputs-gate-lagged",
-        "+ anchor inputs + gate + late copies (default)",
-        true,
-        true,
-        true,
+        "+ late copies",
+        [true, true, true, false],
+    ),
+    Setup::ingredients(
+        "anchor-inputs-gate-lagged-hindsight",
+        "+ late copies + hindsight (default)",
+        [true, true, true, true],
     ),
 ];
 
@@ -144,6 +147,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
             .run_config(setup.variant, settings.cameras.as_deref())?;
         config.train.model.anchor_inputs = setup.anchor_inputs;
         config.train.model.gate = setup.gate;
+        config.train.model.hindsight = setup.hindsight;
         if !setup.lagged {
             config.train.lagged_copies.clear();
         }

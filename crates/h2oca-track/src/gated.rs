@@ -236,12 +236,15 @@ impl Tracker {
         let before = *lane.poses.last().expect("a lane starts from given poses");
         let before_rotation = *lane.rotations.last().expect("as many as poses");
         let n = HINDSIGHT.min(lane.poses.len());
-        if let Some(pose) = hindsight(
-            previous,
-            anchor,
-            &step.frames[t - n..=t],
-            &lane.poses[lane.poses.len() - n..],
-        ) {
+        let looked_back = self.network.config().hindsight.then(|| {
+            hindsight(
+                previous,
+                anchor,
+                &step.frames[t - n..=t],
+                &lane.poses[lane.poses.len() - n..],
+            )
+        });
+        if let Some(pose) = looked_back.flatten() {
             let rotation = rotation::nearest_equivalent(&pose.axis_angle(), &before_rotation);
             lane.poses.push(pose);
             lane.rotations.push(rotation);

@@ -163,6 +163,12 @@ impl Tracker {
         self.network.has_gate()
     }
 
+    /// Whether the gate's late changes are made from the frame they happened in (see
+    /// [`gated::hindsight`]).
+    pub fn has_hindsight(&self) -> bool {
+        self.has_gate() && self.network.config().hindsight
+    }
+
     /// Masked (predicted) frames per window.
     pub fn masked(&self) -> usize {
         self.network.config().masked

@@ -122,6 +122,7 @@ impl Model {
             masked: self.network.masked(),
             encoding: self.network.inputs().encoding,
             gate: self.network.has_gate(),
+            hindsight: self.network.has_hindsight(),
         }
     }
 }
@@ -134,6 +135,8 @@ struct Shape {
     encoding: Encoding,
     /// The network picks what moves the object (see [`crate::gated`]).
     gate: bool,
+    /// Its late changes are made from the frame they happened in ([`gated::hindsight`]).
+    hindsight: bool,
 }
 
 impl Shape {
@@ -486,9 +489,11 @@ impl Stream {
                 .collect();
             let n = gated::HINDSIGHT.min(history.len());
             let body: Vec<[RigidTransform; 3]> = (v + k - n..=v + k).map(frames).collect();
-            if let Some(pose) =
-                gated::hindsight(previous, anchor, &body, &history[history.len() - n..])
-            {
+            let looked_back = self
+                .shape
+                .hindsight
+                .then(|| gated::hindsight(previous, anchor, &body, &history[history.len() - n..]));
+            if let Some(pose) = looked_back.flatten() {
                 last = ObjectPose {
                     rotation: rotation::nearest_equivalent(&pose.axis_angle(), &last.rotation),
                     translation: pose.translation,

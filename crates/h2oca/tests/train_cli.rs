@@ -487,8 +487,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Eight setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 8 * 3 * 2, "{csv}");
+    // Nine setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 9 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -498,7 +498,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ anchor inputs",
             "+ gate",
             "+ anchor inputs + gate",
-            "+ anchor inputs + gate + late copies (default)",
+            "+ late copies",
+            "+ late copies + hindsight (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -546,12 +547,23 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     assert!(
         gated.contains("anchor_inputs = true")
             && gated.contains("gate = true")
-            && gated.contains("lagged_copies = []"),
+            && gated.contains("lagged_copies = []")
+            && gated.contains("hindsight = false"),
         "{gated}"
     );
-    let default =
+    let lagged =
         std::fs::read_to_string(out.join("runs/anchor-inputs-gate-lagged/config.toml")).unwrap();
-    assert!(default.contains("lagged_copies = [3]"), "{default}");
+    assert!(
+        lagged.contains("lagged_copies = [3]") && lagged.contains("hindsight = false"),
+        "{lagged}"
+    );
+    let default =
+        std::fs::read_to_string(out.join("runs/anchor-inputs-gate-lagged-hindsight/config.toml"))
+            .unwrap();
+    assert!(
+        default.contains("lagged_copies = [3]") && default.contains("hindsight = true"),
+        "{default}"
+    );
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");
 }

@@ -120,8 +120,8 @@ pub struct TrainConfig {
     /// Lags, in frames, of the late copies of every training sequence: each copy's object takes
     /// the path a tracker whose every decision comes that late makes it take
     /// (`h2oca_data::anchors::lagged`), so that the network learns to take up an object it has
-    /// let fall behind the hand, and to put down one it carried on past the release. Empty for
-    /// the thesis's training.
+    /// let fall behind the hand, and to put down one it carried on past the release. Each lag
+    /// is at least 1; `h2oca ablate`'s thesis setups train without copies.
     pub lagged_copies: Vec<usize>,
     pub seed: u64,
 }

@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 
 use h2oca_eval::report::{self, Block};
-use h2oca_model::train::Variant;
+use h2oca_model::train::{TrainConfig, Variant};
 use h2oca_track::Mode;
 use serde::Serialize;
 
@@ -150,6 +150,8 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         config.train.model.hindsight = setup.hindsight;
         if !setup.lagged {
             config.train.lagged_copies.clear();
+        } else if config.train.lagged_copies.is_empty() {
+            config.train.lagged_copies = TrainConfig::default().lagged_copies;
         }
         progress.note(format_args!(
             "training {} in {}",

@@ -45,13 +45,20 @@ pub struct Trained {
 impl RunConfig {
     /// The configuration, checked; `origin` names where it came from in the error.
     pub fn validated(self, origin: &str) -> Result<Self> {
+        let refused = |why: String| PipelineError::ModelSettings {
+            origin: origin.to_string(),
+            why,
+        };
         self.train
             .model
             .validate()
-            .map_err(|why| PipelineError::ModelSettings {
-                origin: origin.to_string(),
-                why: why.to_string(),
-            })?;
+            .map_err(|why| refused(why.to_string()))?;
+        if self.train.lagged_copies.contains(&0) {
+            return Err(refused(format!(
+                "lagged_copies = {:?}: each lag is a number of frames, at least 1",
+                self.train.lagged_copies
+            )));
+        }
         Ok(self)
     }
 }

@@ -32,8 +32,8 @@ struct Lane {
 
 /// Frames in a row the gate must pick a new anchor in before the tracker takes it: a single
 /// frame's pick is often a flicker, and a tracker that starts carrying a resting object, or
-/// lets go of a held one, stays wrong. The frames a real grasp or release is late by are made
-/// up in [`hindsight`].
+/// lets go of a held one, stays wrong. With hindsight on, the frames a real grasp or release
+/// is late by are made up in [`hindsight`].
 pub const GATE_FRAMES: usize = 3;
 
 /// The gate's decisions along one chain: the anchor in use, and the new pick waiting for
@@ -73,12 +73,14 @@ impl Gate {
     }
 }
 
-/// What a predicted frame needs besides the gate: the body frames of the frame and the one
-/// before, and the network's own row for `Free`.
+/// What a predicted frame needs besides the gate: the track's body frames, the frame, its
+/// place in its window (the frames of the window before it, which hindsight may look back
+/// over, as the stream can), and the network's own row for `Free`.
 struct Step<'a> {
     track: &'a Track,
     frames: &'a [[RigidTransform; 3]],
     t: usize,
+    position: usize,
     rotation_row: Vec3,
     translation_row: Vec3,
 }
@@ -164,6 +166,7 @@ impl Tracker {
                             track: &tracks[lane.track],
                             frames: &frames[lane.track],
                             t,
+                            position: pos,
                             rotation_row: row(&pr),
                             translation_row: row(&pt),
                         };
@@ -235,7 +238,7 @@ impl Tracker {
         let t = step.t;
         let before = *lane.poses.last().expect("a lane starts from given poses");
         let before_rotation = *lane.rotations.last().expect("as many as poses");
-        let n = HINDSIGHT.min(lane.poses.len());
+        let n = HINDSIGHT.min(step.position);
         let looked_back = self.network.config().hindsight.then(|| {
             hindsight(
                 previous,
@@ -315,6 +318,8 @@ pub const HINDSIGHT: usize = 8;
 /// the release (`frames`: the body frames of the last frames, now's last; `poses`: the
 /// object's in all of them but now). A grasp happens where the hand came closest to the
 /// resting object; a release where the carried object moved least. `None` for other changes.
+/// The frames looked back over may reach past the gate's last change: a release soon after a
+/// grasp then puts the object back where it rested, which undoes a false grasp.
 pub(crate) fn hindsight(
     previous: Anchor,
     anchor: Anchor,

@@ -456,8 +456,9 @@ impl Stream {
     }
 
     /// Absolute poses of the masked frames `visible..visible + rows.len()` moved as the gate's
-    /// logits `gate` pick (`Free` frames by their rows), from the last committed pose; and the
-    /// gate's state after the first of them.
+    /// logits `gate` pick (`Free` frames by their rows), from the last committed pose, a late
+    /// change made from the frame it happened in (with hindsight); and the gate's state after
+    /// the first of them.
     fn follow(
         &self,
         human: &HumanRowsOwned,
@@ -481,18 +482,17 @@ impl Stream {
                 after_first = state;
             }
             let (human_before, human_now) = (frames(v + k - 1), frames(v + k));
-            let history: Vec<RigidTransform> = self
-                .committed
-                .iter()
-                .chain(&out)
-                .map(ObjectPose::transform)
-                .collect();
-            let n = gated::HINDSIGHT.min(history.len());
-            let body: Vec<[RigidTransform; 3]> = (v + k - n..=v + k).map(frames).collect();
-            let looked_back = self
-                .shape
-                .hindsight
-                .then(|| gated::hindsight(previous, anchor, &body, &history[history.len() - n..]));
+            let looked_back = (self.shape.hindsight && previous != anchor).then(|| {
+                let history: Vec<RigidTransform> = self
+                    .committed
+                    .iter()
+                    .chain(&out)
+                    .map(ObjectPose::transform)
+                    .collect();
+                let n = gated::HINDSIGHT.min(history.len());
+                let body: Vec<[RigidTransform; 3]> = (v + k - n..=v + k).map(frames).collect();
+                gated::hindsight(previous, anchor, &body, &history[history.len() - n..])
+            });
             if let Some(pose) = looked_back.flatten() {
                 last = ObjectPose {
                     rotation: rotation::nearest_equivalent(&pose.axis_angle(), &last.rotation),

@@ -121,6 +121,16 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
     );
     let err = failure(train(&a, &["--resume", "--seed", "9"]));
     assert!(err.contains("settings come from"), "{err}");
+    // A late copy is at least a frame late.
+    let zero_lag = dir.path().join("zero-lag.toml");
+    std::fs::write(&zero_lag, "[train]\nlagged_copies = [3, 0]\n").unwrap();
+    let d = dir.path().join("d");
+    let err = failure(train(&d, &["--config", s(&zero_lag)]));
+    assert!(
+        err.contains("lagged_copies = [3, 0]") && err.contains("at least 1"),
+        "{err}"
+    );
+    assert!(!d.join("model.safetensors").exists());
     let err = failure(h2oca(&[
         "train",
         "--data",

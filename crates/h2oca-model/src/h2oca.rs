@@ -30,9 +30,10 @@ pub enum MaskedTokens {
 /// Every size and choice of the network. The defaults are the original's sizes and choices but
 /// for two fixes and three additions ([`Self::original`] is the original exactly): masked
 /// tokens that keep their position, heads that predict the change from constant velocity,
-/// anchor inputs, a gate, and hindsight for the gate's late changes. On the built-in dataset the original's network never beats constant
-/// velocity; with both fixes it does in the next-n modes, and with the gate it tracks
-/// recursively (the README's ablation says by how much).
+/// anchor inputs, a gate, and hindsight for the gate's late changes. On the built-in dataset
+/// the original's network never beats constant velocity; with both fixes it does in the next-n
+/// modes, and with the gate it tracks recursively (bench/RECURSIVE.md's ablation says by how
+/// much).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct H2ocaConfig {

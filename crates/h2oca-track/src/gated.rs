@@ -247,14 +247,9 @@ impl Tracker {
                 &lane.poses[lane.poses.len() - n..],
             )
         });
-        if let Some(pose) = looked_back.flatten() {
-            let rotation = rotation::nearest_equivalent(&pose.axis_angle(), &before_rotation);
-            lane.poses.push(pose);
-            lane.rotations.push(rotation);
-            return (pose, rotation);
-        }
         let (pose, rotation) = moved(
             anchor,
+            looked_back.flatten(),
             [&step.frames[t - 1], &step.frames[t]],
             (&before, &before_rotation),
             || {
@@ -293,18 +288,21 @@ impl Tracker {
     }
 }
 
-/// The object's pose one frame on, moved as `anchor` says from `before` (a pose and its
-/// rotation vector) by the body frames of the two frames, or `free`'s pose for `Free`; and the
-/// new pose's rotation vector, continuing the one before.
+/// The object's pose one frame on: `looked_back` when [`hindsight`] found one, else moved as
+/// `anchor` says from `before` (a pose and its rotation vector) by the body frames of the two
+/// frames, or `free`'s pose for `Free`; and the new pose's rotation vector, continuing the one
+/// before.
 pub(crate) fn moved(
     anchor: Anchor,
+    looked_back: Option<RigidTransform>,
     frames: [&[RigidTransform; 3]; 2],
     before: (&RigidTransform, &Vec3),
     free: impl FnOnce() -> RigidTransform,
 ) -> (RigidTransform, Vec3) {
-    let pose = match anchor {
-        Anchor::Free => free(),
-        a => anchors::follow(a, frames[0], frames[1], before.0),
+    let pose = match (looked_back, anchor) {
+        (Some(pose), _) => pose,
+        (None, Anchor::Free) => free(),
+        (None, a) => anchors::follow(a, frames[0], frames[1], before.0),
     };
     let rotation = rotation::nearest_equivalent(&pose.axis_angle(), before.1);
     (pose, rotation)

@@ -493,16 +493,9 @@ impl Stream {
                 let body: Vec<[RigidTransform; 3]> = (v + k - n..=v + k).map(frames).collect();
                 gated::hindsight(previous, anchor, &body, &history[history.len() - n..])
             });
-            if let Some(pose) = looked_back.flatten() {
-                last = ObjectPose {
-                    rotation: rotation::nearest_equivalent(&pose.axis_angle(), &last.rotation),
-                    translation: pose.translation,
-                };
-                out.push(last);
-                continue;
-            }
             let (pose, r) = gated::moved(
                 anchor,
+                looked_back.flatten(),
                 [&human_before, &human_now],
                 (&last.transform(), &last.rotation),
                 || {

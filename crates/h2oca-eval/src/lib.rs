@@ -8,6 +8,7 @@
 mod error;
 pub mod evaluation;
 pub mod figures;
+pub mod joint_procrustes;
 pub mod metrics;
 pub mod plot;
 pub mod render;

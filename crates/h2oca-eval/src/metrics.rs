@@ -5,8 +5,7 @@
 //! original's is given beside it (`chamfer_original`, `auc_voc`), for comparison with its
 //! reported numbers.
 
-use h2oca_geometry::procrustes::align_window;
-use h2oca_geometry::{GeometryError, Vec3, rotation};
+use h2oca_geometry::{Vec3, rotation};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 /// The points `R(rotation) p + translation`.
@@ -153,32 +152,6 @@ pub fn auc_voc(errors: &[f64], max: f64) -> f64 {
     100.0 * area / max
 }
 
-/// Procrustes-aligned error (thesis eq. 4.6 and Table 4.3): the frames are cut into windows of
-/// `window` frames; each window's predicted points are aligned to the ground truth by one
-/// similarity (scale, rotation, translation) and every frame scores its mean point distance
-/// after alignment. `window = 1` aligns each frame alone.
-pub fn procrustes_errors(
-    predicted: &[Vec<Vec3>],
-    truth: &[Vec<Vec3>],
-    window: usize,
-) -> Result<Vec<f64>, GeometryError> {
-    assert_eq!(predicted.len(), truth.len(), "one prediction per frame");
-    let mut out = Vec::with_capacity(predicted.len());
-    for (p, g) in predicted
-        .chunks(window.max(1))
-        .zip(truth.chunks(window.max(1)))
-    {
-        let frames: Vec<(&[Vec3], &[Vec3])> =
-            p.iter().zip(g).map(|(a, b)| (&a[..], &b[..])).collect();
-        let s = align_window(&frames, true)?;
-        for (a, b) in p.iter().zip(g) {
-            let aligned: Vec<Vec3> = a.iter().map(|x| s.apply(x)).collect();
-            out.push(add(&aligned, b));
-        }
-    }
-    Ok(out)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -262,28 +235,5 @@ mod tests {
         assert!(close(auc_voc(&[0.02, 0.04, 0.2, 0.3], 0.1), 45.0));
         assert!(close(auc_voc(&[0.05], 0.1), 100.0));
         assert!((auc_voc(&[0.05, 0.05, 0.05], 0.1) - 200.0 / 3.0).abs() < 1e-6);
-    }
-
-    #[test]
-    fn procrustes_removes_a_similarity_but_not_per_frame_motion() {
-        let g = square();
-        // Frame 0 predicted as a scaled, turned, shifted copy: aligned alone it is exact.
-        let moved = |s: f64, z: f64, t: Vec3| -> Vec<Vec3> {
-            posed(
-                &g.iter().map(|x| x * s).collect::<Vec<_>>(),
-                &Vec3::new(0.0, 0.0, z),
-                &t,
-            )
-        };
-        let p = vec![
-            moved(2.0, 0.4, Vec3::new(1.0, 2.0, 3.0)),
-            moved(1.0, 0.0, Vec3::new(0.5, 0.0, 0.0)),
-        ];
-        let truth = vec![g.clone(), g.clone()];
-        let per_frame = procrustes_errors(&p, &truth, 1).unwrap();
-        assert!(per_frame.iter().all(|&e| e < 1e-9), "{per_frame:?}");
-        // One alignment for both frames cannot undo two different motions.
-        let window = procrustes_errors(&p, &truth, 2).unwrap();
-        assert!(window.iter().any(|&e| e > 0.05), "{window:?}");
     }
 }

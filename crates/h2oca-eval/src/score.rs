@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::joint_procrustes::joint_errors_cm;
 use crate::metrics;
 use crate::rhobin::{self, FrameVertices, HumanMeshes};
 use crate::simplify::simplify_to;
@@ -46,8 +47,9 @@ pub struct Scores {
     pub frames: usize,
     pub add_auc: f64,
     pub adds_auc: f64,
-    /// ADD's AUC over 0-50 cm (thesis Table A.2's caption).
+    /// ADD's and ADD-S's AUCs over 0-50 cm (thesis Table A.2's caption).
     pub add_auc_50cm: f64,
+    pub adds_auc_50cm: f64,
     pub add_mean_m: f64,
     pub adds_mean_m: f64,
     pub cd_cm: f64,
@@ -60,10 +62,6 @@ pub struct Scores {
     pub adds_auc_voc: f64,
     /// The original's Chamfer distance (half of eq. 4.2), in cm.
     pub cd_original_cm: f64,
-    /// Mean point error after one similarity per frame (w = 1), in cm.
-    pub procrustes_w1_cm: f64,
-    /// Mean point error after one similarity per 10 s window, in cm.
-    pub procrustes_w10s_cm: f64,
     /// The drift: mean ADD (m) over the frames within a quarter second of 1 s, 3 s and 10 s
     /// after the first predicted frame (NaN where the video is shorter; averages over videos
     /// skip those).
@@ -75,15 +73,22 @@ pub struct Scores {
     pub rhobin_v2v_mm: f64,
     /// RHOBIN's acceleration error of the object's translation, in mm per frame squared.
     pub rhobin_acc_mm: f64,
+    /// Thesis Table 4.3: the human's and the object's Chamfer distances (cm) after one
+    /// similarity fitted on both per frame (w = 1) and per 10 s (see
+    /// [`crate::joint_procrustes`]); NaN where the human's vertices were not given.
+    pub joint_w1_human_cm: f64,
+    pub joint_w1_object_cm: f64,
+    pub joint_w10s_human_cm: f64,
+    pub joint_w10s_object_cm: f64,
 }
 
 /// The times after the first predicted frame that [`Scores`]'s drift is read at, seconds.
 pub const DRIFT_AT_S: [f64; 3] = [1.0, 3.0, 10.0];
 /// Metrics averaged over videos (all but `frames`).
-const AVERAGED: usize = 20;
-/// The last of them, whose averages skip the videos that have no value (the drift, RHOBIN's
-/// vertex error).
-const WHERE_GIVEN: usize = DRIFT_AT_S.len() + 1;
+const AVERAGED: usize = 23;
+/// The last of them, whose averages skip the videos that have no value (the drift, and the
+/// errors that need the human's vertices).
+const WHERE_GIVEN: usize = DRIFT_AT_S.len() + 5;
 
 impl Scores {
     /// The metrics by name, in the order of the per-video table's columns.
@@ -93,6 +98,7 @@ impl Scores {
             ("adds_auc", self.adds_auc),
             ("add_auc", self.add_auc),
             ("add_auc_50cm", self.add_auc_50cm),
+            ("adds_auc_50cm", self.adds_auc_50cm),
             ("cd_cm", self.cd_cm),
             ("add_mean_m", self.add_mean_m),
             ("adds_mean_m", self.adds_mean_m),
@@ -103,13 +109,15 @@ impl Scores {
             ("add_auc_voc", self.add_auc_voc),
             ("adds_auc_voc", self.adds_auc_voc),
             ("cd_original_cm", self.cd_original_cm),
-            ("procrustes_w1_cm", self.procrustes_w1_cm),
-            ("procrustes_w10s_cm", self.procrustes_w10s_cm),
             ("add_1s_m", self.add_1s_m),
             ("add_3s_m", self.add_3s_m),
             ("add_10s_m", self.add_10s_m),
             ("rhobin_acc_mm", self.rhobin_acc_mm),
             ("rhobin_v2v_mm", self.rhobin_v2v_mm),
+            ("joint_w1_human_cm", self.joint_w1_human_cm),
+            ("joint_w1_object_cm", self.joint_w1_object_cm),
+            ("joint_w10s_human_cm", self.joint_w10s_human_cm),
+            ("joint_w10s_object_cm", self.joint_w10s_object_cm),
         ]
     }
 
@@ -205,6 +213,7 @@ impl Scores {
         [
             &mut self.add_auc,
             &mut self.add_auc_50cm,
+            &mut self.adds_auc_50cm,
             &mut self.adds_auc,
             &mut self.add_mean_m,
             &mut self.adds_mean_m,
@@ -216,13 +225,15 @@ impl Scores {
             &mut self.add_auc_voc,
             &mut self.adds_auc_voc,
             &mut self.cd_original_cm,
-            &mut self.procrustes_w1_cm,
-            &mut self.procrustes_w10s_cm,
             &mut self.rhobin_acc_mm,
             &mut self.add_1s_m,
             &mut self.add_3s_m,
             &mut self.add_10s_m,
             &mut self.rhobin_v2v_mm,
+            &mut self.joint_w1_human_cm,
+            &mut self.joint_w1_object_cm,
+            &mut self.joint_w10s_human_cm,
+            &mut self.joint_w10s_object_cm,
         ]
     }
 }
@@ -252,7 +263,6 @@ pub fn score(
 ) -> (Scores, Vec<Option<FrameErrors>>) {
     let n = counted.len();
     let mut per_frame = vec![None; n];
-    let (mut posed_truth, mut posed_pred) = (Vec::new(), Vec::new());
     for t in (0..n).filter(|&t| counted[t]) {
         let g = metrics::posed(points, &truth.rotation[t], &truth.translation[t]);
         let p = metrics::posed(points, &predicted.rotation[t], &predicted.translation[t]);
@@ -268,25 +278,10 @@ pub fn score(
             ),
             rotation_deg: metrics::rotation_error_deg(&predicted.rotation[t], &truth.rotation[t]),
         });
-        posed_truth.push(g);
-        posed_pred.push(p);
     }
     let errors: Vec<FrameErrors> = per_frame.iter().flatten().copied().collect();
     let column = |f: fn(&FrameErrors) -> f64| -> Vec<f64> { errors.iter().map(f).collect() };
-    let mean = |v: &[f64]| {
-        if v.is_empty() {
-            f64::NAN
-        } else {
-            v.iter().sum::<f64>() / v.len() as f64
-        }
-    };
     let (add, add_s) = (column(|e| e.add), column(|e| e.add_s));
-    let procrustes = |window: usize| {
-        metrics::procrustes_errors(&posed_pred, &posed_truth, window)
-            .map(|e| 100.0 * mean(&e))
-            .unwrap_or(f64::NAN)
-    };
-    let long_window = (PROCRUSTES_WINDOW_S * fps).round().max(1.0) as usize;
     // The drift: ADD around fixed times after the first predicted frame.
     let first = counted.iter().position(|&c| c);
     let drift = |after_s: f64| {
@@ -301,38 +296,20 @@ pub fn score(
         mean(&near)
     };
     let [add_1s_m, add_3s_m, add_10s_m] = DRIFT_AT_S.map(drift);
-    let rhobin_v2v_mm = human
-        .and_then(|h| {
-            let object = |t: usize, poses: &Poses<'_>| {
-                metrics::posed(points, &poses.rotation[t], &poses.translation[t])
-            };
-            let objects: Vec<(Vec<Vec3>, Vec<Vec3>)> = h
-                .frames
-                .iter()
-                .map(|&t| (object(t, &predicted), object(t, &truth)))
-                .collect();
-            let frames: Vec<FrameVertices> = h
-                .frames
-                .iter()
-                .zip(&objects)
-                .zip(h.predicted.iter().zip(&h.truth))
-                .filter(|((frame, _), _)| counted.get(**frame) == Some(&true))
-                .map(|((&frame, (op, ot)), (hp, ht))| FrameVertices {
-                    frame,
-                    human_predicted: hp,
-                    human_truth: ht,
-                    object_predicted: op,
-                    object_truth: ot,
-                })
-                .collect();
-            rhobin::object_v2v_mm(&frames).ok().map(|e| mean(&e))
-        })
-        .unwrap_or(f64::NAN);
+    let with_human = human.map(|h| human_scores(points, h, truth, predicted, counted, fps));
+    let [
+        rhobin_v2v_mm,
+        joint_w1_human_cm,
+        joint_w1_object_cm,
+        joint_w10s_human_cm,
+        joint_w10s_object_cm,
+    ] = with_human.unwrap_or([f64::NAN; 5]);
     let scores = Scores {
         frames: errors.len(),
         add_auc: metrics::auc(&add, AUC_MAX_M),
         add_auc_50cm: metrics::auc(&add, AUC_WIDE_MAX_M),
         adds_auc: metrics::auc(&add_s, AUC_MAX_M),
+        adds_auc_50cm: metrics::auc(&add_s, AUC_WIDE_MAX_M),
         add_mean_m: mean(&add),
         adds_mean_m: mean(&add_s),
         cd_cm: 100.0 * mean(&column(|e| e.chamfer)),
@@ -343,8 +320,6 @@ pub fn score(
         add_auc_voc: metrics::auc_voc(&add, AUC_MAX_M),
         adds_auc_voc: metrics::auc_voc(&add_s, AUC_MAX_M),
         cd_original_cm: 50.0 * mean(&column(|e| e.chamfer)),
-        procrustes_w1_cm: procrustes(1),
-        procrustes_w10s_cm: procrustes(long_window),
         add_1s_m,
         add_3s_m,
         add_10s_m,
@@ -354,8 +329,71 @@ pub fn score(
             truth.translation,
             counted,
         ),
+        joint_w1_human_cm,
+        joint_w1_object_cm,
+        joint_w10s_human_cm,
+        joint_w10s_object_cm,
     };
     (scores, per_frame)
+}
+
+/// The mean of `v`; NaN when it is empty.
+fn mean(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
+}
+
+/// The errors that need the human's vertices, on the frames of `human` that count: RHOBIN's
+/// object v2v (mm), then Table 4.3's human and object errors per frame and per 10 s (cm), each
+/// a mean over those frames (NaN when none counts or an alignment fails).
+fn human_scores(
+    points: &[Vec3],
+    human: &HumanMeshes,
+    truth: Poses<'_>,
+    predicted: Poses<'_>,
+    counted: &[bool],
+    fps: f64,
+) -> [f64; 5] {
+    let object = |t: usize, poses: &Poses<'_>| {
+        metrics::posed(points, &poses.rotation[t], &poses.translation[t])
+    };
+    let scored: Vec<usize> = (0..human.frames.len())
+        .filter(|&k| counted.get(human.frames[k]) == Some(&true))
+        .collect();
+    let objects: Vec<(Vec<Vec3>, Vec<Vec3>)> = scored
+        .iter()
+        .map(|&k| {
+            (
+                object(human.frames[k], &predicted),
+                object(human.frames[k], &truth),
+            )
+        })
+        .collect();
+    let frames: Vec<FrameVertices> = scored
+        .iter()
+        .zip(&objects)
+        .map(|(&k, (op, ot))| FrameVertices {
+            frame: human.frames[k],
+            human_predicted: &human.predicted[k],
+            human_truth: &human.truth[k],
+            object_predicted: op,
+            object_truth: ot,
+        })
+        .collect();
+    let v2v = rhobin::object_v2v_mm(&frames).map_or(f64::NAN, |e| mean(&e));
+    let joint = |window: usize| {
+        joint_errors_cm(&frames, window).map_or([f64::NAN; 2], |e| {
+            let human: Vec<f64> = e.iter().map(|e| e.human_cm).collect();
+            let object: Vec<f64> = e.iter().map(|e| e.object_cm).collect();
+            [mean(&human), mean(&object)]
+        })
+    };
+    let long_window = (PROCRUSTES_WINDOW_S * fps).round().max(1.0) as usize;
+    let ([w1_human, w1_object], [w10_human, w10_object]) = (joint(1), joint(long_window));
+    [v2v, w1_human, w1_object, w10_human, w10_object]
 }
 
 /// The template's points the metrics are computed on: centred by its vertex mean and
@@ -434,8 +472,8 @@ mod tests {
         // 5 cm of 50: nine tenths of the wide curve's area.
         assert!((s.add_auc_50cm - 90.0).abs() < 1e-9);
         assert!(s.rot_err_deg.abs() < 1e-9);
-        // A pure shift is what Procrustes removes.
-        assert!(s.procrustes_w1_cm < 1e-6 && s.procrustes_w10s_cm < 1e-6);
+        // No human, no Table 4.3 errors.
+        assert!(s.joint_w1_object_cm.is_nan() && s.joint_w10s_human_cm.is_nan());
         assert!((s.cd_original_cm * 2.0 - s.cd_cm).abs() < 1e-12);
         // A shift keeps its speed: no acceleration error. No human, no RHOBIN vertex error.
         assert!(s.rhobin_acc_mm.abs() < 1e-9);
@@ -467,6 +505,16 @@ mod tests {
         let v2v = with_human(&shifted).rhobin_v2v_mm;
         assert!(v2v > 30.0 && v2v < 50.0, "{v2v}");
         assert!(with_human(&t).rhobin_v2v_mm < 1e-9);
+        // Table 4.3's: a pure shift of the object alone is not forgiven when the human holds
+        // the alignment, and the truth scores nothing.
+        let shifted_scores = with_human(&shifted);
+        assert!(
+            shifted_scores.joint_w1_object_cm > 1.0,
+            "{shifted_scores:?}"
+        );
+        assert!(shifted_scores.joint_w10s_object_cm > 1.0);
+        let exact = with_human(&t);
+        assert!(exact.joint_w1_object_cm < 1e-9 && exact.joint_w10s_human_cm < 1e-9);
     }
 
     fn with_add_auc(v: f64) -> Scores {

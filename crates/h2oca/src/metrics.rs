@@ -61,7 +61,8 @@ pub fn run(args: MetricsArgs) -> Result<()> {
          ADD-S AUC {:.2} % (VOC {:.2} %), mean {:.2} cm\n\
          Chamfer {:.2} cm (original's {:.2} cm), centre {:.2} cm, v2v {:.2} cm\n\
          translation {:.2} cm, rotation {:.2} deg\n\
-         Procrustes-aligned: per frame {:.2} cm, per 10 s {:.2} cm\n\
+         after one similarity of human and object (Table 4.3): per frame human {:.2} cm, \
+         object {:.2} cm; per 10 s human {:.2} cm, object {:.2} cm\n\
          RHOBIN: object v2v {:.1} mm, acceleration {:.2} mm/frame^2",
         args.video.sequence,
         args.video.camera,
@@ -79,8 +80,10 @@ pub fn run(args: MetricsArgs) -> Result<()> {
         100.0 * scores.v2v_m,
         scores.trans_err_cm,
         scores.rot_err_deg,
-        scores.procrustes_w1_cm,
-        scores.procrustes_w10s_cm,
+        scores.joint_w1_human_cm,
+        scores.joint_w1_object_cm,
+        scores.joint_w10s_human_cm,
+        scores.joint_w10s_object_cm,
         scores.rhobin_v2v_mm,
         scores.rhobin_acc_mm,
     ))

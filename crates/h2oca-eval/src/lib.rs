@@ -11,6 +11,7 @@ pub mod figures;
 pub mod joint_procrustes;
 pub mod metrics;
 pub mod plot;
+pub mod published;
 pub mod render;
 pub mod report;
 pub mod rhobin;

@@ -18,6 +18,7 @@ pub mod rhobin;
 pub mod score;
 pub mod simplify;
 pub mod table;
+pub mod thesis_tables;
 pub mod trilateration;
 
 pub use error::EvalError;

@@ -407,6 +407,25 @@ impl WindowSet {
         }));
     }
 
+    /// The set's first `n` windows, with only the rows they read: a sample that keeps the
+    /// tracks' chains whole (to time a training on).
+    pub fn first(&self, n: usize) -> WindowSet {
+        let windows = self.windows[..n.min(self.windows.len())].to_vec();
+        let views = windows.iter().map(|w| w.view + 1).max().unwrap_or(0);
+        let shared = self.views[..views]
+            .iter()
+            .map(|v| v.shared + 1)
+            .max()
+            .unwrap_or(0);
+        WindowSet {
+            spec: self.spec,
+            encoding_system: self.encoding_system,
+            shared: self.shared[..shared].to_vec(),
+            views: self.views[..views].to_vec(),
+            windows,
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.windows.len()
     }
@@ -555,6 +574,13 @@ mod tests {
         let lens: Vec<usize> = whole.runs().iter().map(|r| r.len()).collect();
         assert_eq!(lens, vec![4, 4, 9, 9]);
         assert_eq!(whole.runs().last().unwrap().end, whole.len());
+        // The first windows alone: those of the first track and one of the second, read from
+        // their own rows only.
+        let sample = whole.first(9);
+        assert_eq!((sample.len(), sample.tracks()), (9, 2));
+        assert_eq!(sample.all(), whole.batch(&(0..9).collect::<Vec<_>>()));
+        assert_eq!(whole.first(8).tracks(), 1);
+        assert_eq!(whole.first(1000), whole);
     }
 
     #[test]

@@ -39,6 +39,11 @@ struct Pick<'a> {
     input: &'a str,
 }
 
+/// One of our metrics, read from a mean.
+type Metric = fn(&Scores) -> f64;
+/// One of the thesis's, read from a published row.
+type PublishedMetric<R> = fn(&R) -> Option<f64>;
+
 const CLEAN: &str = "clean";
 const REGRESSOR: &str = "regressor";
 const RECURSIVE: &str = "recursive";
@@ -69,13 +74,21 @@ fn number(v: f64, digits: usize) -> String {
     }
 }
 
-/// A published value, `-` for none.
+/// A published value to `digits` decimals, or all of its own where it has more (the thesis's
+/// numbers are never rounded); `-` for none.
 fn published(v: Option<f64>, digits: usize) -> String {
-    v.map_or("-".into(), |v| number(v, digits))
+    v.map_or("-".into(), |v| {
+        let short = number(v, digits);
+        if short.parse::<f64>() == Ok(v) {
+            short
+        } else {
+            format!("{v}")
+        }
+    })
 }
 
 /// Our mean of `metric` with its interval, or `missing` when there is no row.
-fn ours(m: Option<&Means>, metric: fn(&Scores) -> f64, digits: usize, missing: &str) -> String {
+fn ours(m: Option<&Means>, metric: Metric, digits: usize, missing: &str) -> String {
     let Some(m) = m else { return missing.into() };
     let (mean, low, high) = (metric(&m.mean), metric(&m.ci95.0), metric(&m.ci95.1));
     if low.is_finite() && high.is_finite() {
@@ -263,7 +276,7 @@ fn table_4_3(rows: &[VideoScore], m: &Methods<'_>) -> Table {
     let mut push = |label: String, thesis: Option<published::JointRow>, pick: Option<Pick<'_>>| {
         let our = pick.and_then(|p| means(rows, p, |_| true));
         let missing = if pick.is_some() { NOT_HERE } else { "-" };
-        let metrics: [(fn(&published::JointRow) -> Option<f64>, fn(&Scores) -> f64); 4] = [
+        let metrics: [(PublishedMetric<published::JointRow>, Metric); 4] = [
             (|r| r.w1_human_cm, |s| s.joint_w1_human_cm),
             (|r| r.w1_object_cm, |s| s.joint_w1_object_cm),
             (|r| r.w10s_human_cm, |s| s.joint_w10s_human_cm),
@@ -325,11 +338,7 @@ fn table_a2(rows: &[VideoScore], m: &Methods<'_>) -> Table {
             input: CLEAN,
         },
     ];
-    let metrics: [(fn(&Scores) -> f64, usize); 3] = [
-        (|s| s.adds_auc_50cm, 2),
-        (|s| s.add_auc_50cm, 2),
-        (|s| s.cd_cm, 2),
-    ];
+    let metrics: [Metric; 3] = [|s| s.adds_auc_50cm, |s| s.add_auc_50cm, |s| s.cd_cm];
     let listed = published::table_a2();
     let videos: Vec<&str> = listed.iter().map(|r| r.video.as_str()).collect();
     let mut cells = Vec::new();
@@ -340,11 +349,10 @@ fn table_a2(rows: &[VideoScore], m: &Methods<'_>) -> Table {
         for (k, metric) in published::TABLE_A2_METRICS.iter().enumerate() {
             let mut row = vec![video.to_string(), metric.to_string()];
             row.extend(thesis.values[k].iter().map(|v| published(*v, 2)));
-            let (f, digits) = metrics[k];
             row.extend(
                 ours_here
                     .iter()
-                    .map(|o| ours(o.as_ref(), f, digits, NOT_HERE)),
+                    .map(|o| ours(o.as_ref(), metrics[k], 2, NOT_HERE)),
             );
             cells.push(row);
         }

@@ -17,6 +17,7 @@ pub mod infer;
 pub mod posing;
 mod progress;
 pub mod render;
+pub mod reproduce;
 pub mod run;
 pub mod stats;
 pub mod study;

@@ -1,6 +1,6 @@
 //! Training a network into a run folder, resumably.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use h2oca_data::Dataset;
@@ -121,6 +121,95 @@ fn held_out(holdout: &Holdout) -> String {
     format!("{}: {how}", named.join(", "))
 }
 
+/// The training and validation windows of the dataset at `path` as `run` cuts them, its
+/// validation holdout taken out of the training split.
+pub fn training_windows(
+    path: &Path,
+    run: &RunConfig,
+    progress: Progress,
+) -> Result<(WindowSet, WindowSet)> {
+    let mut data = Dataset::open(path)?;
+    if let Some(split) = &data.split {
+        let held = split.holding_out(&run.validation);
+        if held.val.len() > split.val.len() {
+            progress.note(format_args!(
+                "validation: {} training sequences held out ({})",
+                held.val.len() - split.val.len(),
+                held_out(&run.validation)
+            ));
+        }
+        data.split = Some(held);
+    }
+    let train = split_windows(&data, run, SplitPart::Train, progress)?;
+    let val = split_windows(&data, run, SplitPart::Val, progress)?;
+    Ok((train, val))
+}
+
+/// How long a training is expected to take on this machine.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    pub epochs_left: usize,
+    pub seconds: f64,
+}
+
+/// Windows each strategy is timed on: two chained steps' worth at the run's batch size.
+fn probe_windows(run: &RunConfig) -> usize {
+    2 * run.train.batch_size * run.train.chain_length.max(1)
+}
+
+/// Times one epoch of each strategy `run` still has to train with (epochs `done..`) over the
+/// first windows of `train`, and a validation pass over them, and scales both to the whole
+/// split: the seconds the rest of the training should take on this machine.
+pub fn estimate(
+    train: &WindowSet,
+    val: &WindowSet,
+    run: &RunConfig,
+    done: usize,
+) -> Result<Estimate> {
+    let epochs: Vec<usize> = (done..run.train.epochs).collect();
+    if epochs.is_empty() || train.is_empty() {
+        return Ok(Estimate {
+            epochs_left: epochs.len(),
+            seconds: 0.0,
+        });
+    }
+    let device = backend::device("cpu")?;
+    let probe = train.first(probe_windows(run));
+    let mut trainer = Trainer::new(run.train.clone(), Normaliser::fit(&probe), &device);
+    let per_window = |seconds: f64| seconds / probe.len() as f64;
+    let mut seconds = 0.0;
+    let mut timed: Vec<(h2oca_model::train::Strategy, f64)> = Vec::new();
+    for &epoch in &epochs {
+        let strategy = run.train.strategy_at(epoch);
+        let cost = match timed.iter().find(|(s, _)| *s == strategy) {
+            Some((_, cost)) => *cost,
+            None => {
+                trainer.state.epochs_done = epoch;
+                let started = Instant::now();
+                trainer
+                    .epoch(&probe, |_, _| {})
+                    .map_err(|why| PipelineError::TrainingStopped {
+                        why,
+                        kept: String::new(),
+                    })?;
+                let cost = per_window(started.elapsed().as_secs_f64());
+                timed.push((strategy, cost));
+                cost
+            }
+        };
+        seconds += cost * train.len() as f64;
+    }
+    if !val.is_empty() {
+        let started = Instant::now();
+        trainer.evaluate(&probe);
+        seconds += per_window(started.elapsed().as_secs_f64()) * (val.len() * epochs.len()) as f64;
+    }
+    Ok(Estimate {
+        epochs_left: epochs.len(),
+        seconds,
+    })
+}
+
 /// Trains on the dataset's training split, validating on its validation split (never the
 /// test split), into the run folder: `config.toml`, `normaliser.json`, `history.csv`, the best
 /// epoch's `model.safetensors` and a checkpoint per epoch. An interrupted run resumed ends
@@ -149,20 +238,7 @@ pub fn train(settings: &TrainSettings, progress: Progress) -> Result<Trained> {
     output_folder(&settings.out)?;
     folder.write_config(&run)?;
 
-    let mut data = Dataset::open(&settings.data)?;
-    if let Some(split) = &data.split {
-        let held = split.holding_out(&run.validation);
-        if held.val.len() > split.val.len() {
-            progress.note(format_args!(
-                "validation: {} training sequences held out ({})",
-                held.val.len() - split.val.len(),
-                held_out(&run.validation)
-            ));
-        }
-        data.split = Some(held);
-    }
-    let train = split_windows(&data, &run, SplitPart::Train, progress)?;
-    let val = split_windows(&data, &run, SplitPart::Val, progress)?;
+    let (train, val) = training_windows(&settings.data, &run, progress)?;
     if train.is_empty() {
         return Err(PipelineError::unusable(
             &settings.data,

@@ -12,6 +12,7 @@ mod inspect;
 mod metrics;
 mod print;
 mod render;
+mod reproduce;
 mod serve;
 mod stats;
 mod study;
@@ -50,6 +51,7 @@ enum Command {
     Inspect(inspect::InspectArgs),
     Metrics(metrics::MetricsArgs),
     Render(render::RenderArgs),
+    Reproduce(reproduce::ReproduceArgs),
     Serve(serve::ServeArgs),
     Stats(stats::StatsArgs),
     Study(study::StudyArgs),
@@ -72,6 +74,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Inspect(args) => inspect::run(args),
         Command::Metrics(args) => metrics::run(args),
         Command::Render(args) => render::run(args),
+        Command::Reproduce(args) => reproduce::run(args),
         Command::Serve(args) => serve::run(args),
         Command::Stats(args) => stats::run(args),
         Command::Study(args) => study::run(args),

@@ -825,3 +825,171 @@ fn a_split_without_validation_holds_out_training_sequences_by_date_or_subject() 
         "{err}"
     );
 }
+
+/// The rows of a table's CSV file, as cells.
+fn csv_rows(path: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut reader = csv::Reader::from_reader(text.as_bytes());
+    let head: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
+    let mut rows = vec![head];
+    rows.extend(
+        reader
+            .records()
+            .map(|r| r.unwrap().iter().map(String::from).collect()),
+    );
+    rows
+}
+
+#[test]
+fn reproduce_writes_every_table_beside_the_published_numbers_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("behave-like");
+    // BEHAVE's layout: its sequence names, a train/test split only, gendered SMPL-H pickles.
+    ok(h2oca(&[
+        "synth",
+        "--out",
+        s(&data),
+        "--sequences",
+        "8",
+        "--frames",
+        "60",
+        "--seed",
+        "4",
+        "--gendered-bodies",
+        "--behave-split",
+    ]));
+    let bodies = data.join("body_models");
+    let out = dir.path().join("thesis");
+    let args = |extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> = ["reproduce", "--data", s(&data), "--body-dir", s(&bodies)]
+            .map(String::from)
+            .to_vec();
+        a.extend(["--out", s(&out), "--quick"].map(String::from));
+        a.extend(extra.iter().map(|e| e.to_string()));
+        a
+    };
+    let run = |extra: &[&str]| {
+        let a = args(extra);
+        h2oca(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    // The estimate comes first, and trains nothing.
+    let plan = String::from_utf8(ok(run(&["--estimate"])).stdout).unwrap();
+    for setup in [
+        "H2O-CA w/ next-frame loss",
+        "H2O-CA chain",
+        "H2O-Encoder",
+        "evaluation",
+    ] {
+        assert!(plan.contains(setup), "{plan}");
+    }
+    assert!(
+        plan.contains("2 epochs left") && plan.contains("in all: about"),
+        "{plan}"
+    );
+    assert!(!out.join("runs/chain/history.csv").exists());
+
+    let done = ok(run(&[]));
+    let stderr = String::from_utf8_lossy(&done.stderr).into_owned();
+    assert!(stderr.contains("in all: about"), "{stderr}");
+    let tables: Vec<Vec<Vec<String>>> = ["table_4_1", "table_4_2", "table_4_3", "table_a2"]
+        .iter()
+        .map(|t| csv_rows(&out.join(format!("{t}.csv"))))
+        .collect();
+    let number = |cell: &str| -> f64 {
+        let mean = cell.split(' ').next().unwrap();
+        mean.parse()
+            .unwrap_or_else(|_| panic!("{cell:?} is not a number"))
+    };
+    // Every table has both columns, and where both sides have a row, both hold a number.
+    for table in &tables {
+        let head = &table[0];
+        assert!(head.iter().any(|h| h.ends_with("(published)")), "{head:?}");
+        assert!(head.iter().any(|h| h.ends_with("(ours)")), "{head:?}");
+    }
+    // Table 4.1: the thesis's six rows with its numbers, ours on camera 3 beside them.
+    let t41 = &tables[0];
+    let published: Vec<(&str, &str, &str)> = t41[1..]
+        .iter()
+        .filter(|r| r[2] != "-")
+        .map(|r| (r[0].as_str(), r[1].as_str(), r[2].as_str()))
+        .collect();
+    assert_eq!(
+        published,
+        [
+            ("H2O-CA w/ next-frame loss", "1", "81.29"),
+            ("H2O-CA w/ next-frame loss", "4", "53.80"),
+            ("H2O-CA", "1", "75.78"),
+            ("H2O-CA", "4", "59.09"),
+            ("H2O-CA chain", "4", "69.89"),
+            ("H2O-Encoder", "1", "73.99"),
+        ]
+    );
+    for row in &t41[1..] {
+        assert!((0.0..=100.0).contains(&number(&row[3])), "{row:?}");
+        assert!(number(&row[5]) >= 0.0, "{row:?}");
+    }
+    // Tables 4.2 and 4.3: the thesis's H2O-CA row with ours beside it; Object pop-up, CHORE
+    // and VAHOIT are published only.
+    let h2oca_42 = row_of(&tables[1], "H2O-CA, n = 1, clean input");
+    assert_eq!(h2oca_42[1], "0.01965");
+    assert!(number(&h2oca_42[2]) > 0.0 && number(&h2oca_42[4]) > 0.0);
+    let h2oca_43 = row_of(&tables[2], "H2O-CA, n = 1, clean input");
+    assert_eq!(h2oca_43[3], "0.02");
+    for k in [2, 4, 6, 8] {
+        assert!(number(&h2oca_43[k]) >= 0.0, "{h2oca_43:?}");
+    }
+    assert_eq!(row_of(&tables[2], "CHORE [38]")[2], "-");
+    // Table A.2: the one listed video this dataset has, then the two means, by metric.
+    let a2 = &tables[3];
+    let videos: Vec<(&str, &str)> = a2[1..]
+        .iter()
+        .map(|r| (r[0].as_str(), r[1].as_str()))
+        .collect();
+    let expected: Vec<(&str, &str)> = [
+        "Date03_Sub03_boxmedium.2",
+        "Mean (the thesis's videos here)",
+        "Mean (every test video here)",
+    ]
+    .iter()
+    .flat_map(|v| ["ADD-S", "ADD", "CD"].map(|m| (*v, m)))
+    .collect();
+    assert_eq!(videos, expected);
+    assert_eq!((a2[2][8].as_str(), a2[8][8].as_str()), ("72.78", "77.34"));
+    for row in &a2[1..] {
+        assert!(number(&row[9]) >= 0.0 && number(&row[10]) >= 0.0, "{row:?}");
+    }
+    let md = std::fs::read_to_string(out.join("tables.md")).unwrap();
+    assert!(
+        md.contains("## Table A.2: per video") && md.contains("body_models"),
+        "{md}"
+    );
+
+    // Run again: the runs are done, so nothing trains; the tables are the same.
+    let again = ok(run(&[]));
+    let stderr = String::from_utf8_lossy(&again.stderr).into_owned();
+    assert!(stderr.contains("0 epochs left"), "{stderr}");
+    assert!(!stderr.contains("epoch 1:"), "{stderr}");
+    for (t, name) in tables
+        .iter()
+        .zip(["table_4_1", "table_4_2", "table_4_3", "table_a2"])
+    {
+        assert_eq!(&csv_rows(&out.join(format!("{name}.csv"))), t, "{name}");
+    }
+    // The full recipe cannot resume the quick one's runs.
+    let a = args(&[]);
+    let full: Vec<&str> = a
+        .iter()
+        .map(String::as_str)
+        .filter(|a| *a != "--quick")
+        .collect();
+    let err = failure(h2oca(&full));
+    assert!(err.contains("holds a run with other settings"), "{err}");
+}
+
+/// The row of `table` whose first cell is `label`.
+fn row_of<'a>(table: &'a [Vec<String>], label: &str) -> &'a [String] {
+    table
+        .iter()
+        .find(|r| r[0] == label)
+        .unwrap_or_else(|| panic!("no row {label:?} in {table:?}"))
+}

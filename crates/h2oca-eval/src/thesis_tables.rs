@@ -115,19 +115,47 @@ fn describe(label: &str, pick: Pick<'_>) -> String {
 /// Every table, from `rows` (one per video, method, mode and input). Table 4.1 reads the
 /// videos of `camera` alone when given (the thesis's camera 3) and some are there.
 pub fn tables(rows: &[VideoScore], methods: &Methods<'_>, camera: Option<usize>) -> Vec<Table> {
+    let scoped = Scope::new(rows, camera);
     vec![
-        table_4_1(rows, methods, camera),
-        table_4_2(rows, methods),
-        table_4_3(rows, methods),
-        table_a2(rows, methods),
+        table_4_1(&scoped, methods),
+        table_4_2(&scoped, methods),
+        table_4_3(&scoped, methods),
+        table_a2(rows, &scoped, methods),
     ]
 }
 
-fn table_4_1(rows: &[VideoScore], m: &Methods<'_>, camera: Option<usize>) -> Table {
-    let suffix = camera.map(|c| format!(".{c}"));
-    let on_camera = |r: &VideoScore| suffix.as_ref().is_none_or(|s| r.video.ends_with(s));
-    let any_on_camera = rows.iter().any(on_camera);
-    let keep = |r: &VideoScore| !any_on_camera || on_camera(r);
+/// The rows Tables 4.1 to 4.3 (and A.2's last mean) read: those of one camera when some are
+/// of it, else all; and those in words.
+struct Scope {
+    rows: Vec<VideoScore>,
+    words: String,
+}
+
+impl Scope {
+    fn new(rows: &[VideoScore], camera: Option<usize>) -> Self {
+        let suffix = camera.map(|c| format!(".{c}"));
+        let on_camera = |r: &VideoScore| suffix.as_ref().is_none_or(|s| r.video.ends_with(s));
+        let any = rows.iter().any(on_camera);
+        let words = match (camera, any) {
+            (Some(c), true) => format!("camera {c} of the test split"),
+            (Some(_), false) => {
+                "the test split (none of its videos is the thesis's camera's)".into()
+            }
+            (None, _) => "the test split".into(),
+        };
+        Self {
+            rows: rows
+                .iter()
+                .filter(|r| !any || on_camera(r))
+                .cloned()
+                .collect(),
+            words,
+        }
+    }
+}
+
+fn table_4_1(scope: &Scope, m: &Methods<'_>) -> Table {
+    let rows = &scope.rows;
     let setups = [
         ("H2O-CA w/ next-frame loss", m.next_frame),
         ("H2O-CA", m.next_4),
@@ -151,7 +179,7 @@ fn table_4_1(rows: &[VideoScore], m: &Methods<'_>, camera: Option<usize>) -> Tab
                 mode,
                 input: CLEAN,
             };
-            let our = means(rows, pick, keep);
+            let our = means(rows, pick, |_| true);
             cells.push(vec![
                 label.to_string(),
                 mode.trim_start_matches("next-").to_string(),
@@ -162,11 +190,7 @@ fn table_4_1(rows: &[VideoScore], m: &Methods<'_>, camera: Option<usize>) -> Tab
             ]);
         }
     }
-    let scope = match (&suffix, any_on_camera) {
-        (Some(_), true) => format!("camera {} of the test split", camera.unwrap_or_default()),
-        (Some(_), false) => "every camera of the test split (none is the thesis's camera)".into(),
-        (None, _) => "every camera of the test split".into(),
-    };
+    let scope = &scope.words;
     Table {
         stem: "table_4_1",
         title: "Table 4.1: ablation".into(),
@@ -206,7 +230,8 @@ fn our_rows<'a>(m: &Methods<'a>) -> Vec<(&'static str, Pick<'a>)> {
     ]
 }
 
-fn table_4_2(rows: &[VideoScore], m: &Methods<'_>) -> Table {
+fn table_4_2(scope: &Scope, m: &Methods<'_>) -> Table {
+    let rows = &scope.rows;
     let [nn, popup, h2oca] = published::TABLE_4_2;
     let thesis_rows = [
         (
@@ -250,13 +275,15 @@ fn table_4_2(rows: &[VideoScore], m: &Methods<'_>) -> Table {
     Table {
         stem: "table_4_2",
         title: "Table 4.2: centre and vertex errors on BEHAVE".into(),
-        note: "E_c is the distance between the predicted and the true centroid (thesis eq. 4.4), \
-               E_v2v the root mean square vertex distance, both in metres, on the test split. \
-               The thesis's NN row is Object pop-up's nearest-neighbour baseline (a training \
-               frame found from the human alone); ours searches the training windows by the \
-               human's and the object's motion, and is scored recursive (no ground truth after \
-               the start). Object pop-up is not reimplemented."
-            .into(),
+        note: format!(
+            "E_c is the distance between the predicted and the true centroid (thesis eq. 4.4), \
+             E_v2v the root mean square vertex distance, both in metres, on {}. The thesis's \
+             NN row is Object pop-up's nearest-neighbour baseline (a training frame found from \
+             the human alone); ours searches the training windows by the human's and the \
+             object's motion, and is scored recursive (no ground truth after the start). \
+             Object pop-up is not reimplemented.",
+            scope.words
+        ),
         head: [
             "method",
             "E_c m (published)",
@@ -270,7 +297,8 @@ fn table_4_2(rows: &[VideoScore], m: &Methods<'_>) -> Table {
     }
 }
 
-fn table_4_3(rows: &[VideoScore], m: &Methods<'_>) -> Table {
+fn table_4_3(scope: &Scope, m: &Methods<'_>) -> Table {
+    let rows = &scope.rows;
     let [chore, vahoit, h2oca] = published::TABLE_4_3;
     let mut cells = Vec::new();
     let mut push = |label: String, thesis: Option<published::JointRow>, pick: Option<Pick<'_>>| {
@@ -312,20 +340,22 @@ fn table_4_3(rows: &[VideoScore], m: &Methods<'_>) -> Table {
     Table {
         stem: "table_4_3",
         title: "Table 4.3: human and object errors after joint Procrustes alignment".into(),
-        note: "The human's and the object's vertices aligned to the truth by one similarity \
+        note: format!(
+            "The human's and the object's vertices aligned to the truth by one similarity \
                fitted on both, per frame (w = 1) and per 10 s window, then each one's Chamfer \
-               distance (thesis eq. 4.2) in cm, on every 10th frame. The human is the one the \
-               tracker was given: the truth for clean input (its error is what the alignment \
-               moves it by), an avatar regressor's for regressor input, as CHORE and VAHOIT \
-               reconstruct it from RGB. The thesis's 0.02 cm aligned the object alone, which \
-               removes every error of a rigid template."
-            .into(),
+               distance (thesis eq. 4.2) in cm, on every 10th frame of {}. The human is the one \
+               the tracker was given: the truth for clean input (its error is what the \
+               alignment moves it by), an avatar regressor's for regressor input, as CHORE and \
+               VAHOIT reconstruct it from RGB. The thesis's 0.02 cm aligned the object alone, \
+               which removes every error of a rigid template.",
+            scope.words
+        ),
         head,
         rows: cells,
     }
 }
 
-fn table_a2(rows: &[VideoScore], m: &Methods<'_>) -> Table {
+fn table_a2(rows: &[VideoScore], scope: &Scope, m: &Methods<'_>) -> Table {
     let picks = [
         Pick {
             method: m.next_4,
@@ -344,6 +374,7 @@ fn table_a2(rows: &[VideoScore], m: &Methods<'_>) -> Table {
     let mut cells = Vec::new();
     let mut push = |video: &str,
                     thesis: &published::VideoRow,
+                    rows: &[VideoScore],
                     keep: &dyn Fn(&VideoScore) -> bool| {
         let ours_here: Vec<Option<Means>> = picks.iter().map(|&p| means(rows, p, keep)).collect();
         for (k, metric) in published::TABLE_A2_METRICS.iter().enumerate() {
@@ -359,14 +390,15 @@ fn table_a2(rows: &[VideoScore], m: &Methods<'_>) -> Table {
     };
     for thesis in listed.iter().filter(|r| r.video != TABLE_A2_MEAN) {
         if rows.iter().any(|r| r.video == thesis.video) {
-            push(&thesis.video, thesis, &|r| r.video == thesis.video);
+            push(&thesis.video, thesis, rows, &|r| r.video == thesis.video);
         }
     }
     let mean = listed.last().expect("Table A.2 ends with its means");
-    push("Mean (the thesis's videos here)", mean, &|r| {
+    push("Mean (the thesis's videos here)", mean, rows, &|r| {
         videos.contains(&r.video.as_str())
     });
-    push("Mean (every test video here)", mean, &|_| true);
+    let everything = format!("Mean ({})", scope.words);
+    push(&everything, mean, &scope.rows, &|_| true);
     let mut head = vec!["video".to_string(), "metric".to_string()];
     head.extend(TABLE_A2_METHODS.iter().map(|n| format!("{n} (published)")));
     head.push("H2O-CA n = 1 (ours)".into());
@@ -379,9 +411,10 @@ fn table_a2(rows: &[VideoScore], m: &Methods<'_>) -> Table {
             "The thesis's videos found in this dataset's evaluation ({present} of {}), each with \
              the published numbers and ours (H2O-CA trained with the next-4 loss, clean human \
              input), then the means: the published ones are over the thesis's videos, ours \
-             over those of them here and over every test video. ADD-S and ADD are AUCs over \
-             0-50 cm in %, CD in cm (thesis eq. 4.2).",
-            listed.len() - 1
+             over those of them here and over {}. ADD-S and ADD are AUCs over 0-50 cm in %, \
+             CD in cm (thesis eq. 4.2).",
+            listed.len() - 1,
+            scope.words
         ),
         head,
         rows: cells,
@@ -458,7 +491,8 @@ mod tests {
             (t42.rows[1][1].as_str(), t42.rows[1][2].as_str()),
             ("0.0663", "-")
         );
-        assert!(t42.rows[2][2].starts_with("0.0600 ["), "{:?}", t42.rows[2]);
+        // Tables 4.2 and 4.3 read camera 3 alone, as Table 4.1.
+        assert!(t42.rows[2][2].starts_with("0.0700 ["), "{:?}", t42.rows[2]);
         // Table A.2: the one listed video present, with the thesis's numbers and ours, then
         // the two means (the listed video alone, and all its test videos).
         let a2 = &tables[3];
@@ -473,7 +507,8 @@ mod tests {
             ("69.50", "40.00", "20.00")
         );
         assert_eq!(a2.rows[4][9], "40.00");
-        assert!(a2.rows[7][9].starts_with("60.00"), "{:?}", a2.rows[7]);
+        assert_eq!(a2.rows[7][0], "Mean (camera 3 of the test split)");
+        assert!(a2.rows[7][9].starts_with("70.00"), "{:?}", a2.rows[7]);
         assert_eq!(a2.rows[7][8], "77.34");
     }
 }

@@ -97,6 +97,8 @@ pub struct EvalSettings {
     pub baselines: Baselines,
     /// The cameras used (all when `None`).
     pub cameras: Option<Vec<usize>>,
+    /// The videos scored, as `<sequence>.<camera>` (all of the split and cameras when `None`).
+    pub videos: Option<Vec<String>>,
     pub out: PathBuf,
     /// The dataset whose training split the nearest-neighbour baseline searches (`data` when
     /// `None`).
@@ -123,6 +125,7 @@ impl EvalSettings {
             modes: vec![Mode::Next(1), Mode::Next(4), Mode::Recursive],
             baselines: Baselines::all(),
             cameras: None,
+            videos: None,
             out: out.into(),
             train_data: None,
             body: "builtin".into(),
@@ -291,6 +294,27 @@ fn nearest_neighbour(
     ))
 }
 
+/// The videos an evaluation scores, with `input`'s human.
+fn evaluated_tracks(
+    settings: &EvalSettings,
+    data: &Dataset,
+    input: HumanInput,
+    progress: Progress,
+) -> Result<Vec<Track>> {
+    let mut tracks = split_tracks(
+        data,
+        settings.split,
+        settings.cameras.as_deref(),
+        &settings.body,
+        input,
+        progress,
+    )?;
+    if let Some(videos) = &settings.videos {
+        tracks.retain(|t| videos.contains(&format!("{}.{}", t.sequence, t.camera)));
+    }
+    Ok(tracks)
+}
+
 /// Tracks every video of the split with each network and baseline in each mode, scores each
 /// trajectory, and writes `per_video.csv` / `.md`, `summary.json`, the plots and (when asked)
 /// `renders/` into the output folder.
@@ -322,29 +346,12 @@ pub fn evaluate(settings: &EvalSettings, progress: Progress) -> Result<Evaluatio
     let inputs = settings
         .inputs
         .iter()
-        .map(|&input| {
-            let tracks = split_tracks(
-                &data,
-                settings.split,
-                settings.cameras.as_deref(),
-                &settings.body,
-                input,
-                progress,
-            )?;
-            Ok((input, tracks))
-        })
+        .map(|&input| Ok((input, evaluated_tracks(settings, &data, input, progress)?)))
         .collect::<Result<Vec<_>>>()?;
     // The true human, for RHOBIN's alignment of the human and the object together.
     let clean = match inputs.iter().find(|(i, _)| *i == HumanInput::Clean) {
         Some((_, tracks)) => tracks.clone(),
-        None => split_tracks(
-            &data,
-            settings.split,
-            settings.cameras.as_deref(),
-            &settings.body,
-            HumanInput::Clean,
-            progress,
-        )?,
+        None => evaluated_tracks(settings, &data, HumanInput::Clean, progress)?,
     };
     let tracks = &inputs[0].1;
     if tracks.is_empty() {

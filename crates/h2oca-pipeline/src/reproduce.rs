@@ -8,7 +8,9 @@ use std::time::Instant;
 
 use h2oca_data::Dataset;
 use h2oca_data::normalise::Normaliser;
+use h2oca_data::split::SplitPart;
 use h2oca_data::windows::WindowSet;
+use h2oca_eval::published;
 use h2oca_eval::report::{self, Block};
 use h2oca_eval::score::score_trajectory;
 use h2oca_eval::table::write_records;
@@ -17,6 +19,7 @@ use h2oca_model::schedule::Schedule;
 use h2oca_model::train::Trainer;
 use h2oca_model::{backend, weights};
 use h2oca_track::baselines::{self, Baseline};
+use h2oca_track::neighbour::NearestNeighbour;
 use h2oca_track::{Mode, Tracker};
 
 use crate::ablate::{SETUPS, Setup};
@@ -173,16 +176,55 @@ fn planned_configs(settings: &ReproduceSettings) -> Result<Vec<(Setup, PathBuf, 
 }
 
 /// The evaluation the tables need: every network, hold and the nearest neighbour, at n = 1,
-/// n = 4 and recursively, with clean and regressor input, on every camera of the test split.
+/// n = 4 and recursively, with clean and regressor input, on camera 3 of the test split (the
+/// thesis's camera; the nearest neighbour searches camera 3's training windows, which on
+/// BEHAVE already take 2 GB).
 fn eval_settings(settings: &ReproduceSettings, models: Vec<PathBuf>) -> EvalSettings {
     EvalSettings {
         baselines: Baselines {
             closed_form: vec![Baseline::Hold],
             nearest_neighbour: true,
         },
+        cameras: Some(vec![THESIS_CAMERA]),
         body: settings.body.clone(),
         renders: false,
         ..EvalSettings::new(&settings.data, models, settings.out.join("eval"))
+    }
+}
+
+/// Table A.2's videos on the other cameras, those of them the test split has.
+fn other_listed_videos(data: &Dataset) -> Vec<String> {
+    let tests: Vec<String> = data
+        .sequence_names()
+        .into_iter()
+        .filter(|n| data.split_part(n) == SplitPart::Test)
+        .collect();
+    published::table_a2()
+        .into_iter()
+        .map(|r| r.video)
+        .filter(|v| {
+            v.rsplit_once('.').is_some_and(|(sequence, camera)| {
+                camera != THESIS_CAMERA.to_string() && tests.iter().any(|t| t == sequence)
+            })
+        })
+        .collect()
+}
+
+/// The rest of Table A.2: the thesis's model (trained with the next-4 loss) on `videos`, at
+/// n = 1 and recursively, with clean input.
+fn listed_eval_settings(
+    settings: &ReproduceSettings,
+    model: PathBuf,
+    videos: Vec<String>,
+) -> EvalSettings {
+    EvalSettings {
+        baselines: Baselines::none(),
+        modes: vec![Mode::Next(1), Mode::Recursive],
+        inputs: vec![HumanInput::Clean],
+        videos: Some(videos),
+        body: settings.body.clone(),
+        renders: false,
+        ..EvalSettings::new(&settings.data, vec![model], settings.out.join("eval-a2"))
     }
 }
 
@@ -204,13 +246,14 @@ fn evaluation_estimate(
     eval: &EvalSettings,
     configs: &[(Setup, PathBuf, RunConfig)],
     sample: &WindowSet,
+    searched: usize,
     progress: Progress,
 ) -> Result<f64> {
     let data = Dataset::open(&eval.data)?;
     let tracks = split_tracks(
         &data,
         eval.split,
-        None,
+        eval.cameras.as_deref(),
         &eval.body,
         HumanInput::Clean,
         progress,
@@ -225,13 +268,24 @@ fn evaluation_estimate(
         * eval.inputs.len() as f64;
     let threads = rayon::current_num_threads().max(1) as f64;
     let mut seconds = 0.0;
+    let video = std::slice::from_ref(track);
     for (_, _, run) in configs {
         let tracker = untrained_tracker(run, sample)?;
         for &mode in &eval.modes {
             let started = Instant::now();
-            tracker.track(std::slice::from_ref(track), mode);
+            tracker.track(video, mode);
             seconds += started.elapsed().as_secs_f64() * scale;
         }
+    }
+    // The nearest neighbour's search grows with the windows it searches.
+    let tracker = untrained_tracker(&configs[0].2, sample)?;
+    let device = backend::device("cpu")?;
+    let nn = NearestNeighbour::new(sample.clone(), tracker.inputs().clone(), &device);
+    let searched = searched as f64 / sample.len().max(1) as f64;
+    for &mode in &eval.modes {
+        let started = Instant::now();
+        nn.track(video, mode, tracker.visible(), tracker.masked());
+        seconds += started.elapsed().as_secs_f64() * scale * searched;
     }
     let bodies = load_bodies(&eval.body)?;
     let body = bodies.get(track.gender)?;
@@ -279,7 +333,13 @@ pub fn reproduce(settings: &ReproduceSettings, progress: Progress) -> Result<Rep
     let eval = eval_settings(settings, models.clone());
     let plan = Plan {
         training_windows: train.len(),
-        evaluation_seconds: evaluation_estimate(&eval, &configs, &train.first(1024), progress)?,
+        evaluation_seconds: evaluation_estimate(
+            &eval,
+            &configs,
+            &train.first(1024),
+            train.len() + val.len(),
+            progress,
+        )?,
         runs,
     };
     drop((train, val));
@@ -299,6 +359,22 @@ pub fn reproduce(settings: &ReproduceSettings, progress: Progress) -> Result<Rep
     progress.note("evaluating the networks and the baselines on the test split");
     let evaluating = Instant::now();
     let evaluation = evaluate(&eval, progress)?;
+    let mut rows = evaluation.rows.clone();
+    let listed = other_listed_videos(&Dataset::open(&settings.data)?);
+    if !listed.is_empty() {
+        progress.note(format_args!(
+            "scoring Table A.2's {} videos on other cameras",
+            listed.len()
+        ));
+        let more = evaluate(
+            &listed_eval_settings(settings, models[1].clone(), listed),
+            progress,
+        )?;
+        rows.extend(more.rows.into_iter().map(|mut r| {
+            r.method.clone_from(&evaluation.networks[1]);
+            r
+        }));
+    }
     let evaluated = evaluating.elapsed().as_secs_f64();
     let names = &evaluation.networks;
     let methods = Methods {
@@ -309,7 +385,7 @@ pub fn reproduce(settings: &ReproduceSettings, progress: Progress) -> Result<Rep
         nearest: NEAREST,
         hold: Baseline::Hold.name(),
     };
-    let tables = thesis_tables::tables(&evaluation.rows, &methods, Some(THESIS_CAMERA));
+    let tables = thesis_tables::tables(&rows, &methods, Some(THESIS_CAMERA));
     let mut csv = Vec::new();
     for t in &tables {
         let path = settings.out.join(format!("{}.csv", t.stem));

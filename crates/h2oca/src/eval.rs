@@ -84,6 +84,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         modes: args.modes,
         baselines: Baselines::parse(&args.baselines)?,
         cameras: args.cameras,
+        videos: None,
         out: args.out,
         train_data: args.train_data,
         body: args.body,

@@ -948,12 +948,14 @@ fn reproduce_writes_every_table_beside_the_published_numbers_and_resumes() {
     let expected: Vec<(&str, &str)> = [
         "Date03_Sub03_boxmedium.2",
         "Mean (the thesis's videos here)",
-        "Mean (every test video here)",
+        "Mean (camera 3 of the test split)",
     ]
     .iter()
     .flat_map(|v| ["ADD-S", "ADD", "CD"].map(|m| (*v, m)))
     .collect();
     assert_eq!(videos, expected);
+    // That video is on camera 2: scored apart from camera 3's evaluation.
+    assert!(out.join("eval-a2/per_video.csv").is_file());
     assert_eq!((a2[2][8].as_str(), a2[8][8].as_str()), ("72.78", "77.34"));
     for row in &a2[1..] {
         assert!(number(&row[9]) >= 0.0 && number(&row[10]) >= 0.0, "{row:?}");

@@ -349,9 +349,13 @@ pub fn evaluate(settings: &EvalSettings, progress: Progress) -> Result<Evaluatio
         .map(|&input| Ok((input, evaluated_tracks(settings, &data, input, progress)?)))
         .collect::<Result<Vec<_>>>()?;
     // The true human, for RHOBIN's alignment of the human and the object together.
-    let clean = match inputs.iter().find(|(i, _)| *i == HumanInput::Clean) {
-        Some((_, tracks)) => tracks.clone(),
-        None => evaluated_tracks(settings, &data, HumanInput::Clean, progress)?,
+    let loaded_clean;
+    let clean: &[Track] = match inputs.iter().find(|(i, _)| *i == HumanInput::Clean) {
+        Some((_, tracks)) => tracks,
+        None => {
+            loaded_clean = evaluated_tracks(settings, &data, HumanInput::Clean, progress)?;
+            &loaded_clean
+        }
     };
     let tracks = &inputs[0].1;
     if tracks.is_empty() {
@@ -385,7 +389,7 @@ pub fn evaluate(settings: &EvalSettings, progress: Progress) -> Result<Evaluatio
         let leading = k == 0;
         let humans: Vec<HumanMeshes> = tracks
             .par_iter()
-            .zip(&clean)
+            .zip(clean)
             .map(|(given, truth)| human_meshes(given, truth, bodies.get(given.gender)?))
             .collect::<Result<_>>()?;
         for &mode in &settings.modes {

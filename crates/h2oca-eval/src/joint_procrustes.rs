@@ -9,11 +9,10 @@
 //! from the first as RHOBIN cuts them (the papers slide theirs). The human's Chamfer distance is
 //! taken on every [`HUMAN_STRIDE`]th vertex: about as many points as the object's template has.
 
-use h2oca_geometry::procrustes::align_window;
 use h2oca_geometry::{GeometryError, Vec3};
 
 use crate::metrics;
-use crate::rhobin::FrameVertices;
+use crate::rhobin::{FrameVertices, for_each_aligned};
 
 /// Every how many of the human's vertices its Chamfer distance is taken on (SMPL's 6890 give
 /// 1378, near the object's 1500).
@@ -32,19 +31,8 @@ pub fn joint_errors_cm(
     frames: &[FrameVertices<'_>],
     window: usize,
 ) -> Result<Vec<JointErrors>, GeometryError> {
-    let window = window.max(1);
     let mut out = Vec::with_capacity(frames.len());
-    for group in frames.chunk_by(|a, b| a.frame / window == b.frame / window) {
-        let pairs: Vec<(&[Vec3], &[Vec3])> = group
-            .iter()
-            .flat_map(|f| {
-                [
-                    (f.human_predicted, f.human_truth),
-                    (f.object_predicted, f.object_truth),
-                ]
-            })
-            .collect();
-        let similarity = align_window(&pairs, true)?;
+    for_each_aligned(frames, window, |f, similarity| {
         let aligned = |points: &[Vec3], stride: usize| -> Vec<Vec3> {
             points
                 .iter()
@@ -52,21 +40,18 @@ pub fn joint_errors_cm(
                 .map(|x| similarity.apply(x))
                 .collect()
         };
-        for f in group {
-            let human_truth: Vec<Vec3> = f
-                .human_truth
-                .iter()
-                .step_by(HUMAN_STRIDE)
-                .copied()
-                .collect();
-            out.push(JointErrors {
-                human_cm: 100.0
-                    * metrics::chamfer(&aligned(f.human_predicted, HUMAN_STRIDE), &human_truth),
-                object_cm: 100.0
-                    * metrics::chamfer(&aligned(f.object_predicted, 1), f.object_truth),
-            });
-        }
-    }
+        let human_truth: Vec<Vec3> = f
+            .human_truth
+            .iter()
+            .step_by(HUMAN_STRIDE)
+            .copied()
+            .collect();
+        out.push(JointErrors {
+            human_cm: 100.0
+                * metrics::chamfer(&aligned(f.human_predicted, HUMAN_STRIDE), &human_truth),
+            object_cm: 100.0 * metrics::chamfer(&aligned(f.object_predicted, 1), f.object_truth),
+        });
+    })?;
     Ok(out)
 }
 

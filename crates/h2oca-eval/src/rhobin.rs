@@ -14,7 +14,7 @@
 //! column these are means per video (RHOBIN pools the frames of all videos for the vertex
 //! error: the same for videos of one length).
 
-use h2oca_geometry::procrustes::align_window;
+use h2oca_geometry::procrustes::{Similarity, align_window};
 use h2oca_geometry::{GeometryError, Vec3};
 
 use crate::metrics;
@@ -61,12 +61,17 @@ impl HumanMeshes {
     }
 }
 
-/// The object's vertex error of each frame (in `frames`' order, which must be by frame), in
-/// millimetres, after the window's joint similarity.
-pub fn object_v2v_mm(frames: &[FrameVertices<'_>]) -> Result<Vec<f64>, GeometryError> {
-    let mut out = Vec::with_capacity(frames.len());
-    for window in frames.chunk_by(|a, b| a.frame / WINDOW == b.frame / WINDOW) {
-        let pairs: Vec<(&[Vec3], &[Vec3])> = window
+/// Calls `score` on each frame (in `frames`' order, which must be by frame) with the
+/// similarity of its window of `window` frames, fitted on the human's and the object's
+/// vertices of all the window's frames together.
+pub fn for_each_aligned(
+    frames: &[FrameVertices<'_>],
+    window: usize,
+    mut score: impl FnMut(&FrameVertices<'_>, &Similarity),
+) -> Result<(), GeometryError> {
+    let window = window.max(1);
+    for group in frames.chunk_by(|a, b| a.frame / window == b.frame / window) {
+        let pairs: Vec<(&[Vec3], &[Vec3])> = group
             .iter()
             .flat_map(|f| {
                 [
@@ -76,15 +81,25 @@ pub fn object_v2v_mm(frames: &[FrameVertices<'_>]) -> Result<Vec<f64>, GeometryE
             })
             .collect();
         let similarity = align_window(&pairs, true)?;
-        for f in window {
-            let aligned: Vec<Vec3> = f
-                .object_predicted
-                .iter()
-                .map(|x| similarity.apply(x))
-                .collect();
-            out.push(1000.0 * metrics::v2v(&aligned, f.object_truth));
+        for f in group {
+            score(f, &similarity);
         }
     }
+    Ok(())
+}
+
+/// The object's vertex error of each frame (in `frames`' order, which must be by frame), in
+/// millimetres, after the window's joint similarity.
+pub fn object_v2v_mm(frames: &[FrameVertices<'_>]) -> Result<Vec<f64>, GeometryError> {
+    let mut out = Vec::with_capacity(frames.len());
+    for_each_aligned(frames, WINDOW, |f, similarity| {
+        let aligned: Vec<Vec3> = f
+            .object_predicted
+            .iter()
+            .map(|x| similarity.apply(x))
+            .collect();
+        out.push(1000.0 * metrics::v2v(&aligned, f.object_truth));
+    })?;
     Ok(out)
 }
 

@@ -858,6 +858,7 @@ fn reproduce_writes_every_table_beside_the_published_numbers_and_resumes() {
         "--gendered-bodies",
         "--behave-split",
     ]));
+    let real = with_real_sequence(&data);
     let bodies = data.join("body_models");
     let out = dir.path().join("thesis");
     let args = |extra: &[&str]| -> Vec<String> {
@@ -956,6 +957,11 @@ fn reproduce_writes_every_table_beside_the_published_numbers_and_resumes() {
     assert_eq!(videos, expected);
     // That video is on camera 2: scored apart from camera 3's evaluation.
     assert!(out.join("eval-a2/per_video.csv").is_file());
+    // The real sequence was read, posed, tracked and scored with the others.
+    if let Some(real) = &real {
+        let scored = std::fs::read_to_string(out.join("eval/per_video.csv")).unwrap();
+        assert!(scored.contains(&format!("{real}.3,")), "{real} not scored");
+    }
     assert_eq!((a2[2][8].as_str(), a2[8][8].as_str()), ("72.78", "77.34"));
     for row in &a2[1..] {
         assert!(number(&row[9]) >= 0.0 && number(&row[10]) >= 0.0, "{row:?}");
@@ -986,6 +992,34 @@ fn reproduce_writes_every_table_beside_the_published_numbers_and_resumes() {
         .collect();
     let err = failure(h2oca(&full));
     assert!(err.contains("holds a run with other settings"), "{err}");
+}
+
+/// Puts the BEHAVE sample's sequence (real fits, 1408 frames) into the test split of the
+/// BEHAVE-like dataset at `data`, when the sample is there; its name.
+fn with_real_sequence(data: &Path) -> Option<String> {
+    let sample = h2oca_data::fixtures::behave_sample_dir()?;
+    let name = "Date01_Sub01_backpack_back";
+    let copy = |from: &Path, to: &Path| {
+        std::fs::create_dir_all(to).unwrap();
+        for entry in std::fs::read_dir(from).unwrap() {
+            let entry = entry.unwrap();
+            std::fs::copy(entry.path(), to.join(entry.file_name())).unwrap();
+        }
+    };
+    let fits = "behave-30fps-params-v1";
+    copy(&sample.join(fits).join(name), &data.join(fits).join(name));
+    if !data.join("objects/backpack").is_dir() {
+        copy(
+            &sample.join("objects/backpack"),
+            &data.join("objects/backpack"),
+        );
+    }
+    let split = data.join("split.json");
+    let mut parts: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&split).unwrap()).unwrap();
+    parts["test"].as_array_mut().unwrap().push(name.into());
+    std::fs::write(&split, parts.to_string()).unwrap();
+    Some(name.to_string())
 }
 
 /// The row of `table` whose first cell is `label`.

@@ -312,7 +312,8 @@ pub fn reproduce(settings: &ReproduceSettings, progress: Progress) -> Result<Rep
     if train.is_empty() {
         return Err(PipelineError::unusable(
             &settings.data,
-            "the training split has no windows on the thesis's camera 3 (check split.json)",
+            "the training split has no windows on the thesis's camera 3: split.json must list \
+             training sequences, and calibs/ hold camera 3's extrinsics for their dates",
         ));
     }
     let mut runs = Vec::new();

@@ -67,6 +67,10 @@ pub struct H2ocaConfig {
     /// happened in, and moves the object from there (`h2oca_track::gated::hindsight`). Off in
     /// the original.
     pub hindsight: bool,
+    /// With a gate: the frames it gives to `Free` move the object by the regression heads'
+    /// offsets. Off, the tracker takes the likeliest anchor that carries the object instead:
+    /// offsets fed back drift, a body part does not (bench/RECURSIVE.md measures it).
+    pub free_motion: bool,
 }
 
 impl Default for H2ocaConfig {
@@ -89,6 +93,7 @@ impl Default for H2ocaConfig {
             anchor_inputs: true,
             gate: true,
             hindsight: true,
+            free_motion: false,
         }
     }
 }

@@ -19,8 +19,9 @@ use crate::{PipelineError, Progress, Result, output_folder};
 use h2oca_eval::table::write_csv;
 
 /// One setup: its run folder, how it trains, its name in the table, which of the network's
-/// additions it has (see `H2ocaConfig::anchor_inputs`, `gate` and `hindsight`) and whether it
-/// trains on the late copies too (`TrainConfig::lagged_copies`).
+/// additions it has (see `H2ocaConfig::anchor_inputs`, `gate` and `hindsight`), whether it
+/// trains on the late copies too (`TrainConfig::lagged_copies`), and whether the gate's `Free`
+/// frames move by body anchors only (`H2ocaConfig::free_motion` off).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
@@ -30,6 +31,7 @@ pub struct Setup {
     pub gate: bool,
     pub lagged: bool,
     pub hindsight: bool,
+    pub bodies_only: bool,
 }
 
 impl Setup {
@@ -42,11 +44,13 @@ impl Setup {
             gate: false,
             lagged: false,
             hindsight: false,
+            bodies_only: false,
         }
     }
 
-    /// A setup with the ingredients `[anchor inputs, gate, late copies, hindsight]` on or off.
-    const fn ingredients(folder: &'static str, label: &'static str, on: [bool; 4]) -> Self {
+    /// A setup with the ingredients `[anchor inputs, gate, late copies, hindsight, bodies
+    /// only]` on or off.
+    const fn ingredients(folder: &'static str, label: &'static str, on: [bool; 5]) -> Self {
         Self {
             folder,
             variant: Variant::H2oca,
@@ -55,11 +59,12 @@ impl Setup {
             gate: on[1],
             lagged: on[2],
             hindsight: on[3],
+            bodies_only: on[4],
         }
     }
 }
 
-pub const SETUPS: [Setup; 9] = [
+pub const SETUPS: [Setup; 10] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -71,23 +76,28 @@ pub const SETUPS: [Setup; 9] = [
     Setup::ingredients(
         "anchor-inputs",
         "+ anchor inputs",
-        [true, false, false, false],
+        [true, false, false, false, false],
     ),
-    Setup::ingredients("gate", "+ gate", [false, true, false, false]),
+    Setup::ingredients("gate", "+ gate", [false, true, false, false, false]),
     Setup::ingredients(
         "anchor-inputs-gate",
         "+ anchor inputs + gate",
-        [true, true, false, false],
+        [true, true, false, false, false],
     ),
     Setup::ingredients(
         "anchor-inputs-gate-lagged",
         "+ late copies",
-        [true, true, true, false],
+        [true, true, true, false, false],
     ),
     Setup::ingredients(
         "anchor-inputs-gate-lagged-hindsight",
-        "+ late copies + hindsight (default)",
-        [true, true, true, true],
+        "+ late copies + hindsight",
+        [true, true, true, true, false],
+    ),
+    Setup::ingredients(
+        "anchor-inputs-gate-lagged-hindsight-bodies",
+        "+ bodies only, no free motion (default)",
+        [true, true, true, true, true],
     ),
 ];
 
@@ -148,6 +158,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         config.train.model.anchor_inputs = setup.anchor_inputs;
         config.train.model.gate = setup.gate;
         config.train.model.hindsight = setup.hindsight;
+        config.train.model.free_motion = !setup.bodies_only;
         if !setup.lagged {
             config.train.lagged_copies.clear();
         } else if config.train.lagged_copies.is_empty() {

@@ -52,9 +52,10 @@ impl Gate {
         }
     }
 
-    /// The anchor for the next frame, from the network's logits for it.
-    pub(crate) fn decide(&mut self, logits: &[f32]) -> Anchor {
-        let pick = pick(logits, self.current);
+    /// The anchor for the next frame, from the network's logits for it; `Free` only when
+    /// `free_motion` (`H2ocaConfig::free_motion`).
+    pub(crate) fn decide(&mut self, logits: &[f32], free_motion: bool) -> Anchor {
+        let pick = pick(logits, self.current, free_motion);
         if pick == self.current {
             self.pending = None;
             return pick;
@@ -171,7 +172,7 @@ impl Tracker {
                             translation_row: row(&pt),
                         };
                         let previous = lane.gate.current;
-                        let anchor = lane.gate.decide(logits);
+                        let anchor = lane.gate.decide(logits, c.free_motion);
                         let (pose, rotation) = self.advance(lane, previous, anchor, &step);
                         let trajectory = &mut out[lane.track];
                         trajectory.rotation[t] = rotation;
@@ -375,12 +376,18 @@ pub const TAKE_UP: f32 = 0.3;
 pub const PUT_DOWN: f32 = 0.85;
 
 /// The anchor the logits pick, the object's motion being `current`'s (see [`TAKE_UP`]), by
-/// the most likely anchor that moves it when it moves.
-fn pick(logits: &[f32], current: Anchor) -> Anchor {
+/// the most likely anchor that moves it when it moves (`Free` among them when
+/// `free_motion`).
+fn pick(logits: &[f32], current: Anchor, free_motion: bool) -> Anchor {
     let top = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
     let p: Vec<f32> = logits.iter().map(|l| (l - top).exp()).collect();
     let still = p[0] / p.iter().sum::<f32>();
-    let moving = argmax(&[&[f32::NEG_INFINITY], &logits[1..]].concat());
+    let mut movers = logits.to_vec();
+    movers[Anchor::Still.index()] = f32::NEG_INFINITY;
+    if !free_motion {
+        movers[Anchor::Free.index()] = f32::NEG_INFINITY;
+    }
+    let moving = argmax(&movers);
     let rests = if current == Anchor::Still {
         1.0 - still < TAKE_UP
     } else {
@@ -423,6 +430,24 @@ mod tests {
             RigidTransform::new(Mat3::identity(), right),
             RigidTransform::new(Mat3::identity(), Vec3::new(0.0, 1.4, 0.0)),
         ]
+    }
+
+    #[test]
+    fn free_frames_go_to_the_likeliest_body_anchor_unless_free_motion() {
+        // Logits in Anchor order: still, left, right, both, chest, free; free is the top.
+        let logits = [0.0, 1.0, 2.0, 0.5, 0.0, 3.0];
+        assert_eq!(pick(&logits, Anchor::RightHand, true), Anchor::Free);
+        assert_eq!(pick(&logits, Anchor::RightHand, false), Anchor::RightHand);
+        assert_eq!(pick(&logits, Anchor::LeftHand, false), Anchor::RightHand);
+        // Rest is decided before: a likely still wins over every mover.
+        let resting = [9.0, 1.0, 2.0, 0.5, 0.0, 3.0];
+        assert_eq!(pick(&resting, Anchor::LeftHand, false), Anchor::Still);
+        // The gate confirms a change over its frames whichever way it is picked.
+        let mut gate = Gate::new(Anchor::LeftHand);
+        for _ in 1..GATE_FRAMES {
+            assert_eq!(gate.decide(&logits, false), Anchor::LeftHand);
+        }
+        assert_eq!(gate.decide(&logits, false), Anchor::RightHand);
     }
 
     #[test]

@@ -169,6 +169,12 @@ impl Tracker {
         self.has_gate() && self.network.config().hindsight
     }
 
+    /// Whether the gate's `Free` frames move the object by the heads' offsets (see
+    /// `H2ocaConfig::free_motion`).
+    pub fn has_free_motion(&self) -> bool {
+        self.network.config().free_motion
+    }
+
     /// Masked (predicted) frames per window.
     pub fn masked(&self) -> usize {
         self.network.config().masked

@@ -123,6 +123,7 @@ impl Model {
             encoding: self.network.inputs().encoding,
             gate: self.network.has_gate(),
             hindsight: self.network.has_hindsight(),
+            free_motion: self.network.has_free_motion(),
         }
     }
 }
@@ -137,6 +138,8 @@ struct Shape {
     gate: bool,
     /// Its late changes are made from the frame they happened in ([`gated::hindsight`]).
     hindsight: bool,
+    /// Its `Free` frames move the object by the heads' offsets.
+    free_motion: bool,
 }
 
 impl Shape {
@@ -477,7 +480,8 @@ impl Stream {
         let mut out = Vec::with_capacity(rotation.len());
         for k in 0..rotation.len() {
             let previous = state.current;
-            let anchor = state.decide(&gate[k * anchors::ANCHORS..(k + 1) * anchors::ANCHORS]);
+            let logits = &gate[k * anchors::ANCHORS..(k + 1) * anchors::ANCHORS];
+            let anchor = state.decide(logits, self.shape.free_motion);
             if k == 0 {
                 after_first = state;
             }

@@ -497,8 +497,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Nine setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 9 * 3 * 2, "{csv}");
+    // Ten setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 10 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -509,7 +509,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ gate",
             "+ anchor inputs + gate",
             "+ late copies",
-            "+ late copies + hindsight (default)",
+            "+ late copies + hindsight",
+            "+ bodies only, no free motion (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -571,9 +572,16 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         std::fs::read_to_string(out.join("runs/anchor-inputs-gate-lagged-hindsight/config.toml"))
             .unwrap();
     assert!(
-        default.contains("lagged_copies = [3]") && default.contains("hindsight = true"),
+        default.contains("lagged_copies = [3]")
+            && default.contains("hindsight = true")
+            && default.contains("free_motion = true"),
         "{default}"
     );
+    let bodies = std::fs::read_to_string(
+        out.join("runs/anchor-inputs-gate-lagged-hindsight-bodies/config.toml"),
+    )
+    .unwrap();
+    assert!(bodies.contains("free_motion = false"), "{bodies}");
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");
 }

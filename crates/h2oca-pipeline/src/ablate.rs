@@ -96,7 +96,7 @@ pub const SETUPS: [Setup; 10] = [
     ),
     Setup::ingredients(
         "anchor-inputs-gate-lagged-hindsight-bodies",
-        "+ bodies only, no free motion (default)",
+        "+ body anchors only (default)",
         [true, true, true, true, true],
     ),
 ];

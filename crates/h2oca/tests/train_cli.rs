@@ -510,7 +510,7 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ anchor inputs + gate",
             "+ late copies",
             "+ late copies + hindsight",
-            "+ bodies only, no free motion (default)",
+            "+ body anchors only (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))

@@ -269,8 +269,11 @@ fn evaluation_estimate(
     let threads = rayon::current_num_threads().max(1) as f64;
     let mut seconds = 0.0;
     let video = std::slice::from_ref(track);
-    for (_, _, run) in configs {
-        let tracker = untrained_tracker(run, sample)?;
+    let trackers = configs
+        .iter()
+        .map(|(_, _, run)| untrained_tracker(run, sample))
+        .collect::<Result<Vec<_>>>()?;
+    for tracker in &trackers {
         for &mode in &eval.modes {
             let started = Instant::now();
             tracker.track(video, mode);
@@ -278,7 +281,7 @@ fn evaluation_estimate(
         }
     }
     // The nearest neighbour's search grows with the windows it searches.
-    let tracker = untrained_tracker(&configs[0].2, sample)?;
+    let tracker = &trackers[0];
     let device = backend::device("cpu")?;
     let nn = NearestNeighbour::new(sample.clone(), tracker.inputs().clone(), &device);
     let searched = searched as f64 / sample.len().max(1) as f64;

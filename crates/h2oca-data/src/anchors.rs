@@ -95,6 +95,28 @@ pub fn body_frames(pose: &[f64; 72], joints: &[Vec3; JOINTS]) -> [RigidTransform
     ANCHOR_JOINTS.map(|j| RigidTransform::new(global[j], joints[j]))
 }
 
+/// Each of `frames` (consecutive frames' body frames) averaged with those within `radius`
+/// frames of it that `frames` holds: rotations by their mean in the tangent space at the
+/// frame's own, positions by their mean. Centred, so a steady motion is not delayed; a fit's
+/// frame-to-frame jitter, which a carried object would otherwise copy, is averaged down.
+pub fn smoothed(frames: &[[RigidTransform; 3]], radius: usize) -> Vec<[RigidTransform; 3]> {
+    (0..frames.len())
+        .map(|t| {
+            let near = &frames[t.saturating_sub(radius)..(t + radius + 1).min(frames.len())];
+            let n = near.len() as f64;
+            std::array::from_fn(|k| {
+                let centre = &frames[t][k];
+                let turn: Vec3 = near
+                    .iter()
+                    .map(|f| rotation::log(&(centre.rotation.transpose() * f[k].rotation)))
+                    .sum();
+                let position: Vec3 = near.iter().map(|f| f[k].translation).sum();
+                RigidTransform::new(centre.rotation * rotation::exp(&(turn / n)), position / n)
+            })
+        })
+        .collect()
+}
+
 /// The object's pose after one step of `anchor`'s motion, from `object` in the frame whose
 /// body frames were `before` to the frame whose are `now`. `Free` is left where it is (its
 /// motion is the network's to give).
@@ -245,6 +267,51 @@ pub fn anchor_inputs(
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn smoothing_keeps_a_steady_motion_and_averages_jitter_down() {
+        // A steady screw motion: the same turn and shift every frame.
+        let step = RigidTransform::new(
+            rotation::exp(&Vec3::new(0.02, -0.05, 0.03)),
+            Vec3::new(0.01, 0.0, -0.02),
+        );
+        let mut steady = vec![[RigidTransform::identity(); 3]];
+        for t in 1..9 {
+            let last: [RigidTransform; 3] = steady[t - 1];
+            steady.push(last.map(|f| f.compose(&step)));
+        }
+        let smooth = smoothed(&steady, 1);
+        for t in 1..8 {
+            for k in 0..3 {
+                let (a, b) = (&smooth[t][k], &steady[t][k]);
+                assert!(
+                    rotation::angle_between(&a.rotation, &b.rotation) < 1e-3,
+                    "frame {t}"
+                );
+                assert!((a.translation - b.translation).norm() < 1e-3, "frame {t}");
+            }
+        }
+        // A still frame jittered +e, -e alternately: radius 1 leaves a third of it inside,
+        // and the ends average the two frames they hold.
+        let e = Vec3::new(0.0, 0.01, 0.0);
+        let jittered: Vec<[RigidTransform; 3]> = (0..6)
+            .map(|t| {
+                let sign = if t % 2 == 0 { 1.0 } else { -1.0 };
+                let f = RigidTransform::new(rotation::exp(&(e * sign)), e * sign);
+                [f; 3]
+            })
+            .collect();
+        let smooth = smoothed(&jittered, 1);
+        for (t, f) in smooth.iter().enumerate().take(5).skip(1) {
+            assert!((f[0].translation.norm() - e.norm() / 3.0).abs() < 1e-12);
+            let angle = rotation::angle_between(&f[1].rotation, &Mat3::identity());
+            assert!((angle - e.norm() / 3.0).abs() < 1e-6, "frame {t}: {angle}");
+        }
+        assert!(smooth[0][2].translation.norm() < 1e-12);
+        assert!(smooth[5][2].translation.norm() < 1e-12);
+        // Radius 0 is the frames themselves.
+        assert_eq!(smoothed(&jittered, 0), jittered);
+    }
+
     use super::*;
 
     fn frames(shift: f64, turn: f64) -> [RigidTransform; 3] {

@@ -71,6 +71,10 @@ pub struct H2ocaConfig {
     /// offsets. Off, the tracker takes the likeliest anchor that carries the object instead:
     /// offsets fed back drift, a body part does not (bench/RECURSIVE.md measures it).
     pub free_motion: bool,
+    /// With a gate: the body frames that carry the object are averaged over this many frames
+    /// each side, within the window (`h2oca_data::anchors::smoothed`), so that the object
+    /// does not copy the fitted wrist's jitter; 0 moves it with each frame's own.
+    pub carry_smoothing: usize,
 }
 
 impl Default for H2ocaConfig {
@@ -94,6 +98,7 @@ impl Default for H2ocaConfig {
             gate: true,
             hindsight: true,
             free_motion: false,
+            carry_smoothing: 1,
         }
     }
 }
@@ -214,6 +219,7 @@ impl H2ocaConfig {
             anchor_inputs: false,
             gate: false,
             hindsight: false,
+            carry_smoothing: 0,
             ..Self::default()
         }
     }

@@ -20,8 +20,9 @@ use h2oca_eval::table::write_csv;
 
 /// One setup: its run folder, how it trains, its name in the table, which of the network's
 /// additions it has (see `H2ocaConfig::anchor_inputs`, `gate` and `hindsight`), whether it
-/// trains on the late copies too (`TrainConfig::lagged_copies`), and whether the gate's `Free`
-/// frames move by body anchors only (`H2ocaConfig::free_motion` off).
+/// trains on the late copies too (`TrainConfig::lagged_copies`), whether the gate's `Free`
+/// frames move by body anchors only (`H2ocaConfig::free_motion` off), and how many networks it
+/// trains with other seeds and averages (`RunConfig::ensemble`).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
@@ -32,6 +33,7 @@ pub struct Setup {
     pub lagged: bool,
     pub hindsight: bool,
     pub bodies_only: bool,
+    pub ensemble: usize,
 }
 
 impl Setup {
@@ -45,11 +47,12 @@ impl Setup {
             lagged: false,
             hindsight: false,
             bodies_only: false,
+            ensemble: 1,
         }
     }
 
-    /// A setup with the ingredients `[anchor inputs, gate, late copies, hindsight, bodies
-    /// only]` on or off.
+    /// A setup of one network with the ingredients `[anchor inputs, gate, late copies,
+    /// hindsight, bodies only]` on or off.
     const fn ingredients(folder: &'static str, label: &'static str, on: [bool; 5]) -> Self {
         Self {
             folder,
@@ -60,11 +63,29 @@ impl Setup {
             lagged: on[2],
             hindsight: on[3],
             bodies_only: on[4],
+            ensemble: 1,
+        }
+    }
+
+    /// This setup as an ensemble of `networks`.
+    const fn ensemble(self, folder: &'static str, label: &'static str, networks: usize) -> Self {
+        Self {
+            folder,
+            label,
+            ensemble: networks,
+            ..self
         }
     }
 }
 
-pub const SETUPS: [Setup; 10] = [
+/// The default network: every ingredient on.
+const DEFAULT_NETWORK: Setup = Setup::ingredients(
+    "anchor-inputs-gate-lagged-hindsight-bodies",
+    "+ body anchors only",
+    [true, true, true, true, true],
+);
+
+pub const SETUPS: [Setup; 11] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -94,10 +115,11 @@ pub const SETUPS: [Setup; 10] = [
         "+ late copies + hindsight",
         [true, true, true, true, false],
     ),
-    Setup::ingredients(
-        "anchor-inputs-gate-lagged-hindsight-bodies",
-        "+ body anchors only (default)",
-        [true, true, true, true, true],
+    DEFAULT_NETWORK,
+    DEFAULT_NETWORK.ensemble(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble",
+        "+ ensemble of 3 (default)",
+        crate::training::DEMO_ENSEMBLE,
     ),
 ];
 
@@ -159,6 +181,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         config.train.model.gate = setup.gate;
         config.train.model.hindsight = setup.hindsight;
         config.train.model.free_motion = !setup.bodies_only;
+        config.ensemble = setup.ensemble;
         if !setup.lagged {
             config.train.lagged_copies.clear();
         } else if config.train.lagged_copies.is_empty() {

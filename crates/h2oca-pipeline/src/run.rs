@@ -34,6 +34,10 @@ pub struct RunConfig {
     pub variant: Variant,
     /// Training sequences held out for validation (BEHAVE's split has no validation list).
     pub validation: Holdout,
+    /// Networks trained with these settings, the `k`-th (from 0) with seed `train.seed + k`:
+    /// the first in the run folder itself, the others in `members/k`. Tracking averages their
+    /// predictions (`h2oca_track::Tracker::with_members`). 1: one network.
+    pub ensemble: usize,
     pub train: TrainConfig,
 }
 
@@ -45,6 +49,7 @@ impl Default for RunConfig {
             encoding: Encoding::default(),
             variant: Variant::default(),
             validation: Holdout::default(),
+            ensemble: 1,
             train: TrainConfig::default(),
         }
     }
@@ -149,6 +154,11 @@ impl RunFolder {
         self.config_path().is_file()
     }
 
+    /// The run folder of ensemble member `k` (from 1; member 0 is this one).
+    pub fn member(&self, k: usize) -> RunFolder {
+        RunFolder::new(self.root.join("members").join(k.to_string()))
+    }
+
     pub fn config(&self) -> Result<RunConfig> {
         RunConfig::load(&self.config_path())
     }
@@ -171,8 +181,16 @@ impl RunFolder {
     }
 
     /// The seconds the run's epochs took, by its history.
+    /// The seconds its epochs took, by its history (an ensemble's members' included).
     pub fn training_seconds(&self) -> Result<f64> {
-        Ok(self.history()?.iter().map(|r| r.seconds).sum())
+        let mut seconds: f64 = self.history()?.iter().map(|r| r.seconds).sum();
+        for k in 1..self.config()?.ensemble {
+            let member = self.member(k);
+            if member.exists() {
+                seconds += member.training_seconds()?;
+            }
+        }
+        Ok(seconds)
     }
 
     /// The checkpoint written after `epoch` (counting from 1).

@@ -11,22 +11,51 @@ use h2oca_model::{Network, backend};
 use h2oca_track::Tracker;
 use h2oca_track::server::{ObjectCheck, UnknownObject};
 
-use crate::run::model_file;
+use crate::run::{RunFolder, model_file};
 use crate::{PipelineError, Result};
 
 /// A trained network and its inputs' preparation, from a run folder or its model file.
+/// A run folder of an ensemble (`ensemble` in its config.toml) tracks with all its members.
 pub fn load_tracker(path: &Path, device_name: &str) -> Result<Tracker> {
     let device = backend::device(device_name)?;
-    let file = model_file(path);
-    let (network, description) = weights::load(&file, &device)?;
+    let (network, inputs) = load_with_inputs(&model_file(path), &device)?;
+    let tracker = Tracker::new(network, inputs)?;
+    let folder = RunFolder::new(path);
+    if !(path.is_dir() && folder.exists()) {
+        return Ok(tracker);
+    }
+    let ensemble = folder.config()?.ensemble;
+    let members = (1..ensemble)
+        .map(|k| {
+            let file = folder.member(k).model_path();
+            if !file.is_file() {
+                return Err(PipelineError::unusable(
+                    &file,
+                    format!(
+                        "missing: the run is an ensemble of {ensemble} networks (`ensemble` in \
+                         its config.toml) and member {k} has no trained weights; train it with \
+                         `h2oca train --resume --data DATA --out {}`",
+                        path.display()
+                    ),
+                ));
+            }
+            load_with_inputs(&file, &device)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(tracker.with_members(members)?)
+}
+
+/// A model file's network and its inputs' preparation.
+fn load_with_inputs(file: &Path, device: &Device) -> Result<(Network, weights::Inputs)> {
+    let (network, description) = weights::load(file, device)?;
     let inputs = description.inputs.ok_or_else(|| {
         PipelineError::unusable(
-            &file,
+            file,
             "the file does not record how its inputs were made (coordinate system and \
              normalisation); track with a model written by `h2oca train`",
         )
     })?;
-    Ok(Tracker::new(network, inputs)?)
+    Ok((network, inputs))
 }
 
 /// The network a model argument names, for inference: a run folder, a checkpoint folder, or

@@ -53,6 +53,11 @@ impl RunConfig {
             .model
             .validate()
             .map_err(|why| refused(why.to_string()))?;
+        if self.ensemble == 0 {
+            return Err(refused(
+                "ensemble = 0: an ensemble has at least one network".to_string(),
+            ));
+        }
         if self.train.lagged_copies.contains(&0) {
             return Err(refused(format!(
                 "lagged_copies = {:?}: each lag is a number of frames, at least 1",
@@ -60,6 +65,14 @@ impl RunConfig {
             )));
         }
         Ok(self)
+    }
+
+    /// Ensemble member `k`'s settings (from 1): these, with its own seed.
+    pub fn member(&self, k: usize) -> Self {
+        let mut member = self.clone();
+        member.ensemble = 1;
+        member.train.seed = self.train.seed.wrapping_add(k as u64);
+        member
     }
 }
 
@@ -212,9 +225,39 @@ pub fn estimate(
 
 /// Trains on the dataset's training split, validating on its validation split (never the
 /// test split), into the run folder: `config.toml`, `normaliser.json`, `history.csv`, the best
-/// epoch's `model.safetensors` and a checkpoint per epoch. An interrupted run resumed ends
-/// with the weights it would have had.
+/// epoch's `model.safetensors` and a checkpoint per epoch; an ensemble's other members, each a
+/// run folder of its own, in `members/k`. An interrupted run resumed ends with the weights it
+/// would have had.
 pub fn train(settings: &TrainSettings, progress: Progress) -> Result<Trained> {
+    let (trained, run) = train_network(settings, progress)?;
+    let folder = RunFolder::new(&settings.out);
+    for k in 1..run.ensemble {
+        let member = folder.member(k);
+        let start = if member.exists() {
+            Start::Resume {
+                epochs: Some(run.train.epochs),
+            }
+        } else {
+            Start::New(Box::new(run.member(k)))
+        };
+        progress.note(format_args!(
+            "ensemble member {} of {} in {}",
+            k + 1,
+            run.ensemble,
+            member.path().display()
+        ));
+        let settings = TrainSettings {
+            out: member.path().to_path_buf(),
+            start,
+            ..settings.clone()
+        };
+        train_network(&settings, progress)?;
+    }
+    Ok(trained)
+}
+
+/// [`train`] of one network, and the run's settings.
+fn train_network(settings: &TrainSettings, progress: Progress) -> Result<(Trained, RunConfig)> {
     let device = backend::device(&settings.device)?;
     let folder = RunFolder::new(&settings.out);
     let (run, resume_from) = match &settings.start {
@@ -348,12 +391,13 @@ pub fn train(settings: &TrainSettings, progress: Progress) -> Result<Trained> {
         );
     }
     bar.finish_and_clear();
-    Ok(Trained {
+    let trained = Trained {
         epochs: run.train.epochs,
         best_epoch: trainer.state.best_epoch.map(|e| e + 1).unwrap_or(0),
         best_validation: trainer.state.best_validation,
         model: folder.model_path(),
-    })
+    };
+    Ok((trained, run))
 }
 
 /// Trains `config` into `out`, or resumes the run already there (an interrupted pipeline

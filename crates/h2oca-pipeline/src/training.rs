@@ -7,6 +7,9 @@ use h2oca_model::train::Variant;
 use crate::Result;
 use crate::run::RunConfig;
 
+/// Networks in each of the demo's ensembles (`RunConfig::ensemble`).
+pub const DEMO_ENSEMBLE: usize = 3;
+
 /// A TOML text in the layout of a run's `config.toml` (missing fields take their defaults),
 /// and the file it is kept in.
 #[derive(Debug, Clone, PartialEq)]
@@ -21,10 +24,14 @@ impl SharedTraining {
         // The full run's feed-forward width is a quarter of the original's 2048, which holds
         // 3.1M of its 3.7M parameters. Each sequence and its late copy make the training
         // split twice the dataset's: 6 epochs took 9 minutes of the full demo's 18 on 2 cores.
-        let (d_model, ff, epochs) = if quick { (64, 256, 2) } else { (128, 512, 6) };
+        // Each network is an ensemble of three. The quick one trains one epoch: with seeds 0, 1
+        // and 2 the second epoch raised the gated network's validation loss every time (0.78
+        // to 0.87, 0.80 to 0.87, 0.82 to 0.86), so the best epoch was the first.
+        let (d_model, ff, epochs) = if quick { (64, 256, 1) } else { (128, 512, 6) };
         Self {
             toml: format!(
-                "[train]\nepochs = {epochs}\nbatch_size = 64\nlearning_rate = 5e-4\n\
+                "ensemble = {DEMO_ENSEMBLE}\n\
+                 [train]\nepochs = {epochs}\nbatch_size = 64\nlearning_rate = 5e-4\n\
                  [train.model]\nd_model = {d_model}\nheads = 4\nfeed_forward = {ff}\n"
             ),
             path: path.into(),

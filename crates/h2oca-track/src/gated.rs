@@ -12,7 +12,6 @@ use h2oca_data::coords::{self, CoordinateSystem, HumanRows, Motion};
 use h2oca_data::view::Track;
 use h2oca_data::windows::{WindowSet, WindowSpec};
 use h2oca_geometry::{RigidTransform, Vec3, rotation};
-use h2oca_model::train::Batch;
 
 use crate::{Mode, Tracker, Trajectory, values};
 
@@ -74,12 +73,13 @@ impl Gate {
     }
 }
 
-/// What a predicted frame needs besides the gate: the track's body frames, the frame, its
-/// place in its window (the frames of the window before it, which hindsight may look back
-/// over, as the stream can), and the network's own row for `Free`.
+/// What a predicted frame needs besides the gate: the track, the body frames of its window
+/// (smoothed as `H2ocaConfig::carry_smoothing` says, within the window, as the stream can),
+/// the frame and its place in the window (the frames before it, which hindsight may look back
+/// over), and the network's own row for `Free`.
 struct Step<'a> {
     track: &'a Track,
-    frames: &'a [[RigidTransform; 3]],
+    frames: Vec<[RigidTransform; 3]>,
     t: usize,
     position: usize,
     rotation_row: Vec3,
@@ -109,7 +109,6 @@ impl Tracker {
             .collect();
         let mut out: Vec<Trajectory> = tracks.iter().map(given).collect();
         let mut lanes = self.lanes(tracks, spec, mode);
-        let device = self.network.device();
         for group in lanes.chunks_mut(self.batch_size.max(1)) {
             group.sort_by_key(|l| std::cmp::Reverse(l.windows));
             for k in 0..group[0].windows {
@@ -140,13 +139,7 @@ impl Tracker {
                     })
                     .collect();
                 let windows = WindowSet::build(&features, encoding.system, spec).all();
-                let batch = Batch::new(&windows, Some(&self.inputs.normaliser), &device);
-                let p = batch.predict_anchored(
-                    &self.network,
-                    batch.target_rotation.clone(),
-                    batch.target_translation.clone(),
-                    batch.anchor_inputs.clone(),
-                );
+                let (p, _) = self.predict(&windows, None);
                 let gate = values(p.gate.expect("a network with a gate"));
                 let (pr, pt) = (values(p.rotation), values(p.translation));
                 for (lane_index, lane) in group[..active].iter_mut().enumerate() {
@@ -163,9 +156,10 @@ impl Tracker {
                         let row =
                             |v: &[f32]| Vec3::new(v[at] as f64, v[at + 1] as f64, v[at + 2] as f64);
                         let t = lane.start + k + pos;
+                        let window = &frames[lane.track][t - pos..t - pos + width];
                         let step = Step {
                             track: &tracks[lane.track],
-                            frames: &frames[lane.track],
+                            frames: anchors::smoothed(window, c.carry_smoothing),
                             t,
                             position: pos,
                             rotation_row: row(&pr),
@@ -236,22 +230,22 @@ impl Tracker {
         anchor: Anchor,
         step: &Step<'_>,
     ) -> (RigidTransform, Vec3) {
-        let t = step.t;
+        let (t, pos) = (step.t, step.position);
         let before = *lane.poses.last().expect("a lane starts from given poses");
         let before_rotation = *lane.rotations.last().expect("as many as poses");
-        let n = HINDSIGHT.min(step.position);
+        let n = HINDSIGHT.min(pos);
         let looked_back = self.network.config().hindsight.then(|| {
             hindsight(
                 previous,
                 anchor,
-                &step.frames[t - n..=t],
+                &step.frames[pos - n..=pos],
                 &lane.poses[lane.poses.len() - n..],
             )
         });
         let (pose, rotation) = moved(
             anchor,
             looked_back.flatten(),
-            [&step.frames[t - 1], &step.frames[t]],
+            [&step.frames[pos - 1], &step.frames[pos]],
             (&before, &before_rotation),
             || {
                 let encoding = self.inputs.encoding;

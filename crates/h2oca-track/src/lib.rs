@@ -89,12 +89,20 @@ pub enum TrackError {
          least one frame and predict at least one"
     )]
     Window { window: usize, masked: usize },
+    #[error(
+        "ensemble member {member} differs from the first network in {what}: an ensemble's \
+         networks must be trained with the same settings but the seed"
+    )]
+    Member { member: usize, what: &'static str },
 }
 
 /// A trained network and how its inputs are made.
 pub struct Tracker {
     network: Network,
     inputs: Inputs,
+    /// Networks trained alike with other seeds (an ensemble, `RunConfig::ensemble` in the
+    /// pipeline), each with its inputs' preparation; see [`Tracker::predict`].
+    members: Vec<(Network, Inputs)>,
     /// Windows per forward pass.
     pub batch_size: usize,
 }
@@ -145,8 +153,79 @@ impl Tracker {
         Ok(Self {
             network,
             inputs,
+            members: Vec::new(),
             batch_size: 256,
         })
+    }
+
+    /// This tracker with `members` beside its network: networks of the same settings trained
+    /// with other seeds, whose predictions are averaged with its own ([`Tracker::predict`]).
+    pub fn with_members(mut self, members: Vec<(Network, Inputs)>) -> Result<Self, TrackError> {
+        for (k, (network, inputs)) in members.iter().enumerate() {
+            let member = k + 1;
+            if network.architecture() != self.network.architecture() {
+                return Err(TrackError::Member {
+                    member,
+                    what: "architecture",
+                });
+            }
+            if network.config() != self.network.config() {
+                return Err(TrackError::Member {
+                    member,
+                    what: "the network's settings",
+                });
+            }
+            if inputs.encoding != self.inputs.encoding {
+                return Err(TrackError::Member {
+                    member,
+                    what: "the coordinate system",
+                });
+            }
+        }
+        self.members = members;
+        Ok(self)
+    }
+
+    /// Networks whose predictions are averaged: 1, or an ensemble's size.
+    pub fn networks(&self) -> usize {
+        1 + self.members.len()
+    }
+
+    /// The prediction for `windows` with the object rows `context` (the windows' own when
+    /// `None`), and that context. An ensemble's is the mean of its members' rows and of their
+    /// gates' log-probabilities: a product of experts, so that an anchor is picked only when
+    /// the members agree on it, and one member's confident mistake is outvoted.
+    fn predict(
+        &self,
+        windows: &Windows,
+        context: Option<(Tensor<3>, Tensor<3>)>,
+    ) -> (h2oca_model::Prediction, (Tensor<3>, Tensor<3>)) {
+        let device = self.network.device();
+        let batch = Batch::new(windows, Some(&self.inputs.normaliser), &device);
+        let (rotation, translation) = batch.context(context);
+        let first = batch.predict(&self.network, rotation.clone(), translation.clone());
+        if self.members.is_empty() {
+            return (first, (rotation, translation));
+        }
+        let log_p = |g: Tensor<3>| h2oca_model::burn::tensor::activation::log_softmax(g, 2);
+        let mut sum = h2oca_model::Prediction {
+            gate: first.gate.map(log_p),
+            ..first
+        };
+        for (network, inputs) in &self.members {
+            let batch = Batch::new(windows, Some(&inputs.normaliser), &device);
+            let p = batch.predict(network, rotation.clone(), translation.clone());
+            sum.rotation = sum.rotation + p.rotation;
+            sum.translation = sum.translation + p.translation;
+            sum.gate = sum.gate.zip(p.gate).map(|(a, b)| a + log_p(b));
+        }
+        let n = self.networks() as f32;
+        let mean = h2oca_model::Prediction {
+            rotation: sum.rotation / n,
+            translation: sum.translation / n,
+            gate: sum.gate.map(|g| g / n),
+        };
+        (mean, (rotation, translation))
     }
 
     /// How the network's inputs are made.
@@ -175,6 +254,12 @@ impl Tracker {
         self.network.config().free_motion
     }
 
+    /// Frames each side the carrying body frames are averaged over (see
+    /// `H2ocaConfig::carry_smoothing`).
+    pub fn carry_smoothing(&self) -> usize {
+        self.network.config().carry_smoothing
+    }
+
     /// Masked (predicted) frames per window.
     pub fn masked(&self) -> usize {
         self.network.config().masked
@@ -188,12 +273,7 @@ impl Tracker {
 
     /// The network's object rows for `windows`, each with its own object rows as context.
     pub fn predict_windows(&self, windows: &Windows) -> Rows {
-        let batch = Batch::new(
-            windows,
-            Some(&self.inputs.normaliser),
-            &self.network.device(),
-        );
-        let p = batch.predict_forced(&self.network);
+        let (p, _) = self.predict(windows, None);
         Rows {
             rotation: values(p.rotation),
             translation: values(p.translation),
@@ -229,7 +309,6 @@ impl Tracker {
     fn predict_rows(&self, set: &WindowSet, mode: Mode, rows: &mut [Vec<Option<PredictedRow>>]) {
         let visible = self.visible();
         let width = self.network.config().window;
-        let device = self.network.device();
         let runs = set.runs();
         // Which windows end their run (their tail positions give the segment's last frames).
         let run_ends: std::collections::HashSet<usize> = runs.iter().map(|r| r.end - 1).collect();
@@ -248,10 +327,7 @@ impl Tracker {
             for k in 0..group[0].len() {
                 let active = group.iter().take_while(|c| c.len() > k).count();
                 let indices: Vec<usize> = group[..active].iter().map(|c| c[k]).collect();
-                let batch =
-                    Batch::new(&set.batch(&indices), Some(&self.inputs.normaliser), &device);
-                let (rot, trans) = batch.context(context.take());
-                let p = batch.predict(&self.network, rot.clone(), trans.clone());
+                let (p, (rot, trans)) = self.predict(&set.batch(&indices), context.take());
                 let pr = values(p.rotation.clone());
                 let pt = values(p.translation.clone());
                 for (lane, &w) in indices.iter().enumerate() {

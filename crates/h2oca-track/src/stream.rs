@@ -124,6 +124,7 @@ impl Model {
             gate: self.network.has_gate(),
             hindsight: self.network.has_hindsight(),
             free_motion: self.network.has_free_motion(),
+            carry_smoothing: self.network.carry_smoothing(),
         }
     }
 }
@@ -140,6 +141,8 @@ struct Shape {
     hindsight: bool,
     /// Its `Free` frames move the object by the heads' offsets.
     free_motion: bool,
+    /// The carrying body frames' smoothing (`H2ocaConfig::carry_smoothing`).
+    carry_smoothing: usize,
 }
 
 impl Shape {
@@ -472,10 +475,15 @@ impl Stream {
         let v = self.shape.visible;
         let mut state = self.gate;
         let mut after_first = state;
-        let frames = |p: usize| {
-            let h = &self.human[p];
-            anchors::body_frames(&h.pose, &h.joints)
-        };
+        // The window's body frames, smoothed within it as the offline tracker smooths them.
+        let window: Vec<[RigidTransform; 3]> = self
+            .human
+            .iter()
+            .take(self.shape.width())
+            .map(|h| anchors::body_frames(&h.pose, &h.joints))
+            .collect();
+        let body_frames = anchors::smoothed(&window, self.shape.carry_smoothing);
+        let frames = |p: usize| body_frames[p];
         let mut last = *self.committed.back().expect("never empty");
         let mut out = Vec::with_capacity(rotation.len());
         for k in 0..rotation.len() {

@@ -329,12 +329,13 @@ fn the_nearest_neighbour_of_a_training_window_is_itself() {
 }
 
 /// A gated network whose gate always picks `anchor` (its head's weights zero, its bias
-/// favouring `anchor`).
+/// favouring `anchor`), carrying with each frame's own body frames.
 fn gated_network(anchor: Anchor) -> Network {
     let device = Device::flex();
     let config = H2ocaConfig {
         anchor_inputs: true,
         gate: true,
+        carry_smoothing: 0,
         ..small()
     };
     let mut network = Network::new(Architecture::H2oca, &config, &device);
@@ -392,4 +393,88 @@ fn a_gate_that_picks_rest_holds_and_one_that_picks_a_hand_carries() {
             assert!(rotation::angle_between(&a.rotation, &b.rotation) < 1e-9);
         }
     }
+}
+
+/// A gated network whose gate favours `anchor` by `strength` (the logit's lead over the rest).
+fn gate_favouring(anchor: Anchor, strength: f32) -> Network {
+    let mut network = gated_network(anchor);
+    if let Network::H2oca(h) = &mut network {
+        let head = h.mlp_output_gate.as_mut().expect("a gate");
+        let mut bias = [0.0f32; ANCHORS];
+        bias[anchor.index()] = strength;
+        head.bias = Some(Param::from_tensor(Tensor::from_floats(
+            bias,
+            &Device::flex(),
+        )));
+    }
+    network
+}
+
+fn identity_inputs() -> Inputs {
+    Inputs {
+        encoding: Encoding::default(),
+        normaliser: Normaliser::identity(),
+    }
+}
+
+fn same_trajectories(a: &[h2oca_track::Trajectory], b: &[h2oca_track::Trajectory]) {
+    for (a, b) in a.iter().zip(b) {
+        assert_eq!(a.predicted, b.predicted);
+        for t in 0..a.translation.len() {
+            assert!(same(&a.translation[t], &b.translation[t]), "frame {t}");
+            assert!(same(&a.rotation[t], &b.rotation[t]), "frame {t}");
+        }
+    }
+}
+
+#[test]
+fn an_ensemble_tracks_by_its_members_agreement() {
+    let tracks = tracks();
+    let run = |networks: Vec<Network>| {
+        let mut networks = networks.into_iter();
+        let first = Tracker::new(networks.next().unwrap(), identity_inputs()).unwrap();
+        let members = networks.map(|n| (n, identity_inputs())).collect();
+        let ensemble = first.with_members(members).unwrap();
+        ensemble.track(&tracks, Mode::Recursive)
+    };
+    let hand = || gate_favouring(Anchor::RightHand, 10.0);
+    let rest = || gate_favouring(Anchor::Still, 10.0);
+    let carried = run(vec![hand()]);
+    let held = run(vec![rest()]);
+    // Copies of one network track as it does.
+    same_trajectories(&run(vec![hand(), hand(), hand()]), &carried);
+    // A confident member outvotes an unsure one, whichever comes first.
+    same_trajectories(
+        &run(vec![gate_favouring(Anchor::Still, 2.0), hand()]),
+        &carried,
+    );
+    same_trajectories(
+        &run(vec![rest(), gate_favouring(Anchor::RightHand, 2.0)]),
+        &held,
+    );
+    // The two differ, so the comparisons above can fail.
+    let moved = |t: &[h2oca_track::Trajectory]| t[0].translation.last().copied().unwrap();
+    assert!((moved(&carried) - moved(&held)).norm() > 1e-3);
+}
+
+#[test]
+fn an_ensemble_refuses_a_member_of_other_settings() {
+    let first = Tracker::new(gated_network(Anchor::Still), identity_inputs()).unwrap();
+    let other = Network::new(
+        Architecture::H2oca,
+        &H2ocaConfig {
+            gate: false,
+            ..small()
+        },
+        &Device::flex(),
+    );
+    let err = first
+        .with_members(vec![(other, identity_inputs())])
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        err.contains("ensemble member 1") && err.contains("settings but the seed"),
+        "{err}"
+    );
 }

@@ -497,8 +497,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Ten setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 10 * 3 * 2, "{csv}");
+    // Eleven setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 11 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -510,7 +510,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ anchor inputs + gate",
             "+ late copies",
             "+ late copies + hindsight",
-            "+ body anchors only (default)",
+            "+ body anchors only",
+            "+ ensemble of 3 (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -581,7 +582,29 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         out.join("runs/anchor-inputs-gate-lagged-hindsight-bodies/config.toml"),
     )
     .unwrap();
-    assert!(bodies.contains("free_motion = false"), "{bodies}");
+    assert!(
+        bodies.contains("free_motion = false") && bodies.contains("ensemble = 1"),
+        "{bodies}"
+    );
+    // The ensemble's members: the same settings, each its own seed.
+    let ensemble = out.join("runs/anchor-inputs-gate-lagged-hindsight-bodies-ensemble");
+    let first = std::fs::read_to_string(ensemble.join("config.toml")).unwrap();
+    assert!(first.contains("ensemble = 3"), "{first}");
+    for k in [1, 2] {
+        let member =
+            std::fs::read_to_string(ensemble.join(format!("members/{k}/config.toml"))).unwrap();
+        assert_eq!(
+            member,
+            first
+                .replace("ensemble = 3", "ensemble = 1")
+                .replace("seed = 0", &format!("seed = {k}")),
+        );
+        assert!(
+            ensemble
+                .join(format!("members/{k}/model.safetensors"))
+                .is_file()
+        );
+    }
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");
 }

@@ -21,8 +21,9 @@ use h2oca_eval::table::write_csv;
 /// One setup: its run folder, how it trains, its name in the table, which of the network's
 /// additions it has (see `H2ocaConfig::anchor_inputs`, `gate` and `hindsight`), whether it
 /// trains on the late copies too (`TrainConfig::lagged_copies`), whether the gate's `Free`
-/// frames move by body anchors only (`H2ocaConfig::free_motion` off), and how many networks it
-/// trains with other seeds and averages (`RunConfig::ensemble`).
+/// frames move by body anchors only (`H2ocaConfig::free_motion` off), how many networks it
+/// trains with other seeds and averages (`RunConfig::ensemble`), and over how many frames each
+/// side the carrying body frames are averaged (`H2ocaConfig::carry_smoothing`).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
@@ -34,6 +35,7 @@ pub struct Setup {
     pub hindsight: bool,
     pub bodies_only: bool,
     pub ensemble: usize,
+    pub carry_smoothing: usize,
 }
 
 impl Setup {
@@ -48,6 +50,7 @@ impl Setup {
             hindsight: false,
             bodies_only: false,
             ensemble: 1,
+            carry_smoothing: 0,
         }
     }
 
@@ -64,28 +67,37 @@ impl Setup {
             hindsight: on[3],
             bodies_only: on[4],
             ensemble: 1,
+            carry_smoothing: 0,
         }
     }
 
-    /// This setup as an ensemble of `networks`.
-    const fn ensemble(self, folder: &'static str, label: &'static str, networks: usize) -> Self {
+    /// This setup with `ensemble` networks averaged and the carrying body frames smoothed over
+    /// `carry_smoothing` frames each side.
+    const fn with(
+        self,
+        folder: &'static str,
+        label: &'static str,
+        ensemble: usize,
+        carry_smoothing: usize,
+    ) -> Self {
         Self {
             folder,
             label,
-            ensemble: networks,
+            ensemble,
+            carry_smoothing,
             ..self
         }
     }
 }
 
-/// The default network: every ingredient on.
-const DEFAULT_NETWORK: Setup = Setup::ingredients(
+/// One network with every ingredient of the network itself on.
+const BODIES_ONLY: Setup = Setup::ingredients(
     "anchor-inputs-gate-lagged-hindsight-bodies",
     "+ body anchors only",
     [true, true, true, true, true],
 );
 
-pub const SETUPS: [Setup; 11] = [
+pub const SETUPS: [Setup; 12] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -115,11 +127,18 @@ pub const SETUPS: [Setup; 11] = [
         "+ late copies + hindsight",
         [true, true, true, true, false],
     ),
-    DEFAULT_NETWORK,
-    DEFAULT_NETWORK.ensemble(
+    BODIES_ONLY,
+    BODIES_ONLY.with(
         "anchor-inputs-gate-lagged-hindsight-bodies-ensemble",
-        "+ ensemble of 3 (default)",
+        "+ ensemble of 3",
         crate::training::DEMO_ENSEMBLE,
+        0,
+    ),
+    BODIES_ONLY.with(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed",
+        "+ smoothed carry (default)",
+        crate::training::DEMO_ENSEMBLE,
+        1,
     ),
 ];
 
@@ -182,6 +201,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         config.train.model.hindsight = setup.hindsight;
         config.train.model.free_motion = !setup.bodies_only;
         config.ensemble = setup.ensemble;
+        config.train.model.carry_smoothing = setup.carry_smoothing;
         if !setup.lagged {
             config.train.lagged_copies.clear();
         } else if config.train.lagged_copies.is_empty() {

@@ -229,7 +229,9 @@ pub fn estimate(
 /// run folder of its own, in `members/k`. An interrupted run resumed ends with the weights it
 /// would have had.
 pub fn train(settings: &TrainSettings, progress: Progress) -> Result<Trained> {
-    let (trained, run) = train_network(settings, progress)?;
+    // The members read the same windows: they are loaded once.
+    let mut windows = None;
+    let (trained, run) = train_network(settings, &mut windows, progress)?;
     let folder = RunFolder::new(&settings.out);
     for k in 1..run.ensemble {
         let member = folder.member(k);
@@ -251,13 +253,18 @@ pub fn train(settings: &TrainSettings, progress: Progress) -> Result<Trained> {
             start,
             ..settings.clone()
         };
-        train_network(&settings, progress)?;
+        train_network(&settings, &mut windows, progress)?;
     }
     Ok(trained)
 }
 
-/// [`train`] of one network, and the run's settings.
-fn train_network(settings: &TrainSettings, progress: Progress) -> Result<(Trained, RunConfig)> {
+/// [`train`] of one network, and the run's settings; `windows` the training and validation
+/// windows, loaded if `None`.
+fn train_network(
+    settings: &TrainSettings,
+    windows: &mut Option<(WindowSet, WindowSet)>,
+    progress: Progress,
+) -> Result<(Trained, RunConfig)> {
     let device = backend::device(&settings.device)?;
     let folder = RunFolder::new(&settings.out);
     let (run, resume_from) = match &settings.start {
@@ -281,7 +288,10 @@ fn train_network(settings: &TrainSettings, progress: Progress) -> Result<(Traine
     output_folder(&settings.out)?;
     folder.write_config(&run)?;
 
-    let (train, val) = training_windows(&settings.data, &run, progress)?;
+    if windows.is_none() {
+        *windows = Some(training_windows(&settings.data, &run, progress)?);
+    }
+    let (train, val) = windows.as_ref().expect("loaded above");
     if train.is_empty() {
         return Err(PipelineError::unusable(
             &settings.data,
@@ -318,7 +328,7 @@ fn train_network(settings: &TrainSettings, progress: Progress) -> Result<(Traine
                     settings.out.display()
                 ));
             }
-            Trainer::new(run.train.clone(), Normaliser::fit(&train), &device)
+            Trainer::new(run.train.clone(), Normaliser::fit(train), &device)
         }
     };
     trainer.normaliser.save(&folder.normaliser_path())?;
@@ -342,7 +352,7 @@ fn train_network(settings: &TrainSettings, progress: Progress) -> Result<(Traine
         let lr = trainer.learning_rate();
         let started = Instant::now();
         let (mut sum, mut steps) = (0.0, 0usize);
-        let train_loss = trainer.epoch(&train, |windows, loss| {
+        let train_loss = trainer.epoch(train, |windows, loss| {
             sum += loss;
             steps += 1;
             bar.set_message(format!(
@@ -361,7 +371,7 @@ fn train_network(settings: &TrainSettings, progress: Progress) -> Result<(Traine
                 .unwrap_or_default();
             PipelineError::TrainingStopped { why, kept }
         })?;
-        let validation = (!val.is_empty()).then(|| trainer.evaluate(&val));
+        let validation = (!val.is_empty()).then(|| trainer.evaluate(val));
         let improved = trainer.end_epoch(validation.unwrap_or(train_loss));
         if improved {
             let inputs = weights::Inputs {

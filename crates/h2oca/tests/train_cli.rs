@@ -497,8 +497,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Eleven setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 11 * 3 * 2, "{csv}");
+    // Twelve setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 12 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -511,7 +511,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ late copies",
             "+ late copies + hindsight",
             "+ body anchors only",
-            "+ ensemble of 3 (default)",
+            "+ ensemble of 3",
+            "+ smoothed carry (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -583,13 +584,18 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     )
     .unwrap();
     assert!(
-        bodies.contains("free_motion = false") && bodies.contains("ensemble = 1"),
+        bodies.contains("free_motion = false")
+            && bodies.contains("ensemble = 1")
+            && bodies.contains("carry_smoothing = 0"),
         "{bodies}"
     );
     // The ensemble's members: the same settings, each its own seed.
     let ensemble = out.join("runs/anchor-inputs-gate-lagged-hindsight-bodies-ensemble");
     let first = std::fs::read_to_string(ensemble.join("config.toml")).unwrap();
-    assert!(first.contains("ensemble = 3"), "{first}");
+    assert!(
+        first.contains("ensemble = 3") && first.contains("carry_smoothing = 0"),
+        "{first}"
+    );
     for k in [1, 2] {
         let member =
             std::fs::read_to_string(ensemble.join(format!("members/{k}/config.toml"))).unwrap();
@@ -605,6 +611,14 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
                 .is_file()
         );
     }
+    let smoothed = std::fs::read_to_string(
+        out.join("runs/anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed/config.toml"),
+    )
+    .unwrap();
+    assert!(
+        smoothed.contains("ensemble = 3") && smoothed.contains("carry_smoothing = 1"),
+        "{smoothed}"
+    );
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");
 }

@@ -149,6 +149,29 @@ fn a_gated_stream_commits_the_offline_trackers_poses() {
 }
 
 #[test]
+fn an_ensembles_stream_commits_the_offline_trackers_poses() {
+    let (track, body) = track_and_body();
+    // Untrained members of other seeds: their gates disagree, so their vote decides.
+    let member = |seed: u64| {
+        let device = Device::flex();
+        device.seed(seed);
+        let network = Network::new(Architecture::H2oca, &small(), &device);
+        let inputs = Inputs {
+            encoding: Encoding::default(),
+            normaliser: Normaliser::identity(),
+        };
+        (network, inputs)
+    };
+    let first = model_of(small(), CoordinateSystem::Offsets, false, body);
+    let model = Model::new(
+        first.network.with_members(vec![member(1), member(2)]).unwrap(),
+        first.body,
+    );
+    assert_eq!(model.network.networks(), 3);
+    commits_the_offline_poses(&model, &track, "ensemble");
+}
+
+#[test]
 fn an_observation_re_anchors_the_stream() {
     let (track, body) = track_and_body();
     // Zero offsets: every frame holds the pose it integrates from.

@@ -164,7 +164,10 @@ fn an_ensembles_stream_commits_the_offline_trackers_poses() {
     };
     let first = model_of(small(), CoordinateSystem::Offsets, false, body);
     let model = Model::new(
-        first.network.with_members(vec![member(1), member(2)]).unwrap(),
+        first
+            .network
+            .with_members(vec![member(1), member(2)])
+            .unwrap(),
         first.body,
     );
     assert_eq!(model.network.networks(), 3);

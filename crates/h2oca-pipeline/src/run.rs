@@ -184,7 +184,12 @@ impl RunFolder {
     /// The seconds its epochs took, by its history (an ensemble's members' included).
     pub fn training_seconds(&self) -> Result<f64> {
         let mut seconds: f64 = self.history()?.iter().map(|r| r.seconds).sum();
-        for k in 1..self.config()?.ensemble {
+        let ensemble = if self.exists() {
+            self.config()?.ensemble
+        } else {
+            1
+        };
+        for k in 1..ensemble {
             let member = self.member(k);
             if member.exists() {
                 seconds += member.training_seconds()?;

@@ -24,7 +24,7 @@ use crate::{Progress, Result, output_folder};
 #[derive(Debug, Clone)]
 pub struct DemoSettings {
     pub out: PathBuf,
-    /// Smaller networks and fewer epochs (8 minutes instead of 18 on 2 cores).
+    /// Smaller networks and fewer epochs (under 10 minutes on 2 cores).
     pub quick: bool,
     /// A BEHAVE dataset also tracked and scored (every sequence) with the network trained here.
     pub behave: Option<PathBuf>,

@@ -27,7 +27,7 @@ use h2oca_pipeline::demo::{DemoSettings, demo};
 pub struct DemoArgs {
     #[arg(long, default_value = "target/demo")]
     out: PathBuf,
-    /// Smaller networks and fewer epochs (8 minutes instead of 18 on 2 cores).
+    /// Smaller networks and fewer epochs (about 9.5 minutes on 2 cores).
     #[arg(long)]
     quick: bool,
     /// Also track and score a BEHAVE dataset (its world frame as the only camera when it has no

@@ -5,7 +5,7 @@
 //! original's is given beside it (`chamfer_original`, `auc_voc`), for comparison with its
 //! reported numbers.
 
-use h2oca_geometry::{Vec3, rotation};
+use h2oca_geometry::{RigidTransform, Vec3, rotation};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 /// The points `R(rotation) p + translation`.
@@ -67,6 +67,46 @@ pub fn add_s(predicted: &[Vec3], truth: &[Vec3]) -> f64 {
 /// nearest-point distances, `mean_{g} min_p |g - p| + mean_{p} min_g |p - g|`.
 pub fn chamfer(predicted: &[Vec3], truth: &[Vec3]) -> f64 {
     PointSet::new(predicted).mean_distance(truth) + PointSet::new(truth).mean_distance(predicted)
+}
+
+/// ADD-S and the Chamfer distance of one template posed twice, from one k-d tree of the
+/// template built once. Both distances stay the same when the two posed sets move together,
+/// so the truth's pose is undone: the truth becomes the template itself, and the prediction
+/// the template moved by `d = truth⁻¹ ∘ predicted`. Then
+/// `min_p |g - p| = min_y |d⁻¹ x - y|` for the truth point `g` of template point `x`, and
+/// `min_g |p - g| = min_x |d y - x|` for the predicted point `p` of `y`. Per frame that is two
+/// queries a point, where [`add_s`] and [`chamfer`] build three trees and query three times:
+/// the evaluation spent most of its time there.
+pub struct TemplateDistances {
+    points: Vec<Vec3>,
+    set: PointSet,
+}
+
+impl TemplateDistances {
+    pub fn new(points: &[Vec3]) -> Self {
+        Self {
+            points: points.to_vec(),
+            set: PointSet::new(points),
+        }
+    }
+
+    /// `(ADD-S, Chamfer)` of the template posed by `predicted` against it posed by `truth`:
+    /// [`add_s`] and [`chamfer`] of the two posed point sets.
+    pub fn add_s_and_chamfer(
+        &self,
+        predicted: &RigidTransform,
+        truth: &RigidTransform,
+    ) -> (f64, f64) {
+        let d = truth.inverse().compose(predicted);
+        let d_inverse = d.inverse();
+        let to_prediction = mean(
+            self.points
+                .iter()
+                .map(|x| self.set.distance(&d_inverse.apply(x))),
+        );
+        let to_truth = mean(self.points.iter().map(|y| self.set.distance(&d.apply(y))));
+        (to_prediction, to_prediction + to_truth)
+    }
 }
 
 /// The original code's Chamfer distance: half of [`chamfer`] (the mean of the two directions).
@@ -199,6 +239,35 @@ mod tests {
             rotation_error_deg(&Vec3::new(0.0, 0.0, 0.3), &Vec3::zeros()),
             0.3f64.to_degrees()
         ));
+    }
+
+    #[test]
+    fn template_distances_equal_those_of_the_posed_sets() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut v = || Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
+        // An elongated cloud, so that every turn changes both distances.
+        let points: Vec<Vec3> = (0..300)
+            .map(|_| v().component_mul(&Vec3::new(0.6, 0.2, 0.1)))
+            .collect();
+        let template = TemplateDistances::new(&points);
+        for _ in 0..20 {
+            let (r_p, t_p, r_g, t_g) = (2.0 * v(), v(), 2.0 * v(), v());
+            let predicted = RigidTransform::from_axis_angle(&r_p, &t_p);
+            let truth = RigidTransform::from_axis_angle(&r_g, &t_g);
+            let (p, g) = (posed(&points, &r_p, &t_p), posed(&points, &r_g, &t_g));
+            let (a, c) = template.add_s_and_chamfer(&predicted, &truth);
+            assert!((a - add_s(&p, &g)).abs() < 1e-12, "{a} {}", add_s(&p, &g));
+            assert!(
+                (c - chamfer(&p, &g)).abs() < 1e-12,
+                "{c} {}",
+                chamfer(&p, &g)
+            );
+            assert!(c > a && a > 0.0);
+        }
+        let same = RigidTransform::from_axis_angle(&v(), &v());
+        let (a, c) = template.add_s_and_chamfer(&same, &same);
+        assert!(a < 1e-12 && c < 1e-12, "{a} {c}");
     }
 
     #[test]

@@ -5,7 +5,7 @@ use h2oca_data::Trajectory;
 use h2oca_data::motion_stats::percentile;
 use h2oca_data::template::Template;
 use h2oca_data::view::Track;
-use h2oca_geometry::Vec3;
+use h2oca_geometry::{RigidTransform, Vec3};
 use serde::{Deserialize, Serialize};
 
 use rand::{Rng, SeedableRng};
@@ -263,13 +263,19 @@ pub fn score(
 ) -> (Scores, Vec<Option<FrameErrors>>) {
     let n = counted.len();
     let mut per_frame = vec![None; n];
+    let template = metrics::TemplateDistances::new(points);
     for t in (0..n).filter(|&t| counted[t]) {
-        let g = metrics::posed(points, &truth.rotation[t], &truth.translation[t]);
-        let p = metrics::posed(points, &predicted.rotation[t], &predicted.translation[t]);
+        let truth_pose = RigidTransform::from_axis_angle(&truth.rotation[t], &truth.translation[t]);
+        let predicted_pose =
+            RigidTransform::from_axis_angle(&predicted.rotation[t], &predicted.translation[t]);
+        let posed =
+            |pose: &RigidTransform| points.iter().map(|x| pose.apply(x)).collect::<Vec<_>>();
+        let (g, p) = (posed(&truth_pose), posed(&predicted_pose));
+        let (add_s, chamfer) = template.add_s_and_chamfer(&predicted_pose, &truth_pose);
         per_frame[t] = Some(FrameErrors {
             add: metrics::add(&p, &g),
-            add_s: metrics::add_s(&p, &g),
-            chamfer: metrics::chamfer(&p, &g),
+            add_s,
+            chamfer,
             centre: metrics::centre_error(&p, &g),
             v2v: metrics::v2v(&p, &g),
             translation: metrics::translation_error(

@@ -10,8 +10,15 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 /// The points `R(rotation) p + translation`.
 pub fn posed(points: &[Vec3], rotation: &Vec3, translation: &Vec3) -> Vec<Vec3> {
-    let r = rotation::exp(rotation);
-    points.iter().map(|p| r * p + translation).collect()
+    posed_by(
+        points,
+        &RigidTransform::from_axis_angle(rotation, translation),
+    )
+}
+
+/// The points moved by `pose`.
+pub fn posed_by(points: &[Vec3], pose: &RigidTransform) -> Vec<Vec3> {
+    points.iter().map(|p| pose.apply(p)).collect()
 }
 
 fn mean(values: impl ExactSizeIterator<Item = f64>) -> f64 {

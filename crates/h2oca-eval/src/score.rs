@@ -268,9 +268,8 @@ pub fn score(
         let truth_pose = RigidTransform::from_axis_angle(&truth.rotation[t], &truth.translation[t]);
         let predicted_pose =
             RigidTransform::from_axis_angle(&predicted.rotation[t], &predicted.translation[t]);
-        let posed =
-            |pose: &RigidTransform| points.iter().map(|x| pose.apply(x)).collect::<Vec<_>>();
-        let (g, p) = (posed(&truth_pose), posed(&predicted_pose));
+        let g = metrics::posed_by(points, &truth_pose);
+        let p = metrics::posed_by(points, &predicted_pose);
         let (add_s, chamfer) = template.add_s_and_chamfer(&predicted_pose, &truth_pose);
         per_frame[t] = Some(FrameErrors {
             add: metrics::add(&p, &g),

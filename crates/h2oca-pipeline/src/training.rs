@@ -24,9 +24,10 @@ impl SharedTraining {
         // The full run's feed-forward width is a quarter of the original's 2048, which holds
         // 3.1M of its 3.7M parameters. Each sequence and its late copy make the training
         // split twice the dataset's: 6 epochs of one network took 9 minutes of the full demo's
-        // 18 on 2 cores, before each network became an ensemble of three. The quick one trains one epoch: with seeds 0, 1
-        // and 2 the second epoch raised the gated network's validation loss every time (0.78
-        // to 0.87, 0.80 to 0.87, 0.82 to 0.86), so the best epoch was the first.
+        // 18 on 2 cores, before each network became an ensemble of three. The quick one trains
+        // one epoch: with seeds 0, 1 and 2 the second epoch raised the gated network's
+        // validation loss every time (0.78 to 0.87, 0.80 to 0.87, 0.82 to 0.86), so the best
+        // epoch was the first.
         let (d_model, ff, epochs) = if quick { (64, 256, 1) } else { (128, 512, 6) };
         Self {
             toml: format!(

@@ -33,7 +33,7 @@ fn main() -> Result<(), Error> {
             &data,
             &names,
             &body,
-            None,
+            &h2oca_data::calib::Cameras::All,
             &[],
             Encoding::default(),
             WindowSpec::default(),

@@ -60,6 +60,117 @@ impl CameraRig {
     }
 }
 
+/// Which of a date's cameras view each sequence.
+///
+/// A recording's cameras see the same motion: in the built-in dataset the recursive scores of
+/// a sequence's four cameras agree to 1e-12 in the median sequence, and 90 % of the scores'
+/// variance is between sequences. So one camera of each of four times the sequences costs
+/// what four cameras of each did, and trains and scores on four times the motions.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(try_from = "CamerasText", into = "CamerasText")]
+pub enum Cameras {
+    /// Every camera of the date.
+    #[default]
+    All,
+    /// These cameras, those of them the date has.
+    Only(Vec<usize>),
+    /// One camera a sequence, taken by a hash of its name (the same in every run).
+    OnePerSequence,
+}
+
+/// How [`Cameras`] are written: a list of indices, or `"all"` / `"one-per-sequence"`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(
+    untagged,
+    expecting = "a list of camera indices, \"all\" or \"one-per-sequence\""
+)]
+enum CamerasText {
+    Indices(Vec<usize>),
+    Rule(String),
+}
+
+impl TryFrom<CamerasText> for Cameras {
+    type Error = String;
+
+    fn try_from(text: CamerasText) -> std::result::Result<Self, String> {
+        match text {
+            CamerasText::Indices(indices) => Ok(Self::Only(indices)),
+            CamerasText::Rule(rule) => rule.parse(),
+        }
+    }
+}
+
+impl From<Cameras> for CamerasText {
+    fn from(cameras: Cameras) -> Self {
+        match cameras {
+            Cameras::Only(indices) => Self::Indices(indices),
+            rule => Self::Rule(rule.to_string()),
+        }
+    }
+}
+
+impl std::str::FromStr for Cameras {
+    type Err = String;
+
+    /// `all`, `one-per-sequence`, or comma-separated indices (`0,2`).
+    fn from_str(text: &str) -> std::result::Result<Self, String> {
+        match text.trim() {
+            "all" => Ok(Self::All),
+            "one-per-sequence" => Ok(Self::OnePerSequence),
+            list => list
+                .split(',')
+                .map(|k| k.trim().parse::<usize>())
+                .collect::<std::result::Result<Vec<_>, _>>()
+                .map(Self::Only)
+                .map_err(|_| {
+                    format!(
+                        "cameras `{text}`: expected comma-separated camera indices (`0,2`), \
+                         `all` or `one-per-sequence`"
+                    )
+                }),
+        }
+    }
+}
+
+impl std::fmt::Display for Cameras {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::All => f.write_str("all"),
+            Self::OnePerSequence => f.write_str("one-per-sequence"),
+            Self::Only(indices) => {
+                let indices: Vec<String> = indices.iter().map(usize::to_string).collect();
+                f.write_str(&indices.join(","))
+            }
+        }
+    }
+}
+
+impl Cameras {
+    /// The cameras of `rig` that view sequence `name`.
+    pub fn of(&self, name: &str, rig: &CameraRig) -> Vec<Camera> {
+        match self {
+            Self::All => rig.cameras.clone(),
+            Self::Only(wanted) => rig
+                .cameras
+                .iter()
+                .filter(|c| wanted.contains(&c.index))
+                .cloned()
+                .collect(),
+            Self::OnePerSequence => {
+                // FNV-1a: stable across runs, platforms and Rust versions, unlike std's hasher.
+                let hash = name.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
+                    (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+                });
+                rig.cameras
+                    .get((hash % rig.cameras.len().max(1) as u64) as usize)
+                    .cloned()
+                    .into_iter()
+                    .collect()
+            }
+        }
+    }
+}
+
 fn read_json(path: &Path) -> Result<serde_json::Value> {
     let text =
         std::fs::read_to_string(path).map_err(|e| DataError::dataset(path, e.to_string()))?;
@@ -224,4 +335,93 @@ pub fn load_rig(root: &Path, date: &str, problems: &mut Vec<Problem>) -> Result<
         cameras,
         calibrated: true,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rig(indices: &[usize]) -> CameraRig {
+        CameraRig {
+            cameras: indices
+                .iter()
+                .map(|&index| Camera {
+                    index,
+                    world_from_camera: RigidTransform::identity(),
+                    intrinsics: None,
+                })
+                .collect(),
+            calibrated: true,
+        }
+    }
+
+    fn indices(cameras: &Cameras, name: &str, rig: &CameraRig) -> Vec<usize> {
+        cameras.of(name, rig).iter().map(|c| c.index).collect()
+    }
+
+    #[derive(Debug, PartialEq, Serialize, Deserialize)]
+    struct Config {
+        #[serde(default)]
+        cameras: Cameras,
+    }
+
+    #[test]
+    fn cameras_are_written_and_read_back_in_toml_and_on_the_command_line() {
+        for cameras in [
+            Cameras::All,
+            Cameras::OnePerSequence,
+            Cameras::Only(vec![0, 2]),
+        ] {
+            let config = Config {
+                cameras: cameras.clone(),
+            };
+            let text = toml::to_string(&config).unwrap();
+            assert_eq!(toml::from_str::<Config>(&text).unwrap(), config, "{text}");
+            assert_eq!(cameras.to_string().parse::<Cameras>().unwrap(), cameras);
+        }
+        assert_eq!(
+            toml::from_str::<Config>("").unwrap().cameras,
+            Cameras::All,
+            "a configuration without cameras (as earlier runs wrote) uses them all"
+        );
+        assert_eq!(" 3 ".parse::<Cameras>().unwrap(), Cameras::Only(vec![3]));
+    }
+
+    #[test]
+    fn a_malformed_camera_choice_says_what_is_expected() {
+        let err = "1,x".parse::<Cameras>().unwrap_err();
+        assert!(
+            err.contains("`1,x`") && err.contains("one-per-sequence"),
+            "{err}"
+        );
+        let err = toml::from_str::<Config>("cameras = \"some\"").unwrap_err();
+        assert!(err.to_string().contains("one-per-sequence"), "{err}");
+        let err = toml::from_str::<Config>("cameras = 3").unwrap_err();
+        assert!(err.to_string().contains("camera indices"), "{err}");
+    }
+
+    #[test]
+    fn one_camera_per_sequence_is_stable_and_spread_over_the_rig() {
+        let four = rig(&[0, 1, 2, 3]);
+        let mut used = [0usize; 4];
+        for k in 0..200 {
+            let name = format!("Date01_Sub01_box{k}");
+            let chosen = indices(&Cameras::OnePerSequence, &name, &four);
+            assert_eq!(chosen.len(), 1, "{name}");
+            assert_eq!(chosen, indices(&Cameras::OnePerSequence, &name, &four));
+            used[chosen[0]] += 1;
+        }
+        assert!(used.iter().all(|&n| n >= 30), "{used:?}");
+        // FNV-1a of the name, fixed so that runs read the same camera on every platform.
+        assert_eq!(indices(&Cameras::OnePerSequence, "a", &four), vec![0]);
+        assert_eq!(indices(&Cameras::OnePerSequence, "b", &four), vec![1]);
+        assert!(Cameras::OnePerSequence.of("a", &rig(&[])).is_empty());
+    }
+
+    #[test]
+    fn listed_cameras_keep_those_the_rig_has() {
+        let rig = rig(&[1, 2, 3]);
+        assert_eq!(indices(&Cameras::Only(vec![0, 2]), "s", &rig), vec![2]);
+        assert_eq!(indices(&Cameras::All, "s", &rig), vec![1, 2, 3]);
+    }
 }

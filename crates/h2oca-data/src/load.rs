@@ -4,6 +4,7 @@
 use rayon::prelude::*;
 
 use crate::bodies::Bodies;
+use crate::calib::Cameras;
 use crate::coords::Encoding;
 use crate::sequence::{OBJECT_FILE, SMPL_FILE};
 use crate::view::WorldMotion;
@@ -18,14 +19,14 @@ pub struct Loaded {
 }
 
 /// The windows of `names`, in that order (so the result does not depend on the thread count),
-/// each sequence posed with its subject's body model from `bodies`, from the cameras in
-/// `cameras` (all of each date's when `None`); after each sequence's own,
+/// each sequence posed with its subject's body model from `bodies`, from its `cameras`;
+/// after each sequence's own,
 /// those of its late copies, one per lag in `lags` (see [`WorldMotion::lagged`]).
 pub fn windows(
     data: &Dataset,
     names: &[String],
     bodies: &Bodies,
-    cameras: Option<&[usize]>,
+    cameras: &Cameras,
     lags: &[usize],
     encoding: Encoding,
     spec: WindowSpec,
@@ -76,7 +77,7 @@ fn sequence_windows(
     data: &Dataset,
     name: &str,
     bodies: &Bodies,
-    cameras: Option<&[usize]>,
+    cameras: &Cameras,
     lags: &[usize],
     encoding: Encoding,
     spec: WindowSpec,
@@ -92,12 +93,7 @@ fn sequence_windows(
         })
         .sum();
     let rig = data.rig(&seq.date, &mut problems)?;
-    let chosen: Vec<_> = rig
-        .cameras
-        .iter()
-        .filter(|c| cameras.is_none_or(|wanted| wanted.contains(&c.index)))
-        .cloned()
-        .collect();
+    let chosen = cameras.of(name, &rig);
     let mut set = WindowSet::new(encoding.system, spec);
     let world = WorldMotion::new(&seq, bodies.get(seq.gender)?)?;
     set.push_cameras(&world, &chosen, encoding);

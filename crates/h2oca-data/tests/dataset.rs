@@ -314,10 +314,18 @@ fn late_copies_add_windows_of_the_same_person_with_a_late_object() {
     let names = &data.sequence_names()[..1];
     let (enc, spec) = (Encoding::default(), WindowSpec::default());
     let load = |lags: &[usize]| {
-        h2oca_data::load::windows(&data, names, &bodies, Some(&[1]), lags, enc, spec)
-            .unwrap()
-            .set
-            .all()
+        h2oca_data::load::windows(
+            &data,
+            names,
+            &bodies,
+            &h2oca_data::calib::Cameras::Only(vec![1]),
+            lags,
+            enc,
+            spec,
+        )
+        .unwrap()
+        .set
+        .all()
     };
     let (plain, late) = (load(&[]), load(&[3]));
     // The sequence's windows, then its copy's: the person the same, the object not.

@@ -6,6 +6,7 @@
 
 use std::path::PathBuf;
 
+use h2oca_data::calib::Cameras;
 use h2oca_eval::report::{self, Block};
 use h2oca_model::train::{TrainConfig, Variant};
 use h2oca_track::Mode;
@@ -155,8 +156,9 @@ pub struct AblateSettings {
     pub data: PathBuf,
     pub out: PathBuf,
     pub training: SharedTraining,
-    /// The cameras trained and scored on (all when `None`; the thesis used camera 3 alone).
-    pub cameras: Option<Vec<usize>>,
+    /// The cameras trained and scored on (the training settings' when `None`; the thesis used
+    /// camera 3 alone).
+    pub cameras: Option<Cameras>,
 }
 
 /// One row of the table: a setup in a mode with a human input (`ablation.csv`).
@@ -191,11 +193,12 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
     output_folder(&settings.out)?;
     let runs = settings.out.join("runs");
     let mut models = Vec::new();
+    let mut cameras = Cameras::All;
     for setup in SETUPS {
         let run = runs.join(setup.folder);
         let mut config = settings
             .training
-            .run_config(setup.variant, settings.cameras.as_deref())?;
+            .run_config(setup.variant, settings.cameras.as_ref())?;
         config.train.model.anchor_inputs = setup.anchor_inputs;
         config.train.model.gate = setup.gate;
         config.train.model.hindsight = setup.hindsight;
@@ -213,6 +216,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
             run.display()
         ));
         train_or_resume(&settings.data, &run, &config, progress)?;
+        cameras = config.cameras;
         models.push(run);
     }
     let eval = EvalSettings {
@@ -220,7 +224,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         modes: MODES.iter().map(|m| m.0).collect(),
         renders: false,
         inputs: HumanInput::ALL.to_vec(),
-        cameras: settings.cameras.clone(),
+        cameras: cameras.clone(),
         ..EvalSettings::new(&settings.data, models, settings.out.join("eval"))
     };
     let evaluation = evaluate(&eval, progress)?;
@@ -262,7 +266,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
     let csv = settings.out.join("ablation.csv");
     write_csv(&csv, &rows)?;
     let markdown = settings.out.join("ablation.md");
-    let text = report::markdown(&blocks(settings, &rows));
+    let text = report::markdown(&blocks(settings, &cameras, &rows));
     h2oca_io::write_text(&markdown, &text)?;
     Ok(Ablation {
         rows,
@@ -274,7 +278,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
 
 /// The Markdown page: the table (metrics to two decimals, clean and regressor input side by
 /// side) and the settings.
-fn blocks(settings: &AblateSettings, rows: &[AblationRow]) -> Vec<Block> {
+fn blocks(settings: &AblateSettings, cameras: &Cameras, rows: &[AblationRow]) -> Vec<Block> {
     let metrics = [
         "ADD AUC %",
         "ADD-S AUC %",
@@ -314,10 +318,11 @@ fn blocks(settings: &AblateSettings, rows: &[AblationRow]) -> Vec<Block> {
             row
         })
         .collect();
-    let cameras = settings.cameras.as_ref().map_or(String::new(), |c| {
-        let c: Vec<String> = c.iter().map(usize::to_string).collect();
-        format!(" (cameras {})", c.join(","))
-    });
+    let cameras = match cameras {
+        Cameras::All => String::new(),
+        Cameras::OnePerSequence => " (one camera a sequence)".into(),
+        Cameras::Only(_) => format!(" (cameras {cameras})"),
+    };
     vec![
         Block::Heading(
             1,

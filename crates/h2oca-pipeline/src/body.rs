@@ -73,7 +73,7 @@ mod tests {
         let tracks = split_tracks(
             &data,
             None,
-            None,
+            &h2oca_data::calib::Cameras::All,
             &spec,
             HumanInput::Clean,
             Progress::quiet(),

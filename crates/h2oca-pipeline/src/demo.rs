@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use h2oca_data::Dataset;
+use h2oca_data::calib::Cameras;
 use h2oca_data::split::SplitPart;
 use h2oca_data::synth::{self, SynthConfig};
 use h2oca_eval::evaluation::{History, Summary, write_training_curves};
@@ -80,16 +81,22 @@ pub fn demo(settings: &DemoSettings, progress: Progress) -> Result<Demo> {
         synthesize(&settings, progress)?;
     }
     let mut runs = Vec::new();
+    let mut cameras = Cameras::All;
     for (name, variant) in NETWORKS {
         let run = out.join("runs").join(name);
         progress.note(format_args!("training {name} in {}", run.display()));
-        train_or_resume(&data, &run, &training.run_config(variant, None)?, progress)?;
+        let config = training.run_config(variant, None)?;
+        train_or_resume(&data, &run, &config, progress)?;
+        cameras = config.cameras;
         runs.push((name, RunFolder::new(run)));
     }
     let models = runs.iter().map(|(_, r)| r.path().to_path_buf()).collect();
     progress.note("evaluating the networks and the baselines on the test split");
     let evaluation = evaluate(
-        &EvalSettings::new(&data, models, out.join("eval")),
+        &EvalSettings {
+            cameras,
+            ..EvalSettings::new(&data, models, out.join("eval"))
+        },
         progress,
     )?;
     let behave = match &settings.behave {
@@ -192,7 +199,8 @@ fn dataset_blocks(data: &Path) -> Result<Vec<Block>> {
         Block::Heading(2, "Dataset".into()),
         Block::Paragraph(format!(
             "The built-in synthetic dataset in `{}`: {} sequences ({} training, {} validation, \
-             {} test), {frames} frames at 30 fps, {} objects, four cameras.",
+             {} test), {frames} frames at 30 fps, {} objects, four cameras, one of which (by a hash of \
+             the sequence's name) views each sequence in training and in scoring.",
             data.display(),
             dataset.sequences.len(),
             count(SplitPart::Train),

@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use h2oca_body::skeleton::pose_for_model;
 use h2oca_body::{BodyModel, Shaped};
+use h2oca_data::calib::Cameras;
 use h2oca_data::split::SplitPart;
 use h2oca_data::view::Track;
 use h2oca_data::windows::WindowSpec;
@@ -95,8 +96,8 @@ pub struct EvalSettings {
     pub split: Option<SplitPart>,
     pub modes: Vec<Mode>,
     pub baselines: Baselines,
-    /// The cameras used (all when `None`).
-    pub cameras: Option<Vec<usize>>,
+    /// The cameras that view each sequence.
+    pub cameras: Cameras,
     /// The videos scored, as `<sequence>.<camera>` (all of the split and cameras when `None`).
     pub videos: Option<Vec<String>>,
     pub out: PathBuf,
@@ -124,7 +125,7 @@ impl EvalSettings {
             split: Some(SplitPart::Test),
             modes: vec![Mode::Next(1), Mode::Next(4), Mode::Recursive],
             baselines: Baselines::all(),
-            cameras: None,
+            cameras: Cameras::All,
             videos: None,
             out: out.into(),
             train_data: None,
@@ -274,7 +275,7 @@ fn nearest_neighbour(
         data,
         &neighbour_sequences(data, &evaluated),
         &bodies,
-        settings.cameras.as_deref(),
+        &settings.cameras,
         &[],
         tracker.inputs().encoding,
         spec,
@@ -304,7 +305,7 @@ fn evaluated_tracks(
     let mut tracks = split_tracks(
         data,
         settings.split,
-        settings.cameras.as_deref(),
+        &settings.cameras,
         &settings.body,
         input,
         progress,

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use h2oca_data::Dataset;
+use h2oca_data::calib::Cameras;
 use h2oca_data::normalise::Normaliser;
 use h2oca_data::split::SplitPart;
 use h2oca_data::windows::WindowSet;
@@ -185,7 +186,7 @@ fn eval_settings(settings: &ReproduceSettings, models: Vec<PathBuf>) -> EvalSett
             closed_form: vec![Baseline::Hold],
             nearest_neighbour: true,
         },
-        cameras: Some(vec![THESIS_CAMERA]),
+        cameras: Cameras::Only(vec![THESIS_CAMERA]),
         body: settings.body.clone(),
         renders: false,
         ..EvalSettings::new(&settings.data, models, settings.out.join("eval"))
@@ -253,7 +254,7 @@ fn evaluation_estimate(
     let tracks = split_tracks(
         &data,
         eval.split,
-        eval.cameras.as_deref(),
+        &eval.cameras,
         &eval.body,
         HumanInput::Clean,
         progress,

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use h2oca_data::calib::Cameras;
 use h2oca_data::coords::Encoding;
 use h2oca_data::split::Holdout;
 use h2oca_model::H2ocaConfig;
@@ -28,8 +29,8 @@ const KEEP_CHECKPOINTS: usize = 2;
 pub struct RunConfig {
     /// `builtin`, or an SMPL / SMPL-H .npz, for J0 and the joints.
     pub body: String,
-    /// The cameras used; all when absent.
-    pub cameras: Option<Vec<usize>>,
+    /// The cameras that view each sequence; all when absent.
+    pub cameras: Cameras,
     pub encoding: Encoding,
     pub variant: Variant,
     /// Training sequences held out for validation (BEHAVE's split has no validation list).
@@ -45,7 +46,7 @@ impl Default for RunConfig {
     fn default() -> Self {
         Self {
             body: "builtin".into(),
-            cameras: None,
+            cameras: Cameras::All,
             encoding: Encoding::default(),
             variant: Variant::default(),
             validation: Holdout::default(),
@@ -82,9 +83,9 @@ impl RunConfig {
                     base_lr: 1e-7,
                     half_cycle_steps: 2000,
                 };
-                run.cameras = Some(vec![3]);
+                run.cameras = Cameras::Only(vec![3]);
             }
-            Preset::Original => run.cameras = Some(vec![1]),
+            Preset::Original => run.cameras = Cameras::Only(vec![1]),
         }
         run
     }
@@ -269,7 +270,7 @@ mod tests {
             }
         );
         assert_eq!(thesis.train.learning_rate, 1e-4);
-        assert_eq!(thesis.cameras, Some(vec![3]));
+        assert_eq!(thesis.cameras, Cameras::Only(vec![3]));
         assert!(thesis.train.lagged_copies.is_empty());
         let original = RunConfig::preset(Preset::Original);
         assert_eq!(original.train.model, H2ocaConfig::original());
@@ -279,7 +280,7 @@ mod tests {
             (original.train.epochs, original.train.learning_rate),
             (20, 1e-4)
         );
-        assert_eq!(original.cameras, Some(vec![1]));
+        assert_eq!(original.cameras, Cameras::Only(vec![1]));
         // Both survive the round trip through a run's config.toml.
         for run in [thesis, original] {
             let text = toml::to_string(&run).unwrap();

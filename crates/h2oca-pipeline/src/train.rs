@@ -103,7 +103,7 @@ fn split_windows(
         data,
         &names,
         &bodies,
-        run.cameras.as_deref(),
+        &run.cameras,
         lags,
         run.encoding,
         spec,

@@ -2,6 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
+use h2oca_data::calib::Cameras;
 use h2oca_model::train::Variant;
 
 use crate::Result;
@@ -31,7 +32,7 @@ impl SharedTraining {
         let (d_model, ff, epochs) = if quick { (64, 256, 1) } else { (128, 512, 6) };
         Self {
             toml: format!(
-                "ensemble = {DEMO_ENSEMBLE}\n\
+                "ensemble = {DEMO_ENSEMBLE}\ncameras = \"one-per-sequence\"\n\
                  [train]\nepochs = {epochs}\nbatch_size = 64\nlearning_rate = 5e-4\n\
                  [train.model]\nd_model = {d_model}\nheads = 4\nfeed_forward = {ff}\n"
             ),
@@ -56,13 +57,14 @@ impl SharedTraining {
         Ok(h2oca_io::write_text(&self.path, &self.toml)?)
     }
 
-    /// A run's configuration: these settings, then the original's `variant`, then `cameras`.
-    pub fn run_config(&self, variant: Variant, cameras: Option<&[usize]>) -> Result<RunConfig> {
+    /// A run's configuration: these settings, then the original's `variant`, then `cameras`
+    /// (the settings' own when `None`).
+    pub fn run_config(&self, variant: Variant, cameras: Option<&Cameras>) -> Result<RunConfig> {
         let mut run = RunConfig::parse(&self.toml, &self.path)?;
         run.variant = variant;
         variant.apply(&mut run.train);
         if let Some(c) = cameras {
-            run.cameras = Some(c.to_vec());
+            run.cameras = c.clone();
         }
         run.validated(&self.path.display().to_string())
     }

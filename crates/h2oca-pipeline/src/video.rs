@@ -1,6 +1,7 @@
 //! Videos: a dataset's sequences seen from its cameras.
 
 use h2oca_data::Dataset;
+use h2oca_data::calib::Cameras;
 use h2oca_data::human_noise::HumanNoise;
 use h2oca_data::split::SplitPart;
 use h2oca_data::view::{Track, views};
@@ -114,12 +115,11 @@ impl std::str::FromStr for HumanInput {
     }
 }
 
-/// Every sequence of `split` seen from each of `cameras` (all of each date's when `None`),
-/// with the human parameters of `input`.
+/// Every sequence of `split` seen from each of its `cameras`, with the human parameters of `input`.
 pub fn split_tracks(
     data: &Dataset,
     split: Option<SplitPart>,
-    cameras: Option<&[usize]>,
+    cameras: &Cameras,
     body: &str,
     input: HumanInput,
     progress: Progress,
@@ -136,12 +136,7 @@ pub fn split_tracks(
         for p in problems {
             progress.warn(p);
         }
-        let chosen: Vec<_> = rig
-            .cameras
-            .iter()
-            .filter(|c| cameras.is_none_or(|w| w.contains(&c.index)))
-            .cloned()
-            .collect();
+        let chosen = cameras.of(&name, &rig);
         tracks.extend(views(&seq, &chosen, bodies.get(seq.gender)?)?);
     }
     Ok(tracks)

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use h2oca_data::Dataset;
+use h2oca_data::calib::Cameras;
 use h2oca_data::coords::Encoding;
 use h2oca_data::split::SplitPart;
 use h2oca_data::windows::WindowSpec;
@@ -20,8 +21,8 @@ pub struct WindowsSettings {
     pub data: PathBuf,
     /// `builtin`, or an SMPL / SMPL-H file, for J0 and the joints.
     pub body: String,
-    /// The cameras (all of each date's when `None`).
-    pub cameras: Option<Vec<usize>>,
+    /// The cameras that view each sequence.
+    pub cameras: Cameras,
     /// `None`: every sequence.
     pub split: Option<SplitPart>,
     pub encoding: Encoding,
@@ -55,7 +56,7 @@ pub fn build_windows(settings: &WindowsSettings) -> Result<WindowsReport> {
         &data,
         &names,
         &bodies,
-        settings.cameras.as_deref(),
+        &settings.cameras,
         &[],
         settings.encoding,
         settings.spec,

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
+use h2oca_data::calib::Cameras;
 use h2oca_pipeline::Progress;
 use h2oca_pipeline::ablate::{AblateSettings, ablate};
 use h2oca_pipeline::training::SharedTraining;
@@ -37,10 +38,11 @@ pub struct AblateArgs {
     /// The quick demo's smaller networks and fewer epochs (ignored with --config).
     #[arg(long)]
     quick: bool,
-    /// Cameras to train and score on (comma-separated; the thesis used camera 3 alone); all
-    /// by default.
-    #[arg(long, value_delimiter = ',')]
-    cameras: Option<Vec<usize>>,
+    /// Cameras to train and score on: `all`, `one-per-sequence` (one camera a sequence, by a hash of its name) or comma-separated
+    /// indices (the thesis used camera 3 alone); the training
+    /// settings' by default (the demo's: one per sequence).
+    #[arg(long)]
+    cameras: Option<Cameras>,
 }
 
 pub fn run(args: AblateArgs) -> Result<()> {

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
+use h2oca_data::calib::Cameras;
 use h2oca_pipeline::Progress;
 use h2oca_pipeline::evaluate::{Baselines, EvalSettings, evaluate};
 use h2oca_pipeline::video::HumanInput;
@@ -47,9 +48,10 @@ pub struct EvalArgs {
     /// nearest-neighbour).
     #[arg(long, default_value = "all")]
     baselines: String,
-    /// Cameras to use (comma-separated); all by default.
-    #[arg(long, value_delimiter = ',')]
-    cameras: Option<Vec<usize>>,
+    /// Cameras to use: `all`, `one-per-sequence` (one camera a sequence, by a hash of its name) or comma-separated
+    /// indices.
+    #[arg(long, default_value = "all")]
+    cameras: Cameras,
     #[arg(long)]
     out: PathBuf,
     /// The dataset whose training split the nearest-neighbour baseline searches (by default

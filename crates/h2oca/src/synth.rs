@@ -38,7 +38,7 @@ pub struct SynthArgs {
     /// be the same, as saved in synth.toml).
     #[arg(long)]
     resume: bool,
-    #[arg(long, default_value_t = 48)]
+    #[arg(long, default_value_t = SynthConfig::default().sequences)]
     sequences: usize,
     /// Frames per sequence (30 fps).
     #[arg(long, default_value_t = 300)]

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
+use h2oca_data::calib::Cameras;
 use h2oca_model::train::Variant;
 use h2oca_pipeline::Progress;
 use h2oca_pipeline::run::{Preset, RunConfig, RunFolder};
@@ -68,9 +69,10 @@ pub struct TrainArgs {
     epochs: Option<usize>,
     #[arg(long)]
     seed: Option<u64>,
-    /// Cameras to train on (comma-separated); all by default.
-    #[arg(long, value_delimiter = ',')]
-    cameras: Option<Vec<usize>>,
+    /// Cameras to train on: `all`, `one-per-sequence` (one camera a sequence, by a hash of its name) or comma-separated
+    /// indices; all by default.
+    #[arg(long)]
+    cameras: Option<Cameras>,
     /// Subjects whose training sequences validate (comma-separated, `Sub02`), for a split with
     /// no validation list such as BEHAVE's; by default there, Date04's sequences validate.
     #[arg(long, value_delimiter = ',')]
@@ -117,7 +119,7 @@ fn settings(args: &TrainArgs) -> Result<RunConfig> {
         run.train.seed = s;
     }
     if let Some(c) = &args.cameras {
-        run.cameras = Some(c.clone());
+        run.cameras = c.clone();
     }
     if let Some(subjects) = &args.val_subjects {
         run.validation.subjects = subjects.clone();

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
+use h2oca_data::calib::Cameras;
 use h2oca_data::coords::{CoordinateSystem, Encoding, RotationOffsetKind};
 use h2oca_data::windows::WindowSpec;
 use h2oca_pipeline::windows::{WindowsSettings, build_windows};
@@ -45,9 +46,10 @@ pub struct WindowsArgs {
     /// (SMPLH_male.pkl, SMPLH_female.pkl, or male/model.npz ...).
     #[arg(long, default_value = "builtin", visible_alias = "body-dir")]
     body: String,
-    /// Cameras to use (comma-separated); all of each date's by default.
-    #[arg(long, value_delimiter = ',')]
-    camera: Option<Vec<usize>>,
+    /// Cameras to use: `all`, `one-per-sequence` (one camera a sequence, by a hash of its name) or comma-separated
+    /// indices.
+    #[arg(long, default_value = "all")]
+    camera: Cameras,
     #[arg(long, value_enum, default_value = "all")]
     split: SplitChoice,
     #[arg(long, value_enum, default_value = "offsets")]

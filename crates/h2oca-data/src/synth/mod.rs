@@ -78,7 +78,7 @@ pub struct SynthConfig {
 impl Default for SynthConfig {
     fn default() -> Self {
         Self {
-            sequences: 48,
+            sequences: 192,
             frames: 300,
             objects: Vec::new(),
             interactions: Vec::new(),

@@ -157,10 +157,7 @@ impl Cameras {
                 .cloned()
                 .collect(),
             Self::OnePerSequence => {
-                // FNV-1a: stable across runs, platforms and Rust versions, unlike std's hasher.
-                let hash = name.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
-                    (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-                });
+                let hash = crate::human_noise::name_hash(name);
                 rig.cameras
                     .get((hash % rig.cameras.len().max(1) as u64) as usize)
                     .cloned()

@@ -68,8 +68,9 @@ impl HumanNoise {
     }
 }
 
-/// FNV-1a of a name: a stable per-sequence seed.
-fn name_hash(name: &str) -> u64 {
+/// FNV-1a of a name: stable across runs, platforms and Rust versions, unlike std's hasher (a
+/// per-sequence seed, a sequence's camera).
+pub(crate) fn name_hash(name: &str) -> u64 {
     name.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
         (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
     })

@@ -416,9 +416,19 @@ pub fn score_trajectory(
     trajectory: &Trajectory,
     human: Option<&HumanMeshes>,
 ) -> (Scores, Vec<Option<FrameErrors>>) {
+    with_poses(track, trajectory, |truth, predicted, counted| {
+        score(points, truth, predicted, counted, FPS, human)
+    })
+}
+
+/// `f` of `track`'s true poses, `trajectory`'s and the frames it predicted.
+fn with_poses<R>(
+    track: &Track,
+    trajectory: &Trajectory,
+    f: impl FnOnce(Poses<'_>, Poses<'_>, &[bool]) -> R,
+) -> R {
     let (true_r, true_t) = (track.object_axis_angles(), track.object_translations());
-    score(
-        points,
+    f(
         Poses {
             rotation: &true_r,
             translation: &true_t,
@@ -428,14 +438,83 @@ pub fn score_trajectory(
             translation: &trajectory.translation,
         },
         &trajectory.predicted,
-        FPS,
-        human,
     )
+}
+
+/// [`score`]'s ADD AUC alone, without the nearest-point queries of the other metrics: what
+/// choosing among networks reads.
+pub fn add_auc(points: &[Vec3], truth: Poses<'_>, predicted: Poses<'_>, counted: &[bool]) -> f64 {
+    let add: Vec<f64> = (0..counted.len())
+        .filter(|&t| counted[t])
+        .map(|t| {
+            let pose =
+                |p: &Poses<'_>| RigidTransform::from_axis_angle(&p.rotation[t], &p.translation[t]);
+            metrics::add(
+                &metrics::posed_by(points, &pose(&predicted)),
+                &metrics::posed_by(points, &pose(&truth)),
+            )
+        })
+        .collect();
+    metrics::auc(&add, AUC_MAX_M)
+}
+
+/// [`add_auc`] of `trajectory`'s predicted frames against `track`'s ground truth.
+pub fn trajectory_add_auc(points: &[Vec3], track: &Track, trajectory: &Trajectory) -> f64 {
+    with_poses(track, trajectory, |truth, predicted, counted| {
+        add_auc(points, truth, predicted, counted)
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_add_auc_alone_is_the_scores_add_auc() {
+        let points: Vec<Vec3> = (0..30)
+            .map(|i| {
+                let a = i as f64 * 0.7;
+                Vec3::new(0.3 * a.cos(), 0.1 * a.sin(), 0.05 * (i % 5) as f64)
+            })
+            .collect();
+        let n = 40;
+        let truth_r: Vec<Vec3> = (0..n)
+            .map(|i| Vec3::new(0.0, 0.05 * i as f64, 0.1))
+            .collect();
+        let truth_t: Vec<Vec3> = (0..n)
+            .map(|i| Vec3::new(0.01 * i as f64, 0.0, 2.0))
+            .collect();
+        // Drifting away, in rotation and in translation, so that the curve is not flat.
+        let pred_r: Vec<Vec3> = truth_r
+            .iter()
+            .enumerate()
+            .map(|(i, r)| r + Vec3::new(0.004 * i as f64, 0.0, 0.0))
+            .collect();
+        let pred_t: Vec<Vec3> = truth_t
+            .iter()
+            .enumerate()
+            .map(|(i, t)| t + Vec3::new(0.0, 0.003 * i as f64, 0.0))
+            .collect();
+        let counted: Vec<bool> = (0..n).map(|i| i >= 8 && i != 20).collect();
+        let (truth, predicted) = (
+            Poses {
+                rotation: &truth_r,
+                translation: &truth_t,
+            },
+            Poses {
+                rotation: &pred_r,
+                translation: &pred_t,
+            },
+        );
+        let whole = score(&points, truth, predicted, &counted, 30.0, None).0;
+        let alone = add_auc(&points, truth, predicted, &counted);
+        assert!(
+            whole.add_auc > 5.0 && whole.add_auc < 95.0,
+            "{}",
+            whole.add_auc
+        );
+        assert_eq!(alone, whole.add_auc);
+    }
 
     #[test]
     fn a_constant_shift_scores_exactly() {

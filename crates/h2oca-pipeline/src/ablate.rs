@@ -13,6 +13,7 @@ use h2oca_track::Mode;
 use serde::Serialize;
 
 use crate::evaluate::{Baselines, EvalSettings, Evaluation, evaluate};
+use crate::run::Members;
 use crate::train::train_or_resume;
 use crate::training::SharedTraining;
 use crate::video::HumanInput;
@@ -23,8 +24,9 @@ use h2oca_eval::table::write_csv;
 /// additions it has (see `H2ocaConfig::anchor_inputs`, `gate` and `hindsight`), whether it
 /// trains on the late copies too (`TrainConfig::lagged_copies`), whether the gate's `Free`
 /// frames move by body anchors only (`H2ocaConfig::free_motion` off), how many networks it
-/// trains with other seeds and averages (`RunConfig::ensemble`), and over how many frames each
-/// side the carrying body frames are averaged (`H2ocaConfig::carry_smoothing`).
+/// trains with other seeds (`RunConfig::ensemble`) and how they track together
+/// (`RunConfig::members`), and over how many frames each side the carrying body frames are
+/// averaged (`H2ocaConfig::carry_smoothing`).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
@@ -36,6 +38,7 @@ pub struct Setup {
     pub hindsight: bool,
     pub bodies_only: bool,
     pub ensemble: usize,
+    pub members: Members,
     pub carry_smoothing: usize,
 }
 
@@ -51,6 +54,7 @@ impl Setup {
             hindsight: false,
             bodies_only: false,
             ensemble: 1,
+            members: Members::Vote,
             carry_smoothing: 0,
         }
     }
@@ -68,6 +72,7 @@ impl Setup {
             hindsight: on[3],
             bodies_only: on[4],
             ensemble: 1,
+            members: Members::Vote,
             carry_smoothing: 0,
         }
     }
@@ -89,7 +94,25 @@ impl Setup {
             ..self
         }
     }
+
+    /// This setup tracking with the one of its networks that tracks the validation split best.
+    const fn best_on_validation(self, folder: &'static str, label: &'static str) -> Self {
+        Self {
+            folder,
+            label,
+            members: Members::BestOnValidation,
+            ..self
+        }
+    }
 }
+
+/// The ensemble with its carry smoothed, its networks voting.
+const SMOOTHED: Setup = BODIES_ONLY.with(
+    "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed",
+    "+ smoothed carry",
+    crate::training::DEMO_ENSEMBLE,
+    1,
+);
 
 /// One network with every ingredient of the network itself on.
 const BODIES_ONLY: Setup = Setup::ingredients(
@@ -98,7 +121,7 @@ const BODIES_ONLY: Setup = Setup::ingredients(
     [true, true, true, true, true],
 );
 
-pub const SETUPS: [Setup; 12] = [
+pub const SETUPS: [Setup; 13] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -135,11 +158,10 @@ pub const SETUPS: [Setup; 12] = [
         crate::training::DEMO_ENSEMBLE,
         0,
     ),
-    BODIES_ONLY.with(
-        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed",
-        "+ smoothed carry (default)",
-        crate::training::DEMO_ENSEMBLE,
-        1,
+    SMOOTHED,
+    SMOOTHED.best_on_validation(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best",
+        "+ best of 3 on validation (default)",
     ),
 ];
 
@@ -204,6 +226,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         config.train.model.hindsight = setup.hindsight;
         config.train.model.free_motion = !setup.bodies_only;
         config.ensemble = setup.ensemble;
+        config.members = setup.members;
         config.train.model.carry_smoothing = setup.carry_smoothing;
         if !setup.lagged {
             config.train.lagged_copies.clear();

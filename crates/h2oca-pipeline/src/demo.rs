@@ -16,6 +16,7 @@ use h2oca_model::train::Variant;
 
 use crate::evaluate::{EvalSettings, Evaluation, RenderedVideo, evaluate};
 use crate::run::RunFolder;
+use crate::selection::{SELECTION_FILE, Selection};
 use crate::synth::{Existing, SynthSettings, synthesize};
 use crate::train::train_or_resume;
 use crate::training::SharedTraining;
@@ -145,6 +146,7 @@ pub fn demo(settings: &DemoSettings, progress: Progress) -> Result<Demo> {
     ))];
     blocks.extend(dataset_blocks(&data)?);
     blocks.extend(training_blocks(&curves, &training));
+    blocks.extend(selection_blocks(&runs)?);
     blocks.extend(result_blocks(&evaluation));
     if let Some((b, body)) = &behave {
         blocks.push(Block::Heading(2, "Real data (BEHAVE)".into()));
@@ -239,6 +241,54 @@ fn training_blocks(curves: &[(String, History)], training: &SharedTraining) -> V
         Block::Code(training.toml.clone()),
         Block::Image("training.png".into(), "training and validation loss".into()),
     ]
+}
+
+/// Which network of each ensemble tracks, and how each tracked the validation split.
+fn selection_blocks(runs: &[(&str, RunFolder)]) -> Result<Vec<Block>> {
+    let mut rows = Vec::new();
+    for (name, run) in runs {
+        if !run.path().join(SELECTION_FILE).is_file() {
+            continue;
+        }
+        let selection = Selection::read(run.path())?;
+        for m in &selection.members {
+            rows.push(vec![
+                name.to_string(),
+                m.member.to_string(),
+                format!("{:.2}", m.add_auc_clean),
+                format!("{:.2}", m.add_auc_regressor),
+                if m.member == selection.chosen {
+                    "tracks"
+                } else {
+                    ""
+                }
+                .to_string(),
+            ]);
+        }
+    }
+    if rows.is_empty() {
+        return Ok(Vec::new());
+    }
+    Ok(vec![
+        Block::Paragraph(
+            "Each ensemble tracks with the network whose recursive ADD AUC on the validation \
+             split, clean and regressor input averaged, is highest (`members = \
+             \"best-on-validation\"`); the test split plays no part in the choice."
+                .into(),
+        ),
+        Block::Table(
+            [
+                "network",
+                "member",
+                "validation ADD AUC % clean",
+                "regressor",
+                "",
+            ]
+            .map(String::from)
+            .to_vec(),
+            rows,
+        ),
+    ])
 }
 
 /// The test split's table, the verdicts, the plots and the animations.

@@ -19,6 +19,7 @@ mod progress;
 pub mod render;
 pub mod reproduce;
 pub mod run;
+pub mod selection;
 pub mod stats;
 pub mod study;
 pub mod synth;

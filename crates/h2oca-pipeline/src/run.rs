@@ -37,8 +37,12 @@ pub struct RunConfig {
     pub validation: Holdout,
     /// Networks trained with these settings, the `k`-th (from 0) with seed `train.seed + k`:
     /// the first in the run folder itself, the others in `members/k`. Tracking averages their
-    /// predictions (`h2oca_track::Tracker::with_members`). 1: one network.
+    /// predictions (`h2oca_track::Tracker::with_members`), or takes one (`members`). 1: one
+    /// network.
     pub ensemble: usize,
+    /// How an ensemble's networks track: all of them voting, or the one that tracked the
+    /// validation split best (`crate::selection`).
+    pub members: Members,
     pub train: TrainConfig,
 }
 
@@ -51,9 +55,22 @@ impl Default for RunConfig {
             variant: Variant::default(),
             validation: Holdout::default(),
             ensemble: 1,
+            members: Members::default(),
             train: TrainConfig::default(),
         }
     }
+}
+
+/// How the networks of an ensemble track together.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Members {
+    /// Every network: their gates multiply (a product of experts), their offsets average.
+    #[default]
+    Vote,
+    /// The network with the highest recursive ADD AUC on the validation split, clean and
+    /// regressor-like input averaged, chosen after training (`selection.json`).
+    BestOnValidation,
 }
 
 /// A named recipe (`h2oca train --preset`).

@@ -11,20 +11,26 @@ use h2oca_model::{Network, backend};
 use h2oca_track::Tracker;
 use h2oca_track::server::{ObjectCheck, UnknownObject};
 
-use crate::run::{RunFolder, model_file};
+use crate::run::{Members, RunFolder, model_file};
+use crate::selection::{Selection, member_model};
 use crate::{PipelineError, Result};
 
 /// A trained network and its inputs' preparation, from a run folder or its model file.
-/// A run folder of an ensemble (`ensemble` in its config.toml) tracks with all its members.
+/// A run folder of an ensemble (`ensemble` in its config.toml) tracks with all its members
+/// voting, or with the one its selection chose (`members`).
 pub fn load_tracker(path: &Path, device_name: &str) -> Result<Tracker> {
     let device = backend::device(device_name)?;
-    let (network, inputs) = load_with_inputs(&model_file(path), &device)?;
-    let tracker = Tracker::new(network, inputs)?;
     let folder = RunFolder::new(path);
     if !(path.is_dir() && folder.exists()) {
-        return Ok(tracker);
+        return network_tracker(&model_file(path), &device);
     }
-    let ensemble = folder.config()?.ensemble;
+    let config = folder.config()?;
+    let ensemble = config.ensemble;
+    if config.members == Members::BestOnValidation && ensemble > 1 {
+        let chosen = Selection::read(path)?.chosen;
+        return network_tracker(&member_model(&folder, chosen), &device);
+    }
+    let tracker = network_tracker(&folder.model_path(), &device)?;
     let members = (1..ensemble)
         .map(|k| {
             let file = folder.member(k).model_path();
@@ -43,6 +49,12 @@ pub fn load_tracker(path: &Path, device_name: &str) -> Result<Tracker> {
         })
         .collect::<Result<Vec<_>>>()?;
     Ok(tracker.with_members(members)?)
+}
+
+/// The tracker of one model file's network.
+pub fn network_tracker(file: &Path, device: &Device) -> Result<Tracker> {
+    let (network, inputs) = load_with_inputs(file, device)?;
+    Ok(Tracker::new(network, inputs)?)
 }
 
 /// A model file's network and its inputs' preparation.

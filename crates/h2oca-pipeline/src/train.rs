@@ -11,7 +11,8 @@ use h2oca_model::train::Trainer;
 use h2oca_model::{backend, weights};
 
 use crate::body::load_bodies;
-use crate::run::{EpochRow, RunConfig, RunFolder};
+use crate::run::{EpochRow, Members, RunConfig, RunFolder};
+use crate::selection::select_if_stale;
 use crate::{PipelineError, Progress, Result, output_folder};
 
 /// How a training starts.
@@ -141,6 +142,14 @@ pub fn training_windows(
     run: &RunConfig,
     progress: Progress,
 ) -> Result<(WindowSet, WindowSet)> {
+    let data = validation_dataset(path, run, progress)?;
+    let train = split_windows(&data, run, SplitPart::Train, progress)?;
+    let val = split_windows(&data, run, SplitPart::Val, progress)?;
+    Ok((train, val))
+}
+
+/// The dataset at `path` with the run's validation sequences held out of its training split.
+pub fn validation_dataset(path: &Path, run: &RunConfig, progress: Progress) -> Result<Dataset> {
     let mut data = Dataset::open(path)?;
     if let Some(split) = &data.split {
         let held = split.holding_out(&run.validation);
@@ -153,9 +162,7 @@ pub fn training_windows(
         }
         data.split = Some(held);
     }
-    let train = split_windows(&data, run, SplitPart::Train, progress)?;
-    let val = split_windows(&data, run, SplitPart::Val, progress)?;
-    Ok((train, val))
+    Ok(data)
 }
 
 /// How long a training is expected to take on this machine.
@@ -254,6 +261,9 @@ pub fn train(settings: &TrainSettings, progress: Progress) -> Result<Trained> {
             ..settings.clone()
         };
         train_network(&settings, &mut windows, progress)?;
+    }
+    if run.members == Members::BestOnValidation {
+        select_if_stale(&settings.data, &settings.out, progress)?;
     }
     Ok(trained)
 }

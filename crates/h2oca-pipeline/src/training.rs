@@ -8,7 +8,8 @@ use h2oca_model::train::Variant;
 use crate::Result;
 use crate::run::RunConfig;
 
-/// Networks in each of the demo's ensembles (`RunConfig::ensemble`).
+/// Networks (seeds) the demo trains of each kind (`RunConfig::ensemble`); the one that tracks
+/// the validation split best tracks (`RunConfig::members`).
 pub const DEMO_ENSEMBLE: usize = 3;
 
 /// A TOML text in the layout of a run's `config.toml` (missing fields take their defaults),
@@ -32,7 +33,8 @@ impl SharedTraining {
         let (d_model, ff, epochs) = if quick { (64, 256, 1) } else { (128, 512, 6) };
         Self {
             toml: format!(
-                "ensemble = {DEMO_ENSEMBLE}\ncameras = \"one-per-sequence\"\n\
+                "ensemble = {DEMO_ENSEMBLE}\nmembers = \"best-on-validation\"\n\
+                 cameras = \"one-per-sequence\"\n\
                  [train]\nepochs = {epochs}\nbatch_size = 64\nlearning_rate = 5e-4\n\
                  [train.model]\nd_model = {d_model}\nheads = 4\nfeed_forward = {ff}\n"
             ),

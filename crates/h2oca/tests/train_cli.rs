@@ -57,6 +57,21 @@ fn tiny_setup(dir: &Path) -> (PathBuf, PathBuf) {
     (data, dir.join("tiny.toml"))
 }
 
+/// `h2oca train` of one epoch with the configuration at `config`, into `run`.
+fn train_one_epoch(data: &Path, config: &Path, run: &Path) {
+    ok(h2oca(&[
+        "train",
+        "--data",
+        s(data),
+        "--out",
+        s(run),
+        "--config",
+        s(config),
+        "--epochs",
+        "1",
+    ]));
+}
+
 /// history.csv without its timing column.
 fn losses(run: &Path) -> Vec<String> {
     std::fs::read_to_string(run.join("history.csv"))
@@ -352,6 +367,95 @@ fn fixture(name: &str) -> PathBuf {
 }
 
 #[test]
+fn an_ensemble_tracks_with_the_member_that_tracked_its_validation_split_best() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, config) = tiny_setup(dir.path());
+    std::fs::write(
+        &config,
+        format!("ensemble = 2\nmembers = \"best-on-validation\"\n{TINY}"),
+    )
+    .unwrap();
+    let run = dir.path().join("run");
+    train_one_epoch(&data, &config, &run);
+    let read_selection = || {
+        let text = std::fs::read_to_string(run.join("selection.json")).unwrap();
+        serde_json::from_str::<serde_json::Value>(&text).unwrap()
+    };
+    let selection = read_selection();
+    let members = selection["members"].as_array().unwrap();
+    assert_eq!(members.len(), 2, "{selection}");
+    let mean = |m: &serde_json::Value| {
+        let score = |key: &str| m[key].as_f64().unwrap();
+        let (clean, regressor) = (score("add_auc_clean"), score("add_auc_regressor"));
+        assert!((0.0..=100.0).contains(&clean) && (0.0..=100.0).contains(&regressor));
+        clean + regressor
+    };
+    let best = if mean(&members[1]) > mean(&members[0]) {
+        1
+    } else {
+        0
+    };
+    assert_eq!(selection["chosen"].as_u64(), Some(best), "{selection}");
+
+    // The run tracks exactly as its chosen network alone does.
+    let seq = std::fs::read_dir(data.join("behave-30fps-params-v1"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .find(|n| n.starts_with("Date03"))
+        .unwrap();
+    let track = |model: &Path, out: &Path| {
+        h2oca(&[
+            "track",
+            "--data",
+            s(&data),
+            "--model",
+            s(model),
+            "--sequence",
+            &seq,
+            "--camera",
+            "0",
+            "--mode",
+            "recursive",
+            "--out",
+            s(out),
+        ])
+    };
+    let chosen = if best == 0 {
+        run.join("model.safetensors")
+    } else {
+        run.join("members/1/model.safetensors")
+    };
+    let (by_run, by_member) = (dir.path().join("run.npz"), dir.path().join("member.npz"));
+    ok(track(&run, &by_run));
+    ok(track(&chosen, &by_member));
+    let poses = |path: &Path| {
+        let mut npz = NpzFile::open(path).unwrap();
+        (
+            npz.f64("angles").unwrap().data,
+            npz.f64("trans").unwrap().data,
+        )
+    };
+    assert_eq!(poses(&by_run), poses(&by_member));
+
+    // Without its choice the run is refused, with the way to make it; resuming makes it again.
+    std::fs::remove_file(run.join("selection.json")).unwrap();
+    let err = failure(track(&run, &by_run));
+    assert!(
+        err.contains("selection.json") && err.contains("h2oca train --resume"),
+        "{err}"
+    );
+    ok(h2oca(&[
+        "train",
+        "--data",
+        s(&data),
+        "--out",
+        s(&run),
+        "--resume",
+    ]));
+    assert_eq!(read_selection(), selection);
+}
+
+#[test]
 fn infer_on_a_pytorch_state_dict_gives_pytorchs_outputs() {
     let bytes = std::fs::read(fixture("combined_trans_small_io.safetensors")).unwrap();
     let io = SafeTensors::deserialize(&bytes).unwrap();
@@ -497,8 +601,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Twelve setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 12 * 3 * 2, "{csv}");
+    // Thirteen setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 13 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -512,7 +616,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ late copies + hindsight",
             "+ body anchors only",
             "+ ensemble of 3",
-            "+ smoothed carry (default)",
+            "+ smoothed carry",
+            "+ best of 3 on validation (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -616,9 +721,19 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     )
     .unwrap();
     assert!(
-        smoothed.contains("ensemble = 3") && smoothed.contains("carry_smoothing = 1"),
+        smoothed.contains("ensemble = 3")
+            && smoothed.contains("members = \"vote\"")
+            && smoothed.contains("carry_smoothing = 1"),
         "{smoothed}"
     );
+    let best = out.join("runs/anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best");
+    let config = std::fs::read_to_string(best.join("config.toml")).unwrap();
+    assert!(
+        config.contains("members = \"best-on-validation\"")
+            && config.contains("carry_smoothing = 1"),
+        "{config}"
+    );
+    assert!(best.join("selection.json").is_file());
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");
 }
@@ -635,17 +750,7 @@ fn serve_answers_a_bounded_load_and_stops_on_sigterm() {
     let (data, config) = tiny_setup(dir.path());
     std::fs::write(&config, TINY).unwrap();
     let run = dir.path().join("run");
-    ok(h2oca(&[
-        "train",
-        "--data",
-        s(&data),
-        "--out",
-        s(&run),
-        "--config",
-        s(&config),
-        "--epochs",
-        "1",
-    ]));
+    train_one_epoch(&data, &config, &run);
     let err = failure(h2oca(&[
         "serve",
         "--model",

@@ -316,6 +316,18 @@ fn evaluated_tracks(
     Ok(tracks)
 }
 
+/// The scoring points of each object the videos `tracks` show.
+pub fn scoring_templates(data: &Dataset, tracks: &[Track]) -> Result<HashMap<String, Vec<Vec3>>> {
+    let mut templates = HashMap::new();
+    for track in tracks {
+        if !templates.contains_key(&track.object) {
+            let points = scoring_points(&data.template(&track.object)?);
+            templates.insert(track.object.clone(), points);
+        }
+    }
+    Ok(templates)
+}
+
 /// Tracks every video of the split with each network and baseline in each mode, scores each
 /// trajectory, and writes `per_video.csv` / `.md`, `summary.json`, the plots and (when asked)
 /// `renders/` into the output folder.
@@ -381,7 +393,7 @@ pub fn evaluate(settings: &EvalSettings, progress: Progress) -> Result<Evaluatio
         (tracks.len() * methods * settings.modes.len() * inputs.len()) as u64,
         "{msg} [{bar:30}] {pos}/{len} videos {per_sec} ETA {eta}",
     );
-    let mut templates: HashMap<String, Vec<Vec3>> = HashMap::new();
+    let templates = scoring_templates(&data, tracks)?;
     let mut rows = Vec::new();
     let shown = render_mode(&settings.modes).filter(|_| settings.renders && !names.is_empty());
     let mut shown_runs = Vec::new();
@@ -421,12 +433,6 @@ pub fn evaluate(settings: &EvalSettings, progress: Progress) -> Result<Evaluatio
             if let Some(nn) = &nearest {
                 bar.set_message(format!("{NEAREST} {mode}"));
                 runs.push((NEAREST.to_string(), nn.track(tracks, mode, visible, masked)));
-            }
-            for track in tracks.iter() {
-                if !templates.contains_key(&track.object) {
-                    let points = scoring_points(&data.template(&track.object)?);
-                    templates.insert(track.object.clone(), points);
-                }
             }
             for (method, trajectories) in runs {
                 bar.set_message(format!("scoring {method} {mode}"));

@@ -177,6 +177,15 @@ impl RunFolder {
         RunFolder::new(self.root.join("members").join(k.to_string()))
     }
 
+    /// Ensemble member `k`'s weights (0: this run's own).
+    pub fn member_model_path(&self, k: usize) -> PathBuf {
+        if k == 0 {
+            self.model_path()
+        } else {
+            self.member(k).model_path()
+        }
+    }
+
     pub fn config(&self) -> Result<RunConfig> {
         RunConfig::load(&self.config_path())
     }

@@ -10,13 +10,14 @@ use std::path::{Path, PathBuf};
 
 use h2oca_data::split::SplitPart;
 use h2oca_data::view::Track;
-use h2oca_eval::score::{scoring_points, trajectory_add_auc};
+use h2oca_eval::score::trajectory_add_auc;
 use h2oca_geometry::Vec3;
 use h2oca_model::backend;
 use h2oca_track::{Mode, Tracker};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::evaluate::scoring_templates;
 use crate::run::RunFolder;
 use crate::tracker::network_tracker;
 use crate::train::validation_dataset;
@@ -79,16 +80,7 @@ impl Selection {
         let Some(chosen_at) = modified(&Self::path(folder.path())) else {
             return true;
         };
-        (0..ensemble).any(|k| modified(&member_model(folder, k)).is_none_or(|m| m > chosen_at))
-    }
-}
-
-/// Member `k`'s weights (0: the run's own).
-pub fn member_model(folder: &RunFolder, k: usize) -> PathBuf {
-    if k == 0 {
-        folder.model_path()
-    } else {
-        folder.member(k).model_path()
+        (0..ensemble).any(|k| modified(&folder.member_model_path(k)).is_none_or(|m| m > chosen_at))
     }
 }
 
@@ -109,7 +101,7 @@ pub fn select(data: &Path, run: &Path, progress: Progress) -> Result<Selection> 
     let folder = RunFolder::new(run);
     let config = folder.config()?;
     let dataset = validation_dataset(data, &config, progress)?;
-    let inputs = [HumanInput::Clean, HumanInput::Regressor].map(|input| {
+    let tracks = |input| {
         split_tracks(
             &dataset,
             Some(SplitPart::Val),
@@ -118,9 +110,8 @@ pub fn select(data: &Path, run: &Path, progress: Progress) -> Result<Selection> 
             input,
             progress,
         )
-    });
-    let [clean, regressor] = inputs;
-    let (clean, regressor) = (clean?, regressor?);
+    };
+    let (clean, regressor) = (tracks(HumanInput::Clean)?, tracks(HumanInput::Regressor)?);
     if clean.is_empty() {
         return Err(PipelineError::unusable(
             data,
@@ -128,13 +119,7 @@ pub fn select(data: &Path, run: &Path, progress: Progress) -> Result<Selection> 
              run `members = \"vote\"`, or a validation split)",
         ));
     }
-    let mut templates: HashMap<String, Vec<Vec3>> = HashMap::new();
-    for track in &clean {
-        if !templates.contains_key(&track.object) {
-            let points = scoring_points(&dataset.template(&track.object)?);
-            templates.insert(track.object.clone(), points);
-        }
-    }
+    let templates = scoring_templates(&dataset, &clean)?;
     let device = backend::device("cpu")?;
     progress.note(format_args!(
         "choosing among {} networks by their recursive ADD AUC on {} validation videos",
@@ -143,7 +128,7 @@ pub fn select(data: &Path, run: &Path, progress: Progress) -> Result<Selection> 
     ));
     let members = (0..config.ensemble)
         .map(|member| {
-            let tracker = network_tracker(&member_model(&folder, member), &device)?;
+            let tracker = network_tracker(&folder.member_model_path(member), &device)?;
             Ok(MemberScore {
                 member,
                 add_auc_clean: recursive_add_auc(&tracker, &clean, &templates),

@@ -12,7 +12,7 @@ use h2oca_track::Tracker;
 use h2oca_track::server::{ObjectCheck, UnknownObject};
 
 use crate::run::{Members, RunFolder, model_file};
-use crate::selection::{Selection, member_model};
+use crate::selection::Selection;
 use crate::{PipelineError, Result};
 
 /// A trained network and its inputs' preparation, from a run folder or its model file.
@@ -28,12 +28,12 @@ pub fn load_tracker(path: &Path, device_name: &str) -> Result<Tracker> {
     let ensemble = config.ensemble;
     if config.members == Members::BestOnValidation && ensemble > 1 {
         let chosen = Selection::read(path)?.chosen;
-        return network_tracker(&member_model(&folder, chosen), &device);
+        return network_tracker(&folder.member_model_path(chosen), &device);
     }
     let tracker = network_tracker(&folder.model_path(), &device)?;
     let members = (1..ensemble)
         .map(|k| {
-            let file = folder.member(k).model_path();
+            let file = folder.member_model_path(k);
             if !file.is_file() {
                 return Err(PipelineError::unusable(
                     &file,

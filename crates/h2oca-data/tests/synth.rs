@@ -167,6 +167,22 @@ fn check_physics(dir: &Path, seen: &mut BTreeMap<u8, usize>) {
                     "{name} frame {t}: the right wrist jumps {wrist_step} m"
                 );
             }
+            // A worn backpack hangs behind the back, its front (the pocket, the template's +z)
+            // facing backwards, as BEHAVE's does.
+            if c == Contact::Back as u8 {
+                let chest = frames[9];
+                let forward = chest.rotation * Vec3::z();
+                let front = object.rotation * Vec3::z();
+                assert!(
+                    front.dot(&forward) < -0.8,
+                    "{name} frame {t}: the worn backpack faces {front:?}, the body {forward:?}"
+                );
+                let behind = (object.translation - chest.translation).dot(&forward);
+                assert!(
+                    behind < -0.1,
+                    "{name} frame {t}: the backpack is {behind} m ahead"
+                );
+            }
             // A held box stays in front of the body, not inside it: its centre is at least a
             // torso's half depth from the spine (the segment from the pelvis to the neck).
             if c == Contact::BothHands as u8 && !name.ends_with("_push") {

@@ -1235,18 +1235,20 @@ impl Script<'_> {
         }
     }
 
-    /// The backpack worn by a person in `pose`: fixed to the chest frame behind the back, but
-    /// for a swing about the straps' top, `sway` to the side and `lift` away from the back.
+    /// The backpack worn by a person in `pose`: fixed to the chest frame behind the back, its
+    /// front (the pocket, the template's +z) facing backwards as BEHAVE's worn backpack does,
+    /// but for a swing about the straps' top, `sway` to the side and `lift` away from the back.
     fn worn(&self, pose: &Pose, sway: f64, lift: f64) -> RigidTransform {
         let rest = self.standing(Vec3::zeros(), 0.0);
         let chest_rest = rest.frames(self.body)[CHEST];
         let t = self.object;
+        let facing_back = rot_y(PI);
         let behind = RigidTransform::new(
-            Mat3::identity(),
+            facing_back,
             chest_rest.translation
                 - Vec3::z() * (0.14 + t.half_extent.z)
                 - Vec3::y() * 0.12
-                - t.box_centre,
+                - facing_back * t.box_centre,
         );
         let worn = chest_rest.inverse().compose(&behind);
         let straps = worn.apply(&(t.box_centre + Vec3::y() * t.half_extent.y));
@@ -1270,10 +1272,11 @@ impl Script<'_> {
         let floor = if on {
             self.rest
         } else {
+            // Its front facing away, as the swing round the body turned it.
             on_floor(
                 self.object,
                 self.start + fwd * (ONE_HAND_AHEAD + self.object.half_extent.z) + side_way * 0.2,
-                self.heading + PI,
+                self.heading,
             )
         };
         let stand = self.standing(self.start, self.heading);

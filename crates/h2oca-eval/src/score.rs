@@ -249,6 +249,13 @@ pub struct Poses<'a> {
     pub translation: &'a [Vec3],
 }
 
+impl Poses<'_> {
+    /// Frame `t`'s pose.
+    fn at(&self, t: usize) -> RigidTransform {
+        RigidTransform::from_axis_angle(&self.rotation[t], &self.translation[t])
+    }
+}
+
 /// Scores `predicted` against `truth` on the template `points` (centred, simplified), over the
 /// frames where `counted` is true; `fps` sets the long Procrustes window; `human`, the human's
 /// vertices every [`rhobin::STRIDE`] frames, RHOBIN's vertex error (on those that count). Also returns each frame's
@@ -265,9 +272,7 @@ pub fn score(
     let mut per_frame = vec![None; n];
     let template = metrics::TemplateDistances::new(points);
     for t in (0..n).filter(|&t| counted[t]) {
-        let truth_pose = RigidTransform::from_axis_angle(&truth.rotation[t], &truth.translation[t]);
-        let predicted_pose =
-            RigidTransform::from_axis_angle(&predicted.rotation[t], &predicted.translation[t]);
+        let (truth_pose, predicted_pose) = (truth.at(t), predicted.at(t));
         let g = metrics::posed_by(points, &truth_pose);
         let p = metrics::posed_by(points, &predicted_pose);
         let (add_s, chamfer) = template.add_s_and_chamfer(&predicted_pose, &truth_pose);
@@ -447,11 +452,9 @@ pub fn add_auc(points: &[Vec3], truth: Poses<'_>, predicted: Poses<'_>, counted:
     let add: Vec<f64> = (0..counted.len())
         .filter(|&t| counted[t])
         .map(|t| {
-            let pose =
-                |p: &Poses<'_>| RigidTransform::from_axis_angle(&p.rotation[t], &p.translation[t]);
             metrics::add(
-                &metrics::posed_by(points, &pose(&predicted)),
-                &metrics::posed_by(points, &pose(&truth)),
+                &metrics::posed_by(points, &predicted.at(t)),
+                &metrics::posed_by(points, &truth.at(t)),
             )
         })
         .collect();

@@ -99,6 +99,10 @@ pub struct Motion<'a> {
     pub object: &'a [RigidTransform],
     /// The gap-free runs of frames.
     pub segments: &'a [Range<usize>],
+    /// The gate's labels where `object` is a tracker's path: what moved the true object (read
+    /// from the clean poses), which is what the tracker should have done. `None`: read from
+    /// `object` ([`labels`]).
+    pub labels: Option<&'a [Anchor]>,
 }
 
 impl Motion<'_> {
@@ -158,6 +162,30 @@ pub struct ViewRow {
     pub object_rotation: Vec3,
 }
 
+/// The anchor labels of every frame of `motion` (`anchors::labels` of each segment).
+pub fn labels(motion: Motion<'_>) -> Vec<Anchor> {
+    let frames: Vec<_> = motion
+        .pose
+        .iter()
+        .zip(motion.joints)
+        .map(|(p, j)| anchors::body_frames(p, j))
+        .collect();
+    segment_labels(&frames, motion.object, motion.segments)
+}
+
+fn segment_labels(
+    frames: &[[RigidTransform; 3]],
+    object: &[RigidTransform],
+    segments: &[Range<usize>],
+) -> Vec<Anchor> {
+    let mut labels = vec![Anchor::Still; object.len()];
+    for seg in segments {
+        labels[seg.clone()]
+            .copy_from_slice(&anchors::labels(&frames[seg.clone()], &object[seg.clone()]));
+    }
+    labels
+}
+
 /// Calls `f` with the shared rows of `motion` in `encoding`, frame by frame, in one reused
 /// buffer: each frame's offsets need only its predecessor, so nothing of the track's size is
 /// built (the window loader writes the rows straight into its f32 storage).
@@ -171,13 +199,10 @@ pub fn for_each_shared_row(motion: Motion<'_>, encoding: Encoding, mut f: impl F
         .zip(motion.joints)
         .map(|(p, j)| anchors::body_frames(p, j))
         .collect();
-    let mut labels = vec![Anchor::Still; motion.len()];
-    for seg in motion.segments {
-        labels[seg.clone()].copy_from_slice(&anchors::labels(
-            &frames[seg.clone()],
-            &motion.object[seg.clone()],
-        ));
-    }
+    let labels = match motion.labels {
+        Some(given) => given.to_vec(),
+        None => segment_labels(&frames, motion.object, motion.segments),
+    };
     for (t, pose) in motion.pose.iter().enumerate() {
         let anchor_inputs =
             anchors::anchor_inputs(&anchors::root_rotation(pose), &frames[t], &motion.object[t]);

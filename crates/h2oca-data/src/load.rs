@@ -4,12 +4,13 @@
 use rayon::prelude::*;
 
 use crate::bodies::Bodies;
-use crate::calib::Cameras;
-use crate::coords::Encoding;
+use crate::calib::{Camera, Cameras};
+use crate::coords::{self, Encoding};
 use crate::sequence::{OBJECT_FILE, SMPL_FILE};
-use crate::view::WorldMotion;
+use crate::view::{Track, WorldMotion};
 use crate::windows::{WindowSet, WindowSpec};
 use crate::{DataError, Dataset, Problem, Result};
+use h2oca_geometry::RigidTransform;
 
 /// The windows of some sequences, what was wrong with them and the bytes read.
 pub struct Loaded {
@@ -69,6 +70,69 @@ pub fn windows(
         set: WindowSet::concat(encoding.system, spec, parts),
         problems,
         bytes_read,
+    })
+}
+
+/// The windows of `names` with the object where a tracker puts it. Every sequence seen from
+/// its `cameras` is handed to `track` at once (a tracker batches them), which gives back each
+/// track's object poses in its camera's frame; the windows read them in the world, with the
+/// gate labels of the true path ([`WorldMotion::rollout`]).
+pub fn rollout_windows(
+    data: &Dataset,
+    names: &[String],
+    bodies: &Bodies,
+    cameras: &Cameras,
+    encoding: Encoding,
+    spec: WindowSpec,
+    track: impl FnOnce(&[Track]) -> Vec<Vec<RigidTransform>>,
+) -> Result<Loaded> {
+    let mut problems = Vec::new();
+    let mut sequences = Vec::with_capacity(names.len());
+    let mut chosen = Vec::with_capacity(names.len());
+    for name in names {
+        let seq = data.read_motion(name, &mut problems)?;
+        let rig = data.rig(&seq.date, &mut problems)?;
+        chosen.push(cameras.of(name, &rig));
+        sequences.push(seq);
+    }
+    let worlds: Vec<WorldMotion<'_>> = sequences
+        .par_iter()
+        .map(|seq| WorldMotion::new(seq, bodies.get(seq.gender)?))
+        .collect::<Result<_>>()?;
+    let views: Vec<(usize, &Camera)> = chosen
+        .iter()
+        .enumerate()
+        .flat_map(|(i, cams)| cams.iter().map(move |c| (i, c)))
+        .collect();
+    let tracks: Vec<Track> = views
+        .par_iter()
+        .map(|&(i, camera)| worlds[i].in_camera(camera))
+        .collect();
+    let poses = track(&tracks);
+    assert_eq!(poses.len(), tracks.len(), "a path per track");
+    drop(tracks);
+    let parts: Vec<WindowSet> = views
+        .par_iter()
+        .zip(poses)
+        .map(|(&(i, camera), path)| {
+            let world = path
+                .iter()
+                .map(|p| camera.world_from_camera.compose(p))
+                .collect();
+            let mut set = WindowSet::new(encoding.system, spec);
+            set.push_cameras(
+                &worlds[i].rollout(world, coords::labels(worlds[i].motion())),
+                std::slice::from_ref(camera),
+                encoding,
+            );
+            set
+        })
+        .collect();
+    problems.dedup();
+    Ok(Loaded {
+        set: WindowSet::concat(encoding.system, spec, parts),
+        problems,
+        bytes_read: 0,
     })
 }
 

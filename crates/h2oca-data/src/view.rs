@@ -91,6 +91,7 @@ impl Track {
             joints: &self.joints,
             object: &self.object_pose,
             segments: &self.segments,
+            labels: None,
         }
     }
 }
@@ -130,6 +131,8 @@ pub struct WorldMotion<'a> {
     /// SMPL's joints, frame after frame.
     joints: Vec<Vec3>,
     object: Vec<RigidTransform>,
+    /// The gate's labels when `object` is a tracker's path ([`WorldMotion::rollout`]).
+    labels: Option<Vec<crate::anchors::Anchor>>,
 }
 
 impl<'a> WorldMotion<'a> {
@@ -213,6 +216,7 @@ impl<'a> WorldMotion<'a> {
             j0,
             joints,
             object,
+            labels: None,
         })
     }
 
@@ -230,6 +234,23 @@ impl<'a> WorldMotion<'a> {
             j0: self.j0.clone(),
             joints: self.joints.clone(),
             object,
+            labels: None,
+        }
+    }
+
+    /// The same person with the object where a tracker put it (`object`, in the world), and
+    /// the gate labels `labels` (those of the true path and the clean poses,
+    /// `coords::labels`): a network trained on such copies learns to undo the mistakes its
+    /// own decisions make.
+    pub fn rollout(
+        &self,
+        object: Vec<RigidTransform>,
+        labels: Vec<crate::anchors::Anchor>,
+    ) -> Self {
+        assert_eq!(labels.len(), object.len(), "a label per frame");
+        Self {
+            labels: Some(labels),
+            ..self.with_object(object)
         }
     }
 
@@ -263,6 +284,7 @@ impl<'a> WorldMotion<'a> {
             joints: self.joints.as_chunks().0,
             object: &self.object,
             segments: &self.seq.segments,
+            labels: self.labels.as_deref(),
         }
     }
 

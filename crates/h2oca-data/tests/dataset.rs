@@ -344,6 +344,45 @@ fn late_copies_add_windows_of_the_same_person_with_a_late_object() {
 }
 
 #[test]
+fn rollout_copies_carry_the_trackers_object_and_the_truths_labels() {
+    let (_dir, data) = dataset();
+    let bodies = h2oca_data::Bodies::one(builtin::model());
+    let names = &data.sequence_names()[..1];
+    let (enc, spec) = (Encoding::default(), WindowSpec::default());
+    let cameras = h2oca_data::calib::Cameras::Only(vec![1]);
+    let plain = h2oca_data::load::windows(&data, names, &bodies, &cameras, &[], enc, spec)
+        .unwrap()
+        .set
+        .all();
+    // A tracker that drifts 5 cm a frame to the side from frame 20 on.
+    let drift_from = 20;
+    let mut seen = 0;
+    let all =
+        h2oca_data::load::rollout_windows(&data, names, &bodies, &cameras, enc, spec, |tracks| {
+            seen = tracks.len();
+            tracks
+                .iter()
+                .map(|t| {
+                    let mut path = t.object_pose.clone();
+                    for (k, p) in path.iter_mut().enumerate().skip(drift_from) {
+                        p.translation.x += 0.05 * (k + 1 - drift_from) as f64;
+                    }
+                    path
+                })
+                .collect()
+        })
+        .unwrap()
+        .set
+        .all();
+    assert_eq!(seen, 1, "one track: the sequence from its one camera");
+    assert_eq!(all.len(), plain.len());
+    assert_eq!(all.pose, plain.pose, "the person is the same");
+    assert_ne!(all.object_translation, plain.object_translation);
+    // The labels are the true object's, not the drifting one's (which no body frame carries).
+    assert_eq!(all.anchors, plain.anchors);
+}
+
+#[test]
 fn windows_cover_every_start_without_rereading() {
     let (_dir, data) = dataset();
     let model = builtin::model();

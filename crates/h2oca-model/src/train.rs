@@ -123,6 +123,12 @@ pub struct TrainConfig {
     /// let fall behind the hand, and to put down one it carried on past the release. Each lag
     /// is at least 1; `h2oca ablate`'s thesis setups train without copies.
     pub lagged_copies: Vec<usize>,
+    /// From this epoch (0-based) on, each epoch also trains on a rollout copy of the training
+    /// split: the object where the network of the epoch before puts it, tracking recursively,
+    /// with the labels of the true path (`h2oca_data::view::WorldMotion::rollout`). The gate
+    /// then learns to correct the states its own decisions lead to (a grasp it missed, a
+    /// release it has not seen), not only the true ones. `None`: no rollouts.
+    pub rollouts_from_epoch: Option<usize>,
     pub seed: u64,
 }
 
@@ -146,6 +152,7 @@ impl Default for TrainConfig {
             epsilon: 1e-8,
             anchor_noise_m: 0.02,
             lagged_copies: vec![3],
+            rollouts_from_epoch: None,
             seed: 0,
         }
     }
@@ -463,15 +470,21 @@ impl Trainer {
         Ok(total / steps.max(1) as f64)
     }
 
-    /// Records the epoch's validation loss: the plateau schedule and the best epoch. Returns
-    /// whether it is the best so far.
+    /// Records the epoch's validation loss: the plateau schedule and the best epoch (an epoch
+    /// on rollouts is always kept). Returns whether it is the best so far.
     pub fn end_epoch(&mut self, validation: f64) -> bool {
         self.config.schedule.end_epoch(
             self.config.learning_rate,
             validation,
             &mut self.state.schedule,
         );
-        let best = self.state.best_validation.is_none_or(|b| validation < b);
+        // An epoch on rollouts is kept whatever its loss on the validation windows: they are
+        // the true paths, not the states the rollouts teach the gate to get out of.
+        let on_rollouts = self
+            .config
+            .rollouts_from_epoch
+            .is_some_and(|from| self.state.epochs_done > from);
+        let best = on_rollouts || self.state.best_validation.is_none_or(|b| validation < b);
         if best {
             self.state.best_validation = Some(validation);
             self.state.best_epoch = Some(self.state.epochs_done.saturating_sub(1));

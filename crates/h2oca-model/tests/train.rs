@@ -266,6 +266,32 @@ fn a_resumed_run_ends_with_the_weights_of_an_uninterrupted_one() {
 }
 
 #[test]
+fn an_epoch_on_rollouts_is_kept_whatever_its_validation_loss() {
+    let _turn = take_turn();
+    let (train, _) = small_sets(9, 60, 1);
+    let config = TrainConfig {
+        rollouts_from_epoch: Some(1),
+        ..tiny_config(3)
+    };
+    let mut t = Trainer::new(config, Normaliser::fit(&train), &Device::flex());
+    t.state.epochs_done = 1;
+    assert!(t.end_epoch(0.5), "the first epoch is the best so far");
+    t.state.epochs_done = 2;
+    assert!(
+        t.end_epoch(0.9),
+        "an epoch on rollouts is kept though its loss is higher"
+    );
+    assert_eq!(t.state.best_epoch, Some(1));
+    // Without rollouts the higher loss is not the best.
+    let mut plain = Trainer::new(tiny_config(3), Normaliser::fit(&train), &Device::flex());
+    plain.state.epochs_done = 1;
+    assert!(plain.end_epoch(0.5));
+    plain.state.epochs_done = 2;
+    assert!(!plain.end_epoch(0.9));
+    assert_eq!(plain.state.best_epoch, Some(0));
+}
+
+#[test]
 fn a_non_finite_loss_stops_training_and_keeps_the_model() {
     let _turn = take_turn();
     let (train, _) = small_sets(9, 60, 1);

@@ -18,6 +18,7 @@ pub mod posing;
 mod progress;
 pub mod render;
 pub mod reproduce;
+mod rollout;
 pub mod run;
 pub mod selection;
 pub mod stats;

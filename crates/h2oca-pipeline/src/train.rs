@@ -11,6 +11,7 @@ use h2oca_model::train::Trainer;
 use h2oca_model::{backend, weights};
 
 use crate::body::load_bodies;
+use crate::rollout::rollout_windows;
 use crate::run::{EpochRow, Members, RunConfig, RunFolder};
 use crate::selection::select_if_stale;
 use crate::{PipelineError, Progress, Result, output_folder};
@@ -361,8 +362,28 @@ fn train_network(
         let epoch = trainer.state.epochs_done;
         let lr = trainer.learning_rate();
         let started = Instant::now();
+        let with_rollouts;
+        let windows = if run
+            .train
+            .rollouts_from_epoch
+            .is_some_and(|from| epoch >= from)
+        {
+            let inputs = weights::Inputs {
+                encoding: run.encoding,
+                normaliser: trainer.normaliser.clone(),
+            };
+            let rollouts =
+                rollout_windows(&settings.data, &run, trainer.network(), inputs, progress)?;
+            bar.inc_length(rollouts.len() as u64);
+            let mut set = train.clone();
+            set.append(rollouts);
+            with_rollouts = set;
+            &with_rollouts
+        } else {
+            train
+        };
         let (mut sum, mut steps) = (0.0, 0usize);
-        let train_loss = trainer.epoch(train, |windows, loss| {
+        let train_loss = trainer.epoch(windows, |windows, loss| {
             sum += loss;
             steps += 1;
             bar.set_message(format!(

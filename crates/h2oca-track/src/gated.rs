@@ -132,6 +132,7 @@ impl Tracker {
                                 joints: &track.joints[s..s + width],
                                 object: &object,
                                 segments: std::slice::from_ref(&whole),
+                                labels: None,
                             },
                             &rotations,
                             encoding,
@@ -260,6 +261,7 @@ impl Tracker {
                             joints: &step.track.joints[t - 1..=t],
                             object: &step.track.object_pose[t - 1..=t],
                             segments: std::slice::from_ref(&pair),
+                            labels: None,
                         },
                         encoding,
                     );

@@ -431,6 +431,7 @@ impl Stream {
             joints: &joints,
             object: &object,
             segments,
+            labels: None,
         };
         let encoding = self.shape.encoding;
         let spec = WindowSpec {

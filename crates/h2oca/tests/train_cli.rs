@@ -360,6 +360,55 @@ fn a_run_resumed_or_repeated_from_its_config_ends_with_the_same_model() {
     );
 }
 
+#[test]
+fn rollout_epochs_are_kept_and_resume_to_the_same_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, config) = tiny_setup(dir.path());
+    std::fs::write(
+        &config,
+        TINY.replace("[train]", "[train]\nrollouts_from_epoch = 1"),
+    )
+    .unwrap();
+    let plain = dir.path().join("plain.toml");
+    std::fs::write(&plain, TINY).unwrap();
+    let run = |out: &str, config: &Path, epochs: &str| {
+        let out = dir.path().join(out);
+        let args = ["train", "--data", s(&data), "--out", s(&out)];
+        let o = ok(h2oca(
+            &[&args[..], &["--config", s(config), "--epochs", epochs]].concat(),
+        ));
+        let said = [o.stdout, o.stderr].concat();
+        (out, String::from_utf8_lossy(&said).to_string())
+    };
+    let (rolled, said) = run("rolled", &config, "2");
+    assert!(
+        said.contains("best epoch 2"),
+        "an epoch on rollouts is kept: {said}"
+    );
+    let (without, _) = run("without", &plain, "2");
+    let (h, w) = (losses(&rolled), losses(&without));
+    assert_eq!(h[1], w[1], "the first epoch trains without rollouts");
+    assert_ne!(h[2], w[2], "the second trains on the rollouts too");
+    // Resumed after the first epoch, the rollouts are made again from the same network.
+    let (resumed, _) = run("resumed", &config, "1");
+    ok(h2oca(&[
+        "train",
+        "--data",
+        s(&data),
+        "--out",
+        s(&resumed),
+        "--resume",
+        "--epochs",
+        "2",
+    ]));
+    assert_eq!(losses(&resumed), h);
+    assert!(
+        std::fs::read(resumed.join("model.safetensors")).unwrap()
+            == std::fs::read(rolled.join("model.safetensors")).unwrap(),
+        "a resumed run ends with the uninterrupted run's weights"
+    );
+}
+
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../h2oca-model/tests/fixtures")

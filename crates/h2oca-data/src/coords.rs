@@ -114,6 +114,15 @@ impl Motion<'_> {
         self.pose.is_empty()
     }
 
+    /// Each frame's anchor joints' frames (`anchors::body_frames`).
+    pub fn body_frames(&self) -> Vec<[RigidTransform; 3]> {
+        self.pose
+            .iter()
+            .zip(self.joints)
+            .map(|(p, j)| anchors::body_frames(p, j))
+            .collect()
+    }
+
     /// Whether each frame has a predecessor in its segment (the offset rows of the others are
     /// zero).
     fn has_previous(&self) -> Vec<bool> {
@@ -164,13 +173,7 @@ pub struct ViewRow {
 
 /// The anchor labels of every frame of `motion` (`anchors::labels` of each segment).
 pub fn labels(motion: Motion<'_>) -> Vec<Anchor> {
-    let frames: Vec<_> = motion
-        .pose
-        .iter()
-        .zip(motion.joints)
-        .map(|(p, j)| anchors::body_frames(p, j))
-        .collect();
-    segment_labels(&frames, motion.object, motion.segments)
+    segment_labels(&motion.body_frames(), motion.object, motion.segments)
 }
 
 fn segment_labels(
@@ -193,12 +196,7 @@ pub fn for_each_shared_row(motion: Motion<'_>, encoding: Encoding, mut f: impl F
     let rot: RotationOffset = encoding.rotation.into();
     let has_previous = motion.has_previous();
     let mut row = SharedRow::default();
-    let frames: Vec<_> = motion
-        .pose
-        .iter()
-        .zip(motion.joints)
-        .map(|(p, j)| anchors::body_frames(p, j))
-        .collect();
+    let frames = motion.body_frames();
     let labels = match motion.labels {
         Some(given) => given.to_vec(),
         None => segment_labels(&frames, motion.object, motion.segments),

@@ -258,12 +258,7 @@ impl<'a> WorldMotion<'a> {
     /// (see [`crate::anchors::lagged`]).
     pub fn lagged(&self, lag: usize) -> Self {
         let motion = self.motion();
-        let frames: Vec<_> = motion
-            .pose
-            .iter()
-            .zip(motion.joints)
-            .map(|(p, j)| crate::anchors::body_frames(p, j))
-            .collect();
+        let frames = motion.body_frames();
         let mut object = self.object.clone();
         for seg in motion.segments {
             let labels = crate::anchors::labels(&frames[seg.clone()], &self.object[seg.clone()]);

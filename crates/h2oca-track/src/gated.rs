@@ -97,16 +97,8 @@ impl Tracker {
             stride: 1,
         };
         let encoding = self.inputs.encoding;
-        let frames: Vec<Vec<[RigidTransform; 3]>> = tracks
-            .iter()
-            .map(|t| {
-                t.pose
-                    .iter()
-                    .zip(&t.joints)
-                    .map(|(p, j)| anchors::body_frames(p, j))
-                    .collect()
-            })
-            .collect();
+        let frames: Vec<Vec<[RigidTransform; 3]>> =
+            tracks.iter().map(|t| t.motion().body_frames()).collect();
         let mut out: Vec<Trajectory> = tracks.iter().map(given).collect();
         let mut lanes = self.lanes(tracks, spec, mode);
         for group in lanes.chunks_mut(self.batch_size.max(1)) {

@@ -3,6 +3,7 @@
 
 use rayon::prelude::*;
 
+use crate::anchors::Anchor;
 use crate::bodies::Bodies;
 use crate::calib::{Camera, Cameras};
 use crate::coords::{self, Encoding};
@@ -99,6 +100,11 @@ pub fn rollout_windows(
         .par_iter()
         .map(|seq| WorldMotion::new(seq, bodies.get(seq.gender)?))
         .collect::<Result<_>>()?;
+    // The world's labels, the same from every camera.
+    let labels: Vec<Vec<Anchor>> = worlds
+        .par_iter()
+        .map(|w| coords::labels(w.motion()))
+        .collect();
     let views: Vec<(usize, &Camera)> = chosen
         .iter()
         .enumerate()
@@ -121,7 +127,7 @@ pub fn rollout_windows(
                 .collect();
             let mut set = WindowSet::new(encoding.system, spec);
             set.push_cameras(
-                &worlds[i].rollout(world, coords::labels(worlds[i].motion())),
+                &worlds[i].rollout(world, labels[i].clone()),
                 std::slice::from_ref(camera),
                 encoding,
             );

@@ -27,6 +27,10 @@ pub enum MaskedTokens {
     Position,
 }
 
+/// `H2ocaConfig::one_hand_share` by default: chosen on the built-in dataset's validation
+/// split over five seeds (bench/RECURSIVE.md).
+pub const ONE_HAND_SHARE: f32 = 0.5;
+
 /// Every size and choice of the network. The defaults are the original's sizes and choices but
 /// for two fixes and three additions ([`Self::original`] is the original exactly): masked
 /// tokens that keep their position, heads that predict the change from constant velocity,
@@ -75,6 +79,12 @@ pub struct H2ocaConfig {
     /// each side, within the window (`h2oca_data::anchors::smoothed`), so that the object
     /// does not copy the fitted wrist's jitter; 0 moves it with each frame's own.
     pub carry_smoothing: usize,
+    /// With a gate: when it gives both hands as what carries the object, but one hand alone
+    /// at least this share of both hands' probability, that hand carries it. An object held
+    /// in one hand and moved by both drifts with the other hand's motion, while one held in
+    /// both moves with either; so a doubt is settled for the one hand. 1 keeps the gate's
+    /// pick.
+    pub one_hand_share: f32,
 }
 
 impl Default for H2ocaConfig {
@@ -99,6 +109,7 @@ impl Default for H2ocaConfig {
             hindsight: true,
             free_motion: false,
             carry_smoothing: 1,
+            one_hand_share: ONE_HAND_SHARE,
         }
     }
 }
@@ -128,12 +139,14 @@ pub enum ConfigError {
     TooManyLayers { encoder: usize, decoder: usize },
     #[error("dropout {dropout} (expected 0 <= dropout < 1)")]
     Dropout { dropout: f64 },
+    #[error("one_hand_share {share} (expected 0 <= one_hand_share <= 1)")]
+    OneHandShare { share: f32 },
 }
 
 impl H2ocaConfig {
     /// Refuses what no network can be built from, before one is: zero sizes, heads that do not
     /// divide `d_model`, masked frames outside the window, windows or stacks beyond
-    /// [`MAX_WINDOW`] and [`MAX_LAYERS`].
+    /// [`MAX_WINDOW`] and [`MAX_LAYERS`], a dropout or a one-hand share out of its range.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let sizes = [
             ("d_model", self.d_model),
@@ -167,6 +180,11 @@ impl H2ocaConfig {
         if !(0.0..1.0).contains(&self.dropout) {
             return Err(ConfigError::Dropout {
                 dropout: self.dropout,
+            });
+        }
+        if !(0.0..=1.0).contains(&self.one_hand_share) {
+            return Err(ConfigError::OneHandShare {
+                share: self.one_hand_share,
             });
         }
         Ok(())
@@ -220,6 +238,7 @@ impl H2ocaConfig {
             gate: false,
             hindsight: false,
             carry_smoothing: 0,
+            one_hand_share: 1.0,
             ..Self::default()
         }
     }
@@ -629,6 +648,14 @@ mod tests {
         assert_eq!(
             with(|c| c.dropout = 1.5),
             "dropout 1.5 (expected 0 <= dropout < 1)"
+        );
+        assert_eq!(
+            with(|c| c.one_hand_share = f32::NAN),
+            "one_hand_share NaN (expected 0 <= one_hand_share <= 1)"
+        );
+        assert_eq!(
+            with(|c| c.one_hand_share = 1.5),
+            "one_hand_share 1.5 (expected 0 <= one_hand_share <= 1)"
         );
     }
 

@@ -25,8 +25,9 @@ use h2oca_eval::table::write_csv;
 /// trains on the late copies too (`TrainConfig::lagged_copies`), whether the gate's `Free`
 /// frames move by body anchors only (`H2ocaConfig::free_motion` off), how many networks it
 /// trains with other seeds (`RunConfig::ensemble`) and how they track together
-/// (`RunConfig::members`), and over how many frames each side the carrying body frames are
-/// averaged (`H2ocaConfig::carry_smoothing`).
+/// (`RunConfig::members`), over how many frames each side the carrying body frames are
+/// averaged (`H2ocaConfig::carry_smoothing`), and from which share of both hands'
+/// probability one hand carries the object instead (`H2ocaConfig::one_hand_share`, 1 off).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
@@ -40,6 +41,7 @@ pub struct Setup {
     pub ensemble: usize,
     pub members: Members,
     pub carry_smoothing: usize,
+    pub one_hand_share: f32,
 }
 
 impl Setup {
@@ -56,6 +58,7 @@ impl Setup {
             ensemble: 1,
             members: Members::Vote,
             carry_smoothing: 0,
+            one_hand_share: 1.0,
         }
     }
 
@@ -74,6 +77,7 @@ impl Setup {
             ensemble: 1,
             members: Members::Vote,
             carry_smoothing: 0,
+            one_hand_share: 1.0,
         }
     }
 
@@ -104,7 +108,23 @@ impl Setup {
             ..self
         }
     }
+
+    /// This setup with one hand carrying the object where the gate doubts it from both.
+    const fn one_hand_over_both(self, folder: &'static str, label: &'static str) -> Self {
+        Self {
+            folder,
+            label,
+            one_hand_share: h2oca_model::h2oca::ONE_HAND_SHARE,
+            ..self
+        }
+    }
 }
+
+/// The chosen network of the smoothed ensemble.
+const BEST: Setup = SMOOTHED.best_on_validation(
+    "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best",
+    "+ best of 3 on validation",
+);
 
 /// The ensemble with its carry smoothed, its networks voting.
 const SMOOTHED: Setup = BODIES_ONLY.with(
@@ -121,7 +141,7 @@ const BODIES_ONLY: Setup = Setup::ingredients(
     [true, true, true, true, true],
 );
 
-pub const SETUPS: [Setup; 13] = [
+pub const SETUPS: [Setup; 14] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -159,9 +179,10 @@ pub const SETUPS: [Setup; 13] = [
         0,
     ),
     SMOOTHED,
-    SMOOTHED.best_on_validation(
-        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best",
-        "+ best of 3 on validation (default)",
+    BEST,
+    BEST.one_hand_over_both(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand",
+        "+ one hand over both (default)",
     ),
 ];
 
@@ -228,6 +249,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         config.ensemble = setup.ensemble;
         config.members = setup.members;
         config.train.model.carry_smoothing = setup.carry_smoothing;
+        config.train.model.one_hand_share = setup.one_hand_share;
         if !setup.lagged {
             config.train.lagged_copies.clear();
         } else if config.train.lagged_copies.is_empty() {

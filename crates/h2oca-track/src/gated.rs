@@ -12,6 +12,7 @@ use h2oca_data::coords::{self, CoordinateSystem, HumanRows, Motion};
 use h2oca_data::view::Track;
 use h2oca_data::windows::{WindowSet, WindowSpec};
 use h2oca_geometry::{RigidTransform, Vec3, rotation};
+use h2oca_model::H2ocaConfig;
 
 use crate::{Mode, Tracker, Trajectory, values};
 
@@ -51,10 +52,10 @@ impl Gate {
         }
     }
 
-    /// The anchor for the next frame, from the network's logits for it; `Free` only when
-    /// `free_motion` (`H2ocaConfig::free_motion`).
-    pub(crate) fn decide(&mut self, logits: &[f32], free_motion: bool) -> Anchor {
-        let pick = pick(logits, self.current, free_motion);
+    /// The anchor for the next frame, from the network's logits for it, picked as `picking`
+    /// says.
+    pub(crate) fn decide(&mut self, logits: &[f32], picking: Picking) -> Anchor {
+        let pick = pick(logits, self.current, picking);
         if pick == self.current {
             self.pending = None;
             return pick;
@@ -70,6 +71,25 @@ impl Gate {
             self.pending = Some((pick, count));
         }
         self.current
+    }
+}
+
+/// How the gate's probabilities become the anchor picked, as the network's settings say.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Picking {
+    /// `Free` may be picked (`H2ocaConfig::free_motion`).
+    pub(crate) free_motion: bool,
+    /// One hand is picked over both from this share of both hands' probability on
+    /// (`H2ocaConfig::one_hand_share`).
+    pub(crate) one_hand_share: f32,
+}
+
+impl Picking {
+    pub(crate) fn of(config: &H2ocaConfig) -> Self {
+        Self {
+            free_motion: config.free_motion,
+            one_hand_share: config.one_hand_share,
+        }
     }
 }
 
@@ -159,7 +179,7 @@ impl Tracker {
                             translation_row: row(&pt),
                         };
                         let previous = lane.gate.current;
-                        let anchor = lane.gate.decide(logits, c.free_motion);
+                        let anchor = lane.gate.decide(logits, Picking::of(c));
                         let (pose, rotation) = self.advance(lane, previous, anchor, &step);
                         let trajectory = &mut out[lane.track];
                         trajectory.rotation[t] = rotation;
@@ -364,24 +384,40 @@ pub const TAKE_UP: f32 = 0.3;
 pub const PUT_DOWN: f32 = 0.85;
 
 /// The anchor the logits pick, the object's motion being `current`'s (see [`TAKE_UP`]), by
-/// the most likely anchor that moves it when it moves (`Free` among them when
-/// `free_motion`).
-fn pick(logits: &[f32], current: Anchor, free_motion: bool) -> Anchor {
+/// the most likely anchor that moves it when it moves (`Free` among them when `picking`
+/// allows it), one hand rather than both when it is nearly as likely ([`one_hand`]).
+fn pick(logits: &[f32], current: Anchor, picking: Picking) -> Anchor {
     let top = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
     let p: Vec<f32> = logits.iter().map(|l| (l - top).exp()).collect();
     let still = p[0] / p.iter().sum::<f32>();
     let mut movers = logits.to_vec();
     movers[Anchor::Still.index()] = f32::NEG_INFINITY;
-    if !free_motion {
+    if !picking.free_motion {
         movers[Anchor::Free.index()] = f32::NEG_INFINITY;
     }
-    let moving = argmax(&movers);
+    let moving = match argmax(&movers) {
+        Anchor::BothHands => one_hand(&p, picking.one_hand_share).unwrap_or(Anchor::BothHands),
+        other => other,
+    };
     let rests = if current == Anchor::Still {
         1.0 - still < TAKE_UP
     } else {
         still > PUT_DOWN
     };
     if rests { Anchor::Still } else { moving }
+}
+
+/// The likelier hand, when it has at least `share` (below 1) of both hands' probability
+/// (`p`, the anchors' probabilities up to a common factor): an object held in one hand and
+/// carried by both drifts with the other hand, one held in both is carried by either.
+fn one_hand(p: &[f32], share: f32) -> Option<Anchor> {
+    let (left, right) = (p[Anchor::LeftHand.index()], p[Anchor::RightHand.index()]);
+    let (hand, likelihood) = if left > right {
+        (Anchor::LeftHand, left)
+    } else {
+        (Anchor::RightHand, right)
+    };
+    (share < 1.0 && likelihood >= share * p[Anchor::BothHands.index()]).then_some(hand)
 }
 
 /// The anchor with the highest logit.
@@ -420,22 +456,60 @@ mod tests {
         ]
     }
 
+    fn picking(free_motion: bool, one_hand_share: f32) -> Picking {
+        Picking {
+            free_motion,
+            one_hand_share,
+        }
+    }
+
     #[test]
     fn free_frames_go_to_the_likeliest_body_anchor_unless_free_motion() {
+        let (free, bodies) = (picking(true, 1.0), picking(false, 1.0));
         // Logits in Anchor order: still, left, right, both, chest, free; free is the top.
         let logits = [0.0, 1.0, 2.0, 0.5, 0.0, 3.0];
-        assert_eq!(pick(&logits, Anchor::RightHand, true), Anchor::Free);
-        assert_eq!(pick(&logits, Anchor::RightHand, false), Anchor::RightHand);
-        assert_eq!(pick(&logits, Anchor::LeftHand, false), Anchor::RightHand);
+        assert_eq!(pick(&logits, Anchor::RightHand, free), Anchor::Free);
+        assert_eq!(pick(&logits, Anchor::RightHand, bodies), Anchor::RightHand);
+        assert_eq!(pick(&logits, Anchor::LeftHand, bodies), Anchor::RightHand);
         // Rest is decided before: a likely still wins over every mover.
         let resting = [9.0, 1.0, 2.0, 0.5, 0.0, 3.0];
-        assert_eq!(pick(&resting, Anchor::LeftHand, false), Anchor::Still);
+        assert_eq!(pick(&resting, Anchor::LeftHand, bodies), Anchor::Still);
         // The gate confirms a change over its frames whichever way it is picked.
         let mut gate = Gate::new(Anchor::LeftHand);
         for _ in 1..GATE_FRAMES {
-            assert_eq!(gate.decide(&logits, false), Anchor::LeftHand);
+            assert_eq!(gate.decide(&logits, bodies), Anchor::LeftHand);
         }
-        assert_eq!(gate.decide(&logits, false), Anchor::RightHand);
+        assert_eq!(gate.decide(&logits, bodies), Anchor::RightHand);
+    }
+
+    #[test]
+    fn a_hand_nearly_as_likely_as_both_carries_the_object_alone() {
+        // Both hands first; the right hand at e^-0.5 = 61 % of it, the left at 14 %.
+        let logits = [0.0, 1.0, 2.5, 3.0, 0.0, 0.0];
+        assert_eq!(
+            pick(&logits, Anchor::BothHands, picking(false, 0.5)),
+            Anchor::RightHand
+        );
+        assert_eq!(
+            pick(&logits, Anchor::BothHands, picking(false, 0.7)),
+            Anchor::BothHands
+        );
+        // A share of 1 keeps the gate's pick, even where a hand ties with both.
+        let tied = [0.0, 3.0, 1.0, 3.0, 0.0, 0.0];
+        assert_eq!(
+            pick(&tied, Anchor::Still, picking(false, 0.9)),
+            Anchor::LeftHand
+        );
+        assert_eq!(
+            pick(&tied, Anchor::Still, picking(false, 1.0)),
+            Anchor::BothHands
+        );
+        // Only both hands give way: a hand picked outright stays picked.
+        let right = [0.0, 0.0, 3.0, 2.9, 0.0, 0.0];
+        assert_eq!(
+            pick(&right, Anchor::BothHands, picking(false, 1.0)),
+            Anchor::RightHand
+        );
     }
 
     #[test]

@@ -248,10 +248,10 @@ impl Tracker {
         self.has_gate() && self.network.config().hindsight
     }
 
-    /// Whether the gate's `Free` frames move the object by the heads' offsets (see
-    /// `H2ocaConfig::free_motion`).
-    pub fn has_free_motion(&self) -> bool {
-        self.network.config().free_motion
+    /// How the gate's probabilities become the anchor picked (`H2ocaConfig::free_motion` and
+    /// `one_hand_share`).
+    pub(crate) fn picking(&self) -> gated::Picking {
+        gated::Picking::of(self.network.config())
     }
 
     /// Frames each side the carrying body frames are averaged over (see

@@ -123,7 +123,7 @@ impl Model {
             encoding: self.network.inputs().encoding,
             gate: self.network.has_gate(),
             hindsight: self.network.has_hindsight(),
-            free_motion: self.network.has_free_motion(),
+            picking: self.network.picking(),
             carry_smoothing: self.network.carry_smoothing(),
         }
     }
@@ -139,8 +139,8 @@ struct Shape {
     gate: bool,
     /// Its late changes are made from the frame they happened in ([`gated::hindsight`]).
     hindsight: bool,
-    /// Its `Free` frames move the object by the heads' offsets.
-    free_motion: bool,
+    /// How its probabilities become the anchor picked.
+    picking: gated::Picking,
     /// The carrying body frames' smoothing (`H2ocaConfig::carry_smoothing`).
     carry_smoothing: usize,
 }
@@ -490,7 +490,7 @@ impl Stream {
         for k in 0..rotation.len() {
             let previous = state.current;
             let logits = &gate[k * anchors::ANCHORS..(k + 1) * anchors::ANCHORS];
-            let anchor = state.decide(logits, self.shape.free_motion);
+            let anchor = state.decide(logits, self.shape.picking);
             if k == 0 {
                 after_first = state;
             }

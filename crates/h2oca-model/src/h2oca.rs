@@ -85,6 +85,11 @@ pub struct H2ocaConfig {
     /// both moves with either; so a doubt is settled for the one hand. 1 keeps the gate's
     /// pick.
     pub one_hand_share: f32,
+    /// With a gate: when it gives both hands as what carries the object, but one wrist is
+    /// much further from the object's centre than the other (`h2oca_track::UNEVEN_HANDS_M`),
+    /// the nearer hand carries it alone. Two hands that hold one rigid object are about as far
+    /// from its centre, while the free hand of a one-hand carry is anywhere.
+    pub uneven_hands: bool,
 }
 
 impl Default for H2ocaConfig {
@@ -110,6 +115,7 @@ impl Default for H2ocaConfig {
             free_motion: false,
             carry_smoothing: 1,
             one_hand_share: ONE_HAND_SHARE,
+            uneven_hands: true,
         }
     }
 }
@@ -239,6 +245,7 @@ impl H2ocaConfig {
             hindsight: false,
             carry_smoothing: 0,
             one_hand_share: 1.0,
+            uneven_hands: false,
             ..Self::default()
         }
     }

@@ -26,8 +26,10 @@ use h2oca_eval::table::write_csv;
 /// frames move by body anchors only (`H2ocaConfig::free_motion` off), how many networks it
 /// trains with other seeds (`RunConfig::ensemble`) and how they track together
 /// (`RunConfig::members`), over how many frames each side the carrying body frames are
-/// averaged (`H2ocaConfig::carry_smoothing`), and from which share of both hands'
-/// probability one hand carries the object instead (`H2ocaConfig::one_hand_share`, 1 off).
+/// averaged (`H2ocaConfig::carry_smoothing`), from which share of both hands' probability
+/// one hand carries the object instead (`H2ocaConfig::one_hand_share`, 1 off), and whether
+/// the nearer hand carries it instead when the other is far from it
+/// (`H2ocaConfig::uneven_hands`).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
@@ -42,6 +44,7 @@ pub struct Setup {
     pub members: Members,
     pub carry_smoothing: usize,
     pub one_hand_share: f32,
+    pub uneven_hands: bool,
 }
 
 impl Setup {
@@ -59,6 +62,7 @@ impl Setup {
             members: Members::Vote,
             carry_smoothing: 0,
             one_hand_share: 1.0,
+            uneven_hands: false,
         }
     }
 
@@ -78,6 +82,7 @@ impl Setup {
             members: Members::Vote,
             carry_smoothing: 0,
             one_hand_share: 1.0,
+            uneven_hands: false,
         }
     }
 
@@ -118,7 +123,24 @@ impl Setup {
             ..self
         }
     }
+
+    /// This setup with the nearer hand carrying the object where the gate gives both but the
+    /// other wrist is far from it.
+    const fn nearer_hand_when_uneven(self, folder: &'static str, label: &'static str) -> Self {
+        Self {
+            folder,
+            label,
+            uneven_hands: true,
+            ..self
+        }
+    }
 }
+
+/// The chosen network with one hand carrying where the gate doubts both.
+const ONE_HAND: Setup = BEST.one_hand_over_both(
+    "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand",
+    "+ one hand over both",
+);
 
 /// The chosen network of the smoothed ensemble.
 const BEST: Setup = SMOOTHED.best_on_validation(
@@ -141,7 +163,7 @@ const BODIES_ONLY: Setup = Setup::ingredients(
     [true, true, true, true, true],
 );
 
-pub const SETUPS: [Setup; 14] = [
+pub const SETUPS: [Setup; 15] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -180,9 +202,10 @@ pub const SETUPS: [Setup; 14] = [
     ),
     SMOOTHED,
     BEST,
-    BEST.one_hand_over_both(
-        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand",
-        "+ one hand over both (default)",
+    ONE_HAND,
+    ONE_HAND.nearer_hand_when_uneven(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven",
+        "+ nearer hand when uneven (default)",
     ),
 ];
 
@@ -250,6 +273,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         config.members = setup.members;
         config.train.model.carry_smoothing = setup.carry_smoothing;
         config.train.model.one_hand_share = setup.one_hand_share;
+        config.train.model.uneven_hands = setup.uneven_hands;
         if !setup.lagged {
             config.train.lagged_copies.clear();
         } else if config.train.lagged_copies.is_empty() {

@@ -53,9 +53,9 @@ impl Gate {
     }
 
     /// The anchor for the next frame, from the network's logits for it, picked as `picking`
-    /// says.
-    pub(crate) fn decide(&mut self, logits: &[f32], picking: Picking) -> Anchor {
-        let pick = pick(logits, self.current, picking);
+    /// says with the object's `reach` from the hands.
+    pub(crate) fn decide(&mut self, logits: &[f32], picking: Picking, reach: Reach) -> Anchor {
+        let pick = pick(logits, self.current, picking, reach);
         if pick == self.current {
             self.pending = None;
             return pick;
@@ -82,6 +82,9 @@ pub(crate) struct Picking {
     /// One hand is picked over both from this share of both hands' probability on
     /// (`H2ocaConfig::one_hand_share`).
     pub(crate) one_hand_share: f32,
+    /// The nearer hand is picked over both when the other wrist is [`UNEVEN_HANDS_M`]
+    /// further from the object (`H2ocaConfig::uneven_hands`).
+    pub(crate) uneven_hands: bool,
 }
 
 impl Picking {
@@ -89,7 +92,37 @@ impl Picking {
         Self {
             free_motion: config.free_motion,
             one_hand_share: config.one_hand_share,
+            uneven_hands: config.uneven_hands,
         }
+    }
+}
+
+/// How far the object's centre is from each wrist, in metres: two hands that hold one rigid
+/// object are about as far from its centre, the free hand of a one-hand carry is anywhere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Reach {
+    left: f64,
+    right: f64,
+}
+
+impl Reach {
+    /// The reach of the object at `object` from the wrists of `body` (a frame's body frames).
+    pub(crate) fn of(object: &RigidTransform, body: &[RigidTransform; 3]) -> Self {
+        Self {
+            left: (object.translation - body[0].translation).norm(),
+            right: (object.translation - body[1].translation).norm(),
+        }
+    }
+
+    /// The nearer hand, when the other wrist is more than [`UNEVEN_HANDS_M`] further from the
+    /// object.
+    fn nearer_hand(self) -> Option<Anchor> {
+        let hand = if self.left < self.right {
+            Anchor::LeftHand
+        } else {
+            Anchor::RightHand
+        };
+        ((self.left - self.right).abs() > UNEVEN_HANDS_M).then_some(hand)
     }
 }
 
@@ -179,7 +212,11 @@ impl Tracker {
                             translation_row: row(&pt),
                         };
                         let previous = lane.gate.current;
-                        let anchor = lane.gate.decide(logits, Picking::of(c));
+                        let reach = Reach::of(
+                            lane.poses.last().expect("a lane starts from given poses"),
+                            &step.frames[pos],
+                        );
+                        let anchor = lane.gate.decide(logits, Picking::of(c), reach);
                         let (pose, rotation) = self.advance(lane, previous, anchor, &step);
                         let trajectory = &mut out[lane.track];
                         trajectory.rotation[t] = rotation;
@@ -383,10 +420,17 @@ pub(crate) fn given_anchor(
 pub const TAKE_UP: f32 = 0.3;
 pub const PUT_DOWN: f32 = 0.85;
 
+/// Metres one wrist may be further from the object's centre than the other while both carry
+/// it (`H2ocaConfig::uneven_hands`). On the built-in dataset 95 % of the frames labelled both
+/// hands are within 6 cm, and half of those labelled one hand beyond 40 cm; chosen on its
+/// validation split over five seeds (0.15 to 0.45 all gain; bench/RECURSIVE.md).
+pub const UNEVEN_HANDS_M: f64 = 0.2;
+
 /// The anchor the logits pick, the object's motion being `current`'s (see [`TAKE_UP`]), by
 /// the most likely anchor that moves it when it moves (`Free` among them when `picking`
-/// allows it), one hand rather than both when it is nearly as likely ([`one_hand`]).
-fn pick(logits: &[f32], current: Anchor, picking: Picking) -> Anchor {
+/// allows it); one hand rather than both when the other is too far from the object by its
+/// `reach` ([`Reach::nearer_hand`]) or the one is nearly as likely ([`one_hand`]).
+fn pick(logits: &[f32], current: Anchor, picking: Picking, reach: Reach) -> Anchor {
     let top = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
     let p: Vec<f32> = logits.iter().map(|l| (l - top).exp()).collect();
     let still = p[0] / p.iter().sum::<f32>();
@@ -396,7 +440,12 @@ fn pick(logits: &[f32], current: Anchor, picking: Picking) -> Anchor {
         movers[Anchor::Free.index()] = f32::NEG_INFINITY;
     }
     let moving = match argmax(&movers) {
-        Anchor::BothHands => one_hand(&p, picking.one_hand_share).unwrap_or(Anchor::BothHands),
+        Anchor::BothHands => picking
+            .uneven_hands
+            .then(|| reach.nearer_hand())
+            .flatten()
+            .or_else(|| one_hand(&p, picking.one_hand_share))
+            .unwrap_or(Anchor::BothHands),
         other => other,
     };
     let rests = if current == Anchor::Still {
@@ -460,26 +509,42 @@ mod tests {
         Picking {
             free_motion,
             one_hand_share,
+            uneven_hands: false,
         }
     }
+
+    /// An object as far from both wrists.
+    const EVEN: Reach = Reach {
+        left: 0.3,
+        right: 0.3,
+    };
 
     #[test]
     fn free_frames_go_to_the_likeliest_body_anchor_unless_free_motion() {
         let (free, bodies) = (picking(true, 1.0), picking(false, 1.0));
         // Logits in Anchor order: still, left, right, both, chest, free; free is the top.
         let logits = [0.0, 1.0, 2.0, 0.5, 0.0, 3.0];
-        assert_eq!(pick(&logits, Anchor::RightHand, free), Anchor::Free);
-        assert_eq!(pick(&logits, Anchor::RightHand, bodies), Anchor::RightHand);
-        assert_eq!(pick(&logits, Anchor::LeftHand, bodies), Anchor::RightHand);
+        assert_eq!(pick(&logits, Anchor::RightHand, free, EVEN), Anchor::Free);
+        assert_eq!(
+            pick(&logits, Anchor::RightHand, bodies, EVEN),
+            Anchor::RightHand
+        );
+        assert_eq!(
+            pick(&logits, Anchor::LeftHand, bodies, EVEN),
+            Anchor::RightHand
+        );
         // Rest is decided before: a likely still wins over every mover.
         let resting = [9.0, 1.0, 2.0, 0.5, 0.0, 3.0];
-        assert_eq!(pick(&resting, Anchor::LeftHand, bodies), Anchor::Still);
+        assert_eq!(
+            pick(&resting, Anchor::LeftHand, bodies, EVEN),
+            Anchor::Still
+        );
         // The gate confirms a change over its frames whichever way it is picked.
         let mut gate = Gate::new(Anchor::LeftHand);
         for _ in 1..GATE_FRAMES {
-            assert_eq!(gate.decide(&logits, bodies), Anchor::LeftHand);
+            assert_eq!(gate.decide(&logits, bodies, EVEN), Anchor::LeftHand);
         }
-        assert_eq!(gate.decide(&logits, bodies), Anchor::RightHand);
+        assert_eq!(gate.decide(&logits, bodies, EVEN), Anchor::RightHand);
     }
 
     #[test]
@@ -487,29 +552,66 @@ mod tests {
         // Both hands first; the right hand at e^-0.5 = 61 % of it, the left at 14 %.
         let logits = [0.0, 1.0, 2.5, 3.0, 0.0, 0.0];
         assert_eq!(
-            pick(&logits, Anchor::BothHands, picking(false, 0.5)),
+            pick(&logits, Anchor::BothHands, picking(false, 0.5), EVEN),
             Anchor::RightHand
         );
         assert_eq!(
-            pick(&logits, Anchor::BothHands, picking(false, 0.7)),
+            pick(&logits, Anchor::BothHands, picking(false, 0.7), EVEN),
             Anchor::BothHands
         );
         // A share of 1 keeps the gate's pick, even where a hand ties with both.
         let tied = [0.0, 3.0, 1.0, 3.0, 0.0, 0.0];
         assert_eq!(
-            pick(&tied, Anchor::Still, picking(false, 0.9)),
+            pick(&tied, Anchor::Still, picking(false, 0.9), EVEN),
             Anchor::LeftHand
         );
         assert_eq!(
-            pick(&tied, Anchor::Still, picking(false, 1.0)),
+            pick(&tied, Anchor::Still, picking(false, 1.0), EVEN),
             Anchor::BothHands
         );
         // Only both hands give way: a hand picked outright stays picked.
         let right = [0.0, 0.0, 3.0, 2.9, 0.0, 0.0];
         assert_eq!(
-            pick(&right, Anchor::BothHands, picking(false, 1.0)),
+            pick(&right, Anchor::BothHands, picking(false, 1.0), EVEN),
             Anchor::RightHand
         );
+    }
+
+    #[test]
+    fn both_hands_give_way_to_the_nearer_when_the_other_is_far_from_the_object() {
+        let logits = [0.0, 0.0, 0.0, 3.0, 0.0, 0.0];
+        let (on, off) = (
+            Picking {
+                uneven_hands: true,
+                ..picking(false, 1.0)
+            },
+            picking(false, 1.0),
+        );
+        // The right wrist 30 cm further from the object than the left.
+        let body = body(Vec3::new(0.1, 1.0, 0.0), Vec3::new(0.4, 1.0, 0.0));
+        let object = RigidTransform::new(Mat3::identity(), Vec3::new(0.0, 1.0, 0.0));
+        let reach = Reach::of(&object, &body);
+        assert!((reach.left - 0.1).abs() < 1e-12 && (reach.right - 0.4).abs() < 1e-12);
+        assert_eq!(pick(&logits, Anchor::Still, on, reach), Anchor::LeftHand);
+        assert_eq!(pick(&logits, Anchor::Still, off, reach), Anchor::BothHands);
+        // Within the limit both hands stay; the other way round, the right hand.
+        let near = |left: f64, right: f64| Reach { left, right };
+        let within = near(0.1, 0.1 + UNEVEN_HANDS_M * 0.9);
+        assert_eq!(pick(&logits, Anchor::Still, on, within), Anchor::BothHands);
+        let mirrored = near(0.1 + UNEVEN_HANDS_M * 1.1, 0.1);
+        assert_eq!(
+            pick(&logits, Anchor::Still, on, mirrored),
+            Anchor::RightHand
+        );
+        // A hand picked outright stays picked, even the further one.
+        let left = [0.0, 3.0, 0.0, 2.0, 0.0, 0.0];
+        assert_eq!(pick(&left, Anchor::Still, on, mirrored), Anchor::LeftHand);
+        // The change is confirmed over the gate's frames.
+        let mut gate = Gate::new(Anchor::BothHands);
+        for _ in 1..GATE_FRAMES {
+            assert_eq!(gate.decide(&logits, on, reach), Anchor::BothHands);
+        }
+        assert_eq!(gate.decide(&logits, on, reach), Anchor::LeftHand);
     }
 
     #[test]

@@ -27,7 +27,7 @@ pub mod stream;
 use std::fmt;
 use std::str::FromStr;
 
-pub use gated::{GATE_FRAMES, PUT_DOWN, TAKE_UP};
+pub use gated::{GATE_FRAMES, PUT_DOWN, TAKE_UP, UNEVEN_HANDS_M};
 pub use h2oca_data::Trajectory;
 use h2oca_data::coords::{self, CoordinateSystem, Encoding, Features, HumanRows};
 use h2oca_data::view::Track;
@@ -248,8 +248,8 @@ impl Tracker {
         self.has_gate() && self.network.config().hindsight
     }
 
-    /// How the gate's probabilities become the anchor picked (`H2ocaConfig::free_motion` and
-    /// `one_hand_share`).
+    /// How the gate's probabilities become the anchor picked (`H2ocaConfig::free_motion`,
+    /// `one_hand_share` and `uneven_hands_m`).
     pub(crate) fn picking(&self) -> gated::Picking {
         gated::Picking::of(self.network.config())
     }

@@ -490,11 +490,12 @@ impl Stream {
         for k in 0..rotation.len() {
             let previous = state.current;
             let logits = &gate[k * anchors::ANCHORS..(k + 1) * anchors::ANCHORS];
-            let anchor = state.decide(logits, self.shape.picking);
+            let (human_before, human_now) = (frames(v + k - 1), frames(v + k));
+            let reach = gated::Reach::of(&last.transform(), &human_now);
+            let anchor = state.decide(logits, self.shape.picking, reach);
             if k == 0 {
                 after_first = state;
             }
-            let (human_before, human_now) = (frames(v + k - 1), frames(v + k));
             let looked_back = (self.shape.hindsight && previous != anchor).then(|| {
                 let history: Vec<RigidTransform> = self
                     .committed

@@ -650,8 +650,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Fourteen setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 14 * 3 * 2, "{csv}");
+    // Fifteen setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 15 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -667,7 +667,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ ensemble of 3",
             "+ smoothed carry",
             "+ best of 3 on validation",
-            "+ one hand over both (default)",
+            "+ one hand over both",
+            "+ nearer hand when uneven (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -781,7 +782,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     assert!(
         config.contains("members = \"best-on-validation\"")
             && config.contains("carry_smoothing = 1")
-            && config.contains("one_hand_share = 1.0"),
+            && config.contains("one_hand_share = 1.0")
+            && config.contains("uneven_hands = false"),
         "{config}"
     );
     assert!(best.join("selection.json").is_file());
@@ -792,7 +794,16 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     assert_eq!(
         one_hand,
         config.replace("one_hand_share = 1.0", "one_hand_share = 0.5"),
-        "the default differs from the row before in the one-hand share alone"
+        "the row differs from the row before in the one-hand share alone"
+    );
+    let uneven = std::fs::read_to_string(
+        out.join("runs/anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven/config.toml"),
+    )
+    .unwrap();
+    assert_eq!(
+        uneven,
+        one_hand.replace("uneven_hands = false", "uneven_hands = true"),
+        "the default differs from the row before in the uneven hands alone"
     );
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");

@@ -3,7 +3,7 @@
 //!
 //! [`Track`]: crate::view::Track
 
-use h2oca_geometry::Vec3;
+use h2oca_geometry::{RigidTransform, Vec3};
 
 /// The object's pose in every frame of one sequence seen from one camera.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,6 +26,11 @@ impl Trajectory {
 
     pub fn is_empty(&self) -> bool {
         self.frame_times.is_empty()
+    }
+
+    /// Frame `t`'s pose.
+    pub fn pose(&self, t: usize) -> RigidTransform {
+        RigidTransform::from_axis_angle(&self.rotation[t], &self.translation[t])
     }
 
     /// The frames the tracker predicted.

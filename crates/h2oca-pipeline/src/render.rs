@@ -159,8 +159,7 @@ pub fn render_sequence(
         if let (Some(p), Some(errors)) = (prediction, &errors) {
             match errors[t] {
                 Some(e) => {
-                    let pose = RigidTransform::from_axis_angle(&p.rotation[t], &p.translation[t]);
-                    canvas.draw_mesh(&at(&pose), &template.mesh.faces, raster::PREDICTION);
+                    canvas.draw_mesh(&at(&p.pose(t)), &template.mesh.faces, raster::PREDICTION);
                     label.push(format!(
                         "ADD {:.1} cm, centre {:.1} cm",
                         100.0 * e.add,

@@ -43,13 +43,7 @@ pub fn rollout_windows(
         tracker
             .track(tracks, Mode::Recursive)
             .iter()
-            .map(|t| {
-                t.rotation
-                    .iter()
-                    .zip(&t.translation)
-                    .map(|(r, p)| RigidTransform::from_axis_angle(r, p))
-                    .collect()
-            })
+            .map(|t| (0..t.len()).map(|k| t.pose(k)).collect())
             .collect()
     };
     let loaded = h2oca_data::load::rollout_windows(

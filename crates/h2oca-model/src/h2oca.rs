@@ -90,6 +90,12 @@ pub struct H2ocaConfig {
     /// the nearer hand carries it alone. Two hands that hold one rigid object are about as far
     /// from its centre, while the free hand of a one-hand carry is anywhere.
     pub uneven_hands: bool,
+    /// With a gate: how much the gate's outputs for a frame from the windows before the one
+    /// it is first masked in weigh, against that window's 1, when the tracker decides the
+    /// frame from their mean. Each frame is then decided from four windows' reading of the same
+    /// person's motion rather than one's, all read before the frame is decided. 0 (the
+    /// default) decides from the one window.
+    pub gate_horizon_weight: f32,
 }
 
 impl Default for H2ocaConfig {
@@ -116,6 +122,7 @@ impl Default for H2ocaConfig {
             carry_smoothing: 1,
             one_hand_share: ONE_HAND_SHARE,
             uneven_hands: true,
+            gate_horizon_weight: 0.0,
         }
     }
 }
@@ -147,12 +154,15 @@ pub enum ConfigError {
     Dropout { dropout: f64 },
     #[error("one_hand_share {share} (expected 0 <= one_hand_share <= 1)")]
     OneHandShare { share: f32 },
+    #[error("gate_horizon_weight {weight} (expected 0 <= gate_horizon_weight <= 1)")]
+    GateHorizonWeight { weight: f32 },
 }
 
 impl H2ocaConfig {
     /// Refuses what no network can be built from, before one is: zero sizes, heads that do not
     /// divide `d_model`, masked frames outside the window, windows or stacks beyond
-    /// [`MAX_WINDOW`] and [`MAX_LAYERS`], a dropout or a one-hand share out of its range.
+    /// [`MAX_WINDOW`] and [`MAX_LAYERS`], a dropout, a one-hand share or a gate horizon weight
+    /// out of its range.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let sizes = [
             ("d_model", self.d_model),
@@ -191,6 +201,11 @@ impl H2ocaConfig {
         if !(0.0..=1.0).contains(&self.one_hand_share) {
             return Err(ConfigError::OneHandShare {
                 share: self.one_hand_share,
+            });
+        }
+        if !(0.0..=1.0).contains(&self.gate_horizon_weight) {
+            return Err(ConfigError::GateHorizonWeight {
+                weight: self.gate_horizon_weight,
             });
         }
         Ok(())
@@ -663,6 +678,10 @@ mod tests {
         assert_eq!(
             with(|c| c.one_hand_share = 1.5),
             "one_hand_share 1.5 (expected 0 <= one_hand_share <= 1)"
+        );
+        assert_eq!(
+            with(|c| c.gate_horizon_weight = -0.5),
+            "gate_horizon_weight -0.5 (expected 0 <= gate_horizon_weight <= 1)"
         );
     }
 

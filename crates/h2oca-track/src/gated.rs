@@ -7,6 +7,8 @@
 //! The windows' object context is the tracker's own poses, so every input the network reads
 //! (offsets and anchor inputs alike) is recomputed from them at every step.
 
+use std::collections::VecDeque;
+
 use h2oca_data::anchors::{self, ANCHORS, Anchor};
 use h2oca_data::coords::{self, CoordinateSystem, HumanRows, Motion};
 use h2oca_data::view::Track;
@@ -28,6 +30,7 @@ struct Lane {
     /// The poses' rotation vectors, each continuing the one before.
     rotations: Vec<Vec3>,
     gate: Gate,
+    horizon: Horizon,
 }
 
 /// Frames in a row the gate must pick a new anchor in before the tracker takes it: a single
@@ -95,6 +98,74 @@ impl Picking {
             uneven_hands: config.uneven_hands,
         }
     }
+}
+
+/// The gate's probabilities for the frames ahead of the last decided one, summed over the
+/// windows that predicted them (`H2ocaConfig::gate_horizon_weight`): a window's first masked
+/// frame weighs 1, its later ones `weight` each.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Horizon {
+    weight: f32,
+    /// The weighted sums of probabilities and of weights, the next frame to decide first.
+    ahead: VecDeque<([f32; ANCHORS], f32)>,
+}
+
+impl Horizon {
+    pub(crate) fn new(weight: f32) -> Self {
+        Self {
+            weight,
+            ahead: VecDeque::new(),
+        }
+    }
+
+    /// Adds a window's gate logits (`ANCHORS` a masked frame), its first masked frame being
+    /// the next frame to decide.
+    pub(crate) fn add(&mut self, logits: &[f32]) {
+        if self.weight == 0.0 {
+            return;
+        }
+        for (m, frame) in logits.chunks_exact(ANCHORS).enumerate() {
+            if self.ahead.len() == m {
+                self.ahead.push_back(([0.0; ANCHORS], 0.0));
+            }
+            let weight = if m == 0 { 1.0 } else { self.weight };
+            let (sums, total) = &mut self.ahead[m];
+            for (sum, p) in sums.iter_mut().zip(probabilities(frame)) {
+                *sum += weight * p;
+            }
+            *total += weight;
+        }
+    }
+
+    /// The logits the `m`-th frame ahead is decided from: the log of its mean probabilities,
+    /// or the window's own (`window`, all its masked frames') with a weight of 0.
+    pub(crate) fn logits(&self, m: usize, window: &[f32]) -> Vec<f32> {
+        match self.ahead.get(m) {
+            Some((sums, total)) => sums
+                .iter()
+                .map(|s| (s / total).max(f32::MIN_POSITIVE).ln())
+                .collect(),
+            None => window[m * ANCHORS..(m + 1) * ANCHORS].to_vec(),
+        }
+    }
+
+    /// Drops the next frame, decided.
+    pub(crate) fn advance(&mut self) {
+        self.ahead.pop_front();
+    }
+
+    /// Forgets every frame ahead (the object's path was given anew).
+    pub(crate) fn clear(&mut self) {
+        self.ahead.clear();
+    }
+}
+
+/// The softmax of one frame's logits.
+fn probabilities(logits: &[f32]) -> Vec<f32> {
+    let top = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let e: Vec<f32> = logits.iter().map(|l| (l - top).exp()).collect();
+    let z: f32 = e.iter().sum();
+    e.into_iter().map(|v| v / z).collect()
 }
 
 /// How far the object's centre is from each wrist, in metres: two hands that hold one rigid
@@ -189,6 +260,9 @@ impl Tracker {
                 let gate = values(p.gate.expect("a network with a gate"));
                 let (pr, pt) = (values(p.rotation), values(p.translation));
                 for (lane_index, lane) in group[..active].iter_mut().enumerate() {
+                    let window_gate =
+                        &gate[lane_index * c.masked * ANCHORS..][..c.masked * ANCHORS];
+                    lane.horizon.add(window_gate);
                     let last_window = k + 1 == lane.windows;
                     let last = if last_window && lane.ends_segment {
                         width
@@ -196,8 +270,7 @@ impl Tracker {
                         visible + 1
                     };
                     for pos in visible..last {
-                        let logits =
-                            &gate[(lane_index * c.masked + pos - visible) * ANCHORS..][..ANCHORS];
+                        let logits = lane.horizon.logits(pos - visible, window_gate);
                         let at = (lane_index * width + pos) * 3;
                         let row =
                             |v: &[f32]| Vec3::new(v[at] as f64, v[at + 1] as f64, v[at + 2] as f64);
@@ -216,13 +289,14 @@ impl Tracker {
                             lane.poses.last().expect("a lane starts from given poses"),
                             &step.frames[pos],
                         );
-                        let anchor = lane.gate.decide(logits, Picking::of(c), reach);
+                        let anchor = lane.gate.decide(&logits, Picking::of(c), reach);
                         let (pose, rotation) = self.advance(lane, previous, anchor, &step);
                         let trajectory = &mut out[lane.track];
                         trajectory.rotation[t] = rotation;
                         trajectory.translation[t] = pose.translation;
                         trajectory.predicted[t] = true;
                     }
+                    lane.horizon.advance();
                 }
             }
         }
@@ -232,6 +306,7 @@ impl Tracker {
     /// The chains of windows the mode walks, each starting from the ground truth.
     fn lanes(&self, tracks: &[Track], spec: WindowSpec, mode: Mode) -> Vec<Lane> {
         let visible = self.visible();
+        let c = self.network.config();
         let mut lanes = Vec::new();
         for (index, track) in tracks.iter().enumerate() {
             for segment in &track.segments {
@@ -256,6 +331,7 @@ impl Tracker {
                         start,
                         windows,
                         ends_segment: first + windows == count,
+                        horizon: Horizon::new(c.gate_horizon_weight),
                         gate: Gate::new(given_anchor(
                             &track.pose[start..start + visible],
                             &track.joints[start..start + visible],
@@ -612,6 +688,43 @@ mod tests {
             assert_eq!(gate.decide(&logits, on, reach), Anchor::BothHands);
         }
         assert_eq!(gate.decide(&logits, on, reach), Anchor::LeftHand);
+    }
+
+    #[test]
+    fn a_frame_is_decided_from_the_mean_of_the_windows_that_predicted_it() {
+        // Two masked frames a window; the first window says still for both, the second says
+        // the left hand for its first (the first window's second).
+        let still = [10.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let left = [0.0, 10.0, 0.0, 0.0, 0.0, 0.0];
+        let window = |a: &[f32], b: &[f32]| [a, b].concat();
+        let mean_of = |horizon: &Horizon, m: usize, w: &[f32]| -> Vec<f32> {
+            probabilities(&horizon.logits(m, w))
+        };
+        let mut horizon = Horizon::new(0.5);
+        let first = window(&still, &still);
+        horizon.add(&first);
+        assert!((mean_of(&horizon, 0, &first)[0] - 1.0).abs() < 1e-3);
+        horizon.advance();
+        let second = window(&left, &left);
+        horizon.add(&second);
+        // Its own 1 against the first window's 0.5: two thirds left, a third still.
+        let p = mean_of(&horizon, 0, &second);
+        assert!(
+            (p[1] - 2.0 / 3.0).abs() < 1e-3 && (p[0] - 1.0 / 3.0).abs() < 1e-3,
+            "{p:?}"
+        );
+        // The frame after it has been seen by the second window alone.
+        assert!((mean_of(&horizon, 1, &second)[1] - 1.0).abs() < 1e-3);
+        // A weight of 0 decides from the window's own logits, unchanged.
+        let mut own = Horizon::new(0.0);
+        own.add(&first);
+        own.advance();
+        own.add(&second);
+        assert_eq!(own.logits(0, &second), left.to_vec());
+        assert_eq!(own.logits(1, &second), left.to_vec());
+        // Cleared, nothing is held.
+        horizon.clear();
+        assert_eq!(horizon.logits(0, &first), still.to_vec());
     }
 
     #[test]

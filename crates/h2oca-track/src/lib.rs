@@ -260,6 +260,12 @@ impl Tracker {
         self.network.config().carry_smoothing
     }
 
+    /// The decisions' averaging over the windows that predicted a frame (see
+    /// `H2ocaConfig::gate_horizon_weight`), as it starts.
+    pub(crate) fn horizon(&self) -> gated::Horizon {
+        gated::Horizon::new(self.network.config().gate_horizon_weight)
+    }
+
     /// Masked (predicted) frames per window.
     pub fn masked(&self) -> usize {
         self.network.config().masked

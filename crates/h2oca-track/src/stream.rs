@@ -179,6 +179,9 @@ pub struct Stream {
     anchor: (u64, ObjectPose),
     /// The gate's decisions as of the last committed frame (networks with a gate).
     gate: gated::Gate,
+    /// The gate's outputs for the frames after the last committed one, from the windows that
+    /// committed the frames before (as the offline tracker's windows they are).
+    horizon: gated::Horizon,
     /// The person's rows of the window awaiting its prediction.
     pending: Option<HumanRowsOwned>,
 }
@@ -202,6 +205,7 @@ impl Stream {
             shaped: None,
             anchor: (shape.visible as u64 - 1, start[shape.visible - 1].object),
             gate: gated::Gate::new(anchors::Anchor::Still),
+            horizon: model.network.horizon(),
             pending: None,
         };
         for f in start {
@@ -294,8 +298,28 @@ impl Stream {
         let newest = visible + self.ahead - 1;
         let rotation_rows: Vec<Vec3> = (visible..=newest).map(|p| row(rotation, p)).collect();
         let translation_rows: Vec<Vec3> = (visible..=newest).map(|p| row(translation, p)).collect();
+        let commits = self.ahead == masked;
         let (integrated, gate_after) = match gate {
-            Some(gate) => self.follow(&human, gate, &rotation_rows, &translation_rows),
+            Some(gate) => {
+                // The windows that commit a frame are the offline tracker's; a window before
+                // the first of them is one no frame is decided from.
+                let mut horizon = self.horizon.clone();
+                if commits {
+                    horizon.add(gate);
+                }
+                let followed = self.follow(
+                    &human,
+                    gate,
+                    commits.then_some(&horizon),
+                    &rotation_rows,
+                    &translation_rows,
+                );
+                if commits {
+                    horizon.advance();
+                    self.horizon = horizon;
+                }
+                followed
+            }
             None => (
                 self.integrate(
                     &human,
@@ -306,7 +330,7 @@ impl Stream {
                 self.gate,
             ),
         };
-        if self.ahead == masked {
+        if commits {
             self.gate = gate_after;
             // Every masked frame's person is known: the first is committed.
             self.committed.pop_front();
@@ -364,6 +388,7 @@ impl Stream {
         }
         self.ahead = 0;
         self.gate = self.given_gate();
+        self.horizon.clear();
         Ok(())
     }
 
@@ -463,13 +488,15 @@ impl Stream {
     }
 
     /// Absolute poses of the masked frames `visible..visible + rows.len()` moved as the gate's
-    /// logits `gate` pick (`Free` frames by their rows), from the last committed pose, a late
-    /// change made from the frame it happened in (with hindsight); and the gate's state after
-    /// the first of them.
+    /// logits `gate` pick (averaged over the windows before as `horizon` holds them, for a
+    /// window that commits a frame; `Free` frames by their rows), from the last committed
+    /// pose, a late change made from the frame it happened in (with hindsight); and the gate's
+    /// state after the first of them.
     fn follow(
         &self,
         human: &HumanRowsOwned,
         gate: &[f32],
+        horizon: Option<&gated::Horizon>,
         rotation: &[Vec3],
         translation: &[Vec3],
     ) -> (Vec<ObjectPose>, gated::Gate) {
@@ -489,10 +516,13 @@ impl Stream {
         let mut out = Vec::with_capacity(rotation.len());
         for k in 0..rotation.len() {
             let previous = state.current;
-            let logits = &gate[k * anchors::ANCHORS..(k + 1) * anchors::ANCHORS];
+            let logits = match horizon {
+                Some(h) => h.logits(k, gate),
+                None => gate[k * anchors::ANCHORS..(k + 1) * anchors::ANCHORS].to_vec(),
+            };
             let (human_before, human_now) = (frames(v + k - 1), frames(v + k));
             let reach = gated::Reach::of(&last.transform(), &human_now);
-            let anchor = state.decide(logits, self.shape.picking, reach);
+            let anchor = state.decide(&logits, self.shape.picking, reach);
             if k == 0 {
                 after_first = state;
             }

@@ -149,6 +149,24 @@ fn a_gated_stream_commits_the_offline_trackers_poses() {
 }
 
 #[test]
+fn a_stream_averaging_the_gate_over_its_windows_commits_the_offline_trackers_poses() {
+    let (track, body) = track_and_body();
+    let config = H2ocaConfig {
+        gate_horizon_weight: 0.5,
+        ..small()
+    };
+    let averaged = model_of(config, CoordinateSystem::Offsets, false, body.clone());
+    commits_the_offline_poses(&averaged, &track, "averaged gate");
+    // The averaging changes what the untrained gate decides: the two paths differ.
+    let own = model_of(small(), CoordinateSystem::Offsets, false, body);
+    let path = |m: &Model| {
+        m.network
+            .track(std::slice::from_ref(&track), Mode::Recursive)
+    };
+    assert_ne!(path(&averaged)[0].translation, path(&own)[0].translation);
+}
+
+#[test]
 fn an_ensembles_stream_commits_the_offline_trackers_poses() {
     let (track, body) = track_and_body();
     // Untrained members of other seeds: their gates disagree, so their vote decides.

@@ -306,7 +306,6 @@ impl Tracker {
     /// The chains of windows the mode walks, each starting from the ground truth.
     fn lanes(&self, tracks: &[Track], spec: WindowSpec, mode: Mode) -> Vec<Lane> {
         let visible = self.visible();
-        let c = self.network.config();
         let mut lanes = Vec::new();
         for (index, track) in tracks.iter().enumerate() {
             for segment in &track.segments {
@@ -331,7 +330,7 @@ impl Tracker {
                         start,
                         windows,
                         ends_segment: first + windows == count,
-                        horizon: Horizon::new(c.gate_horizon_weight),
+                        horizon: self.horizon(),
                         gate: Gate::new(given_anchor(
                             &track.pose[start..start + visible],
                             &track.joints[start..start + visible],
@@ -507,9 +506,8 @@ pub const UNEVEN_HANDS_M: f64 = 0.2;
 /// allows it); one hand rather than both when the other is too far from the object by its
 /// `reach` ([`Reach::nearer_hand`]) or the one is nearly as likely ([`one_hand`]).
 fn pick(logits: &[f32], current: Anchor, picking: Picking, reach: Reach) -> Anchor {
-    let top = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    let p: Vec<f32> = logits.iter().map(|l| (l - top).exp()).collect();
-    let still = p[0] / p.iter().sum::<f32>();
+    let p = probabilities(logits);
+    let still = p[0];
     let mut movers = logits.to_vec();
     movers[Anchor::Still.index()] = f32::NEG_INFINITY;
     if !picking.free_motion {
@@ -533,8 +531,8 @@ fn pick(logits: &[f32], current: Anchor, picking: Picking, reach: Reach) -> Anch
 }
 
 /// The likelier hand, when it has at least `share` (below 1) of both hands' probability
-/// (`p`, the anchors' probabilities up to a common factor): an object held in one hand and
-/// carried by both drifts with the other hand, one held in both is carried by either.
+/// (`p`, the anchors' probabilities): an object held in one hand and carried by both drifts
+/// with the other hand, one held in both is carried by either.
 fn one_hand(p: &[f32], share: f32) -> Option<Anchor> {
     let (left, right) = (p[Anchor::LeftHand.index()], p[Anchor::RightHand.index()]);
     let (hand, likelihood) = if left > right {

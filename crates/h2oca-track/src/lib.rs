@@ -249,7 +249,7 @@ impl Tracker {
     }
 
     /// How the gate's probabilities become the anchor picked (`H2ocaConfig::free_motion`,
-    /// `one_hand_share` and `uneven_hands_m`).
+    /// `one_hand_share` and `uneven_hands`).
     pub(crate) fn picking(&self) -> gated::Picking {
         gated::Picking::of(self.network.config())
     }

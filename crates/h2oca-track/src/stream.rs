@@ -303,20 +303,21 @@ impl Stream {
             Some(gate) => {
                 // The windows that commit a frame are the offline tracker's; a window before
                 // the first of them is one no frame is decided from.
-                let mut horizon = self.horizon.clone();
-                if commits {
-                    horizon.add(gate);
-                }
+                let horizon = commits.then(|| {
+                    let mut h = self.horizon.clone();
+                    h.add(gate);
+                    h
+                });
                 let followed = self.follow(
                     &human,
                     gate,
-                    commits.then_some(&horizon),
+                    horizon.as_ref(),
                     &rotation_rows,
                     &translation_rows,
                 );
-                if commits {
-                    horizon.advance();
-                    self.horizon = horizon;
+                if let Some(mut h) = horizon {
+                    h.advance();
+                    self.horizon = h;
                 }
                 followed
             }

@@ -31,6 +31,10 @@ pub enum MaskedTokens {
 /// split over five seeds (bench/RECURSIVE.md).
 pub const ONE_HAND_SHARE: f32 = 0.5;
 
+/// `H2ocaConfig::gate_horizon_weight` by default: the best of 0.25, 0.5, 1 and 2 on the built-in
+/// dataset's validation split over five seeds (bench/RECURSIVE.md).
+pub const GATE_HORIZON_WEIGHT: f32 = 0.25;
+
 /// Every size and choice of the network. The defaults are the original's sizes and choices but
 /// for two fixes and three additions ([`Self::original`] is the original exactly): masked
 /// tokens that keep their position, heads that predict the change from constant velocity,
@@ -93,8 +97,8 @@ pub struct H2ocaConfig {
     /// With a gate: how much the gate's outputs for a frame from the windows before the one
     /// it is first masked in weigh, against that window's 1, when the tracker decides the
     /// frame from their mean. Each frame is then decided from four windows' reading of the same
-    /// person's motion rather than one's, all read before the frame is decided. 0 (the
-    /// default) decides from the one window.
+    /// person's motion rather than one's, all read before the frame is decided. 0 decides
+    /// from the one window, as the original had none.
     pub gate_horizon_weight: f32,
 }
 
@@ -122,7 +126,7 @@ impl Default for H2ocaConfig {
             carry_smoothing: 1,
             one_hand_share: ONE_HAND_SHARE,
             uneven_hands: true,
-            gate_horizon_weight: 0.0,
+            gate_horizon_weight: GATE_HORIZON_WEIGHT,
         }
     }
 }
@@ -261,6 +265,7 @@ impl H2ocaConfig {
             carry_smoothing: 0,
             one_hand_share: 1.0,
             uneven_hands: false,
+            gate_horizon_weight: 0.0,
             ..Self::default()
         }
     }

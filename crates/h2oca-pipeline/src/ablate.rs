@@ -29,7 +29,8 @@ use h2oca_eval::table::write_csv;
 /// averaged (`H2ocaConfig::carry_smoothing`), from which share of both hands' probability
 /// one hand carries the object instead (`H2ocaConfig::one_hand_share`, 1 off), and whether
 /// the nearer hand carries it instead when the other is far from it
-/// (`H2ocaConfig::uneven_hands`).
+/// (`H2ocaConfig::uneven_hands`), and how much the windows before the one a frame is first
+/// masked in weigh in the gate's decision for it (`H2ocaConfig::gate_horizon_weight`).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
@@ -45,6 +46,7 @@ pub struct Setup {
     pub carry_smoothing: usize,
     pub one_hand_share: f32,
     pub uneven_hands: bool,
+    pub gate_horizon_weight: f32,
 }
 
 impl Setup {
@@ -63,6 +65,7 @@ impl Setup {
             carry_smoothing: 0,
             one_hand_share: 1.0,
             uneven_hands: false,
+            gate_horizon_weight: 0.0,
         }
     }
 
@@ -83,6 +86,7 @@ impl Setup {
             carry_smoothing: 0,
             one_hand_share: 1.0,
             uneven_hands: false,
+            gate_horizon_weight: 0.0,
         }
     }
 
@@ -134,7 +138,23 @@ impl Setup {
             ..self
         }
     }
+
+    /// This setup with the gate deciding each frame from every window that predicted it.
+    const fn gate_over_windows(self, folder: &'static str, label: &'static str) -> Self {
+        Self {
+            folder,
+            label,
+            gate_horizon_weight: h2oca_model::h2oca::GATE_HORIZON_WEIGHT,
+            ..self
+        }
+    }
 }
+
+/// The chosen network with the nearer hand carrying where the hands are uneven.
+const UNEVEN: Setup = ONE_HAND.nearer_hand_when_uneven(
+    "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven",
+    "+ nearer hand when uneven",
+);
 
 /// The chosen network with one hand carrying where the gate doubts both.
 const ONE_HAND: Setup = BEST.one_hand_over_both(
@@ -163,7 +183,7 @@ const BODIES_ONLY: Setup = Setup::ingredients(
     [true, true, true, true, true],
 );
 
-pub const SETUPS: [Setup; 15] = [
+pub const SETUPS: [Setup; 16] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -203,9 +223,10 @@ pub const SETUPS: [Setup; 15] = [
     SMOOTHED,
     BEST,
     ONE_HAND,
-    ONE_HAND.nearer_hand_when_uneven(
-        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven",
-        "+ nearer hand when uneven (default)",
+    UNEVEN,
+    UNEVEN.gate_over_windows(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows",
+        "+ gate over its windows (default)",
     ),
 ];
 
@@ -274,6 +295,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         config.train.model.carry_smoothing = setup.carry_smoothing;
         config.train.model.one_hand_share = setup.one_hand_share;
         config.train.model.uneven_hands = setup.uneven_hands;
+        config.train.model.gate_horizon_weight = setup.gate_horizon_weight;
         if !setup.lagged {
             config.train.lagged_copies.clear();
         } else if config.train.lagged_copies.is_empty() {

@@ -651,7 +651,7 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
     // Fifteen setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 15 * 3 * 2, "{csv}");
+    assert_eq!(lines.len(), 1 + 16 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -783,7 +783,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         config.contains("members = \"best-on-validation\"")
             && config.contains("carry_smoothing = 1")
             && config.contains("one_hand_share = 1.0")
-            && config.contains("uneven_hands = false"),
+            && config.contains("uneven_hands = false")
+            && config.contains("gate_horizon_weight = 0.0"),
         "{config}"
     );
     assert!(best.join("selection.json").is_file());
@@ -803,7 +804,16 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     assert_eq!(
         uneven,
         one_hand.replace("uneven_hands = false", "uneven_hands = true"),
-        "the default differs from the row before in the uneven hands alone"
+        "the row differs from the row before in the uneven hands alone"
+    );
+    let windows = std::fs::read_to_string(
+        out.join("runs/anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows/config.toml"),
+    )
+    .unwrap();
+    assert_eq!(
+        windows,
+        uneven.replace("gate_horizon_weight = 0.0", "gate_horizon_weight = 0.25"),
+        "the default differs from the row before in the gate's horizon alone"
     );
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");

@@ -36,9 +36,11 @@ pub const ONE_HAND_SHARE: f32 = 0.5;
 pub const GATE_HORIZON_WEIGHT: f32 = 0.25;
 
 /// Every size and choice of the network. The defaults are the original's sizes and choices but
-/// for two fixes and three additions ([`Self::original`] is the original exactly): masked
-/// tokens that keep their position, heads that predict the change from constant velocity,
-/// anchor inputs, a gate, and hindsight for the gate's late changes. On the built-in dataset
+/// for two fixes and the additions that make it track ([`Self::original`] is the original
+/// exactly): masked tokens that keep their position, heads that predict the change from
+/// constant velocity; anchor inputs, a gate, hindsight for the gate's late changes, and how
+/// the tracker reads the gate (body anchors only, a smoothed carry, one hand over both, the
+/// nearer hand, the gate over its windows). On the built-in dataset
 /// the original's network never beats constant velocity; with both fixes it does in the next-n
 /// modes, and with the gate it tracks recursively (bench/RECURSIVE.md's ablation says by how
 /// much).

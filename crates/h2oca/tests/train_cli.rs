@@ -650,7 +650,7 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Fifteen setups by three modes by two human inputs, each with five finite metrics.
+    // Sixteen setups by three modes by two human inputs, each with five finite metrics.
     assert_eq!(lines.len(), 1 + 16 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [

@@ -668,7 +668,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ smoothed carry",
             "+ best of 3 on validation",
             "+ one hand over both",
-            "+ nearer hand when uneven (default)",
+            "+ nearer hand when uneven",
+            "+ gate over its windows (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))

@@ -693,27 +693,30 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         assert!(drift[0].is_finite() && drift[2].is_nan(), "{line}");
     }
     // Each setup was trained as its variant, on the camera asked for.
-    let chain = std::fs::read_to_string(out.join("runs/chain/config.toml")).unwrap();
+    let config_of = |run: &str| {
+        std::fs::read_to_string(out.join("runs").join(run).join("config.toml")).unwrap()
+    };
+    let chain = config_of("chain");
     assert!(chain.contains("strategy = \"chain\""), "{chain}");
-    let encoder = std::fs::read_to_string(out.join("runs/encoder-only/config.toml")).unwrap();
+    let encoder = config_of("encoder-only");
     assert!(
         encoder.contains("architecture = \"encoder-only\""),
         "{encoder}"
     );
-    let next = std::fs::read_to_string(out.join("runs/next-frame-loss/config.toml")).unwrap();
+    let next = config_of("next-frame-loss");
     assert!(
         next.contains("frames = \"next-frame\"") && next.contains("cameras = [1]"),
         "{next}"
     );
     // The thesis's setups are its network; the ingredients' are each on or off.
-    let thesis = std::fs::read_to_string(out.join("runs/next-4-loss/config.toml")).unwrap();
+    let thesis = config_of("next-4-loss");
     assert!(
         thesis.contains("anchor_inputs = false")
             && thesis.contains("gate = false")
             && thesis.contains("lagged_copies = []"),
         "{thesis}"
     );
-    let gated = std::fs::read_to_string(out.join("runs/anchor-inputs-gate/config.toml")).unwrap();
+    let gated = config_of("anchor-inputs-gate");
     assert!(
         gated.contains("anchor_inputs = true")
             && gated.contains("gate = true")
@@ -721,25 +724,19 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             && gated.contains("hindsight = false"),
         "{gated}"
     );
-    let lagged =
-        std::fs::read_to_string(out.join("runs/anchor-inputs-gate-lagged/config.toml")).unwrap();
+    let lagged = config_of("anchor-inputs-gate-lagged");
     assert!(
         lagged.contains("lagged_copies = [3]") && lagged.contains("hindsight = false"),
         "{lagged}"
     );
-    let default =
-        std::fs::read_to_string(out.join("runs/anchor-inputs-gate-lagged-hindsight/config.toml"))
-            .unwrap();
+    let default = config_of("anchor-inputs-gate-lagged-hindsight");
     assert!(
         default.contains("lagged_copies = [3]")
             && default.contains("hindsight = true")
             && default.contains("free_motion = true"),
         "{default}"
     );
-    let bodies = std::fs::read_to_string(
-        out.join("runs/anchor-inputs-gate-lagged-hindsight-bodies/config.toml"),
-    )
-    .unwrap();
+    let bodies = config_of("anchor-inputs-gate-lagged-hindsight-bodies");
     assert!(
         bodies.contains("free_motion = false")
             && bodies.contains("ensemble = 1")
@@ -768,10 +765,7 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
                 .is_file()
         );
     }
-    let smoothed = std::fs::read_to_string(
-        out.join("runs/anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed/config.toml"),
-    )
-    .unwrap();
+    let smoothed = config_of("anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed");
     assert!(
         smoothed.contains("ensemble = 3")
             && smoothed.contains("members = \"vote\"")
@@ -789,28 +783,24 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         "{config}"
     );
     assert!(best.join("selection.json").is_file());
-    let one_hand = std::fs::read_to_string(
-        out.join("runs/anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand/config.toml"),
-    )
-    .unwrap();
+    let one_hand =
+        config_of("anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand");
     assert_eq!(
         one_hand,
         config.replace("one_hand_share = 1.0", "one_hand_share = 0.5"),
         "the row differs from the row before in the one-hand share alone"
     );
-    let uneven = std::fs::read_to_string(
-        out.join("runs/anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven/config.toml"),
-    )
-    .unwrap();
+    let uneven = config_of(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven",
+    );
     assert_eq!(
         uneven,
         one_hand.replace("uneven_hands = false", "uneven_hands = true"),
         "the row differs from the row before in the uneven hands alone"
     );
-    let windows = std::fs::read_to_string(
-        out.join("runs/anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows/config.toml"),
-    )
-    .unwrap();
+    let windows = config_of(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows",
+    );
     assert_eq!(
         windows,
         uneven.replace("gate_horizon_weight = 0.0", "gate_horizon_weight = 0.25"),

@@ -102,19 +102,25 @@ pub fn body_frames(pose: &[f64; 72], joints: &[Vec3; JOINTS]) -> [RigidTransform
 pub fn smoothed(frames: &[[RigidTransform; 3]], radius: usize) -> Vec<[RigidTransform; 3]> {
     (0..frames.len())
         .map(|t| {
-            let near = &frames[t.saturating_sub(radius)..(t + radius + 1).min(frames.len())];
-            let n = near.len() as f64;
-            std::array::from_fn(|k| {
-                let centre = &frames[t][k];
-                let turn: Vec3 = near
-                    .iter()
-                    .map(|f| rotation::log(&(centre.rotation.transpose() * f[k].rotation)))
-                    .sum();
-                let position: Vec3 = near.iter().map(|f| f[k].translation).sum();
-                RigidTransform::new(centre.rotation * rotation::exp(&(turn / n)), position / n)
-            })
+            let from = t.saturating_sub(radius);
+            mean(&frames[from..(t + radius + 1).min(frames.len())], t - from)
         })
         .collect()
+}
+
+/// The mean of `frames` (a non-empty run of body frames): rotations by their mean in the
+/// tangent space at `frames[about]`'s, positions by their mean.
+pub fn mean(frames: &[[RigidTransform; 3]], about: usize) -> [RigidTransform; 3] {
+    let n = frames.len() as f64;
+    std::array::from_fn(|k| {
+        let centre = &frames[about][k];
+        let turn: Vec3 = frames
+            .iter()
+            .map(|f| rotation::log(&(centre.rotation.transpose() * f[k].rotation)))
+            .sum();
+        let position: Vec3 = frames.iter().map(|f| f[k].translation).sum();
+        RigidTransform::new(centre.rotation * rotation::exp(&(turn / n)), position / n)
+    })
 }
 
 /// The object's pose after one step of `anchor`'s motion, from `object` in the frame whose

@@ -35,15 +35,23 @@ pub const ONE_HAND_SHARE: f32 = 0.5;
 /// dataset's validation split over five seeds (bench/RECURSIVE.md).
 pub const GATE_HORIZON_WEIGHT: f32 = 0.25;
 
+/// Frames back the tracker's hindsight looks for the frame a change of anchor happened in.
+pub const HINDSIGHT: usize = 8;
+
+/// `H2ocaConfig::grasp_lag` by default: the frame before the first of the gate's
+/// confirming frames (`h2oca_track::GATE_FRAMES`, 3). Measured on the built-in dataset's
+/// validation split over five seeds against 3 and the closest approach (bench/RECURSIVE.md).
+pub const GRASP_LAG: usize = 4;
+
 /// Every size and choice of the network. The defaults are the original's sizes and choices but
 /// for two fixes and the additions that make it track ([`Self::original`] is the original
 /// exactly): masked tokens that keep their position, heads that predict the change from
 /// constant velocity; anchor inputs, a gate, hindsight for the gate's late changes, and how
 /// the tracker reads the gate (body anchors only, a smoothed carry, one hand over both, the
-/// nearer hand, the gate over its windows). On the built-in dataset
-/// the original's network never beats constant velocity; with both fixes it does in the next-n
-/// modes, and with the gate it tracks recursively (bench/RECURSIVE.md's ablation says by how
-/// much).
+/// nearer hand, the gate over its windows, a grasp by both hands made before its
+/// confirmation). On the built-in dataset the original's network never beats constant
+/// velocity; with both fixes it does in the next-n modes, and with the gate it tracks
+/// recursively (bench/RECURSIVE.md's ablation says by how much).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct H2ocaConfig {
@@ -102,6 +110,13 @@ pub struct H2ocaConfig {
     /// person's motion rather than one's, all read before the frame is decided. 0 decides
     /// from the one window, as the original had none.
     pub gate_horizon_weight: f32,
+    /// With hindsight: a grasp by both hands that the gate confirms late is made this many
+    /// frames before the frame it is confirmed in, the wrists' frames averaged from then to
+    /// the frame before (`h2oca_track::gated::hindsight`); at most [`HINDSIGHT`]. 0 makes it
+    /// in the frame the point between the wrists came closest to the resting object, as a
+    /// one-hand grasp is made at the hand's closest approach: but two hands come at a box
+    /// from either side, so their midpoint nears its centre frames before they hold it.
+    pub grasp_lag: usize,
 }
 
 impl Default for H2ocaConfig {
@@ -129,6 +144,7 @@ impl Default for H2ocaConfig {
             one_hand_share: ONE_HAND_SHARE,
             uneven_hands: true,
             gate_horizon_weight: GATE_HORIZON_WEIGHT,
+            grasp_lag: GRASP_LAG,
         }
     }
 }
@@ -162,6 +178,8 @@ pub enum ConfigError {
     OneHandShare { share: f32 },
     #[error("gate_horizon_weight {weight} (expected 0 <= gate_horizon_weight <= 1)")]
     GateHorizonWeight { weight: f32 },
+    #[error("grasp_lag {lag} (expected at most {HINDSIGHT} frames)")]
+    GraspLag { lag: usize },
 }
 
 impl H2ocaConfig {
@@ -212,6 +230,11 @@ impl H2ocaConfig {
         if !(0.0..=1.0).contains(&self.gate_horizon_weight) {
             return Err(ConfigError::GateHorizonWeight {
                 weight: self.gate_horizon_weight,
+            });
+        }
+        if self.grasp_lag > HINDSIGHT {
+            return Err(ConfigError::GraspLag {
+                lag: self.grasp_lag,
             });
         }
         Ok(())
@@ -268,6 +291,7 @@ impl H2ocaConfig {
             one_hand_share: 1.0,
             uneven_hands: false,
             gate_horizon_weight: 0.0,
+            grasp_lag: 0,
             ..Self::default()
         }
     }
@@ -690,6 +714,15 @@ mod tests {
             with(|c| c.gate_horizon_weight = -0.5),
             "gate_horizon_weight -0.5 (expected 0 <= gate_horizon_weight <= 1)"
         );
+        assert_eq!(
+            with(|c| c.grasp_lag = 9),
+            "grasp_lag 9 (expected at most 8 frames)"
+        );
+        let longest = H2ocaConfig {
+            grasp_lag: HINDSIGHT,
+            ..H2ocaConfig::default()
+        };
+        assert_eq!(longest.validate(), Ok(()));
     }
 
     #[test]

@@ -29,8 +29,10 @@ use h2oca_eval::table::write_csv;
 /// averaged (`H2ocaConfig::carry_smoothing`), from which share of both hands' probability
 /// one hand carries the object instead (`H2ocaConfig::one_hand_share`, 1 off), and whether
 /// the nearer hand carries it instead when the other is far from it
-/// (`H2ocaConfig::uneven_hands`), and how much the windows before the one a frame is first
-/// masked in weigh in the gate's decision for it (`H2ocaConfig::gate_horizon_weight`).
+/// (`H2ocaConfig::uneven_hands`), how much the windows before the one a frame is first
+/// masked in weigh in the gate's decision for it (`H2ocaConfig::gate_horizon_weight`), and
+/// how many frames before its confirmation a grasp by both hands is made
+/// (`H2ocaConfig::grasp_lag`, 0 at the closest approach).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
@@ -47,6 +49,7 @@ pub struct Setup {
     pub one_hand_share: f32,
     pub uneven_hands: bool,
     pub gate_horizon_weight: f32,
+    pub grasp_lag: usize,
 }
 
 impl Setup {
@@ -66,6 +69,7 @@ impl Setup {
             one_hand_share: 1.0,
             uneven_hands: false,
             gate_horizon_weight: 0.0,
+            grasp_lag: 0,
         }
     }
 
@@ -87,6 +91,7 @@ impl Setup {
             one_hand_share: 1.0,
             uneven_hands: false,
             gate_horizon_weight: 0.0,
+            grasp_lag: 0,
         }
     }
 
@@ -139,6 +144,17 @@ impl Setup {
         }
     }
 
+    /// This setup with a grasp by both hands made the frame before the gate's confirmation
+    /// began.
+    const fn grasp_before_confirmation(self, folder: &'static str, label: &'static str) -> Self {
+        Self {
+            folder,
+            label,
+            grasp_lag: h2oca_model::h2oca::GRASP_LAG,
+            ..self
+        }
+    }
+
     /// This setup with the gate deciding each frame from every window that predicted it.
     const fn gate_over_windows(self, folder: &'static str, label: &'static str) -> Self {
         Self {
@@ -149,6 +165,12 @@ impl Setup {
         }
     }
 }
+
+/// The chosen network with the gate deciding each frame from every window that predicted it.
+const WINDOWS: Setup = UNEVEN.gate_over_windows(
+    "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows",
+    "+ gate over its windows",
+);
 
 /// The chosen network with the nearer hand carrying where the hands are uneven.
 const UNEVEN: Setup = ONE_HAND.nearer_hand_when_uneven(
@@ -183,7 +205,7 @@ const BODIES_ONLY: Setup = Setup::ingredients(
     [true, true, true, true, true],
 );
 
-pub const SETUPS: [Setup; 16] = [
+pub const SETUPS: [Setup; 17] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -224,9 +246,10 @@ pub const SETUPS: [Setup; 16] = [
     BEST,
     ONE_HAND,
     UNEVEN,
-    UNEVEN.gate_over_windows(
-        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows",
-        "+ gate over its windows (default)",
+    WINDOWS,
+    WINDOWS.grasp_before_confirmation(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp",
+        "+ grasp before the confirmation (default)",
     ),
 ];
 
@@ -296,6 +319,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         config.train.model.one_hand_share = setup.one_hand_share;
         config.train.model.uneven_hands = setup.uneven_hands;
         config.train.model.gate_horizon_weight = setup.gate_horizon_weight;
+        config.train.model.grasp_lag = setup.grasp_lag;
         if !setup.lagged {
             config.train.lagged_copies.clear();
         } else if config.train.lagged_copies.is_empty() {

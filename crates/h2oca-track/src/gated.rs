@@ -365,6 +365,7 @@ impl Tracker {
                 anchor,
                 &step.frames[pos - n..=pos],
                 &lane.poses[lane.poses.len() - n..],
+                self.grasp_lag(),
             )
         });
         let (pose, rotation) = moved(
@@ -430,13 +431,15 @@ pub(crate) fn moved(
 }
 
 /// Frames back a change of anchor looks for the frame it happened in.
-pub const HINDSIGHT: usize = 8;
+pub use h2oca_model::h2oca::HINDSIGHT;
 
 /// Where the object is now had the gate's change from `previous` to `anchor` been made in the
 /// frame it most likely happened in, a decision being confirmed some frames after the grasp or
 /// the release (`frames`: the body frames of the last frames, now's last; `poses`: the
-/// object's in all of them but now). A grasp happens where the hand came closest to the
-/// resting object; a release where the carried object moved least. `None` for other changes.
+/// object's in all of them but now). A grasp happens where the carrying point came closest to
+/// the resting object; by both hands, `grasp_lag` frames back, the wrists' frames averaged
+/// from there to the frame before now (`H2ocaConfig::grasp_lag`, 0 the closest approach
+/// too). A release happens where the carried object moved least. `None` for other changes.
 /// The frames looked back over may reach past the gate's last change: a release soon after a
 /// grasp then puts the object back where it rested, which undoes a false grasp.
 pub(crate) fn hindsight(
@@ -444,6 +447,7 @@ pub(crate) fn hindsight(
     anchor: Anchor,
     frames: &[[RigidTransform; 3]],
     poses: &[RigidTransform],
+    grasp_lag: usize,
 ) -> Option<RigidTransform> {
     let carries = |a: Anchor| !matches!(a, Anchor::Still | Anchor::Free);
     let now = frames.last()?;
@@ -457,8 +461,13 @@ pub(crate) fn hindsight(
             Anchor::BothHands => (f[0].translation + f[1].translation) * 0.5,
             _ => f[2].translation,
         };
-        let s = best(&|i| (point(&frames[i]) - poses[i].translation).norm(), 0)?;
-        Some(anchors::follow(anchor, &frames[s], now, &poses[s]))
+        if grasp_lag == 0 || anchor != Anchor::BothHands {
+            let s = best(&|i| (point(&frames[i]) - poses[i].translation).norm(), 0)?;
+            return Some(anchors::follow(anchor, &frames[s], now, &poses[s]));
+        }
+        let s = poses.len().checked_sub(1)?.saturating_sub(grasp_lag - 1);
+        let held = anchors::mean(&frames[s..poses.len()], 0);
+        Some(anchors::follow(anchor, &held, now, &poses[s]))
     } else if carries(previous) && anchor == Anchor::Still {
         let s = best(
             &|i| (poses[i].translation - poses[i - 1].translation).norm(),
@@ -735,10 +744,49 @@ mod tests {
             .map(|&y| body(Vec3::new(-0.5, 1.0, 0.0), Vec3::new(0.5, y, 0.0)))
             .collect();
         let poses = vec![rest; heights.len() - 1];
-        let taken = hindsight(Anchor::Still, Anchor::RightHand, &frames, &poses).unwrap();
+        let taken = hindsight(Anchor::Still, Anchor::RightHand, &frames, &poses, 0).unwrap();
         let expected = anchors::follow(Anchor::RightHand, &frames[3], &frames[6], &rest);
         assert!((taken.translation - expected.translation).norm() < 1e-12);
         assert!((taken.translation.y - 0.86).abs() < 1e-12, "{taken:?}");
+    }
+
+    #[test]
+    fn a_grasp_by_both_hands_starts_from_the_wrists_averaged_since_its_lag() {
+        let rest = RigidTransform::new(Mat3::identity(), Vec3::new(0.0, 0.8, 0.0));
+        // Both wrists close in on the box from either side, their midpoint on its centre all
+        // along, turning to its faces as they come; they hold it from frame 3 and lift it
+        // 2 cm a frame.
+        let reach = [0.6, 0.4, 0.3, 0.2, 0.2, 0.2, 0.2];
+        let turn = [0.6, 0.4, 0.2, 0.0, 0.0, 0.0, 0.0];
+        let heights = [0.8, 0.8, 0.8, 0.8, 0.82, 0.84, 0.86];
+        let frames: Vec<_> = (0..reach.len())
+            .map(|t| {
+                let wrist = |x: f64| {
+                    let r = rotation::exp(&Vec3::new(0.0, turn[t], 0.0));
+                    RigidTransform::new(r, Vec3::new(x, heights[t], 0.0))
+                };
+                let chest = RigidTransform::new(Mat3::identity(), Vec3::new(0.0, 1.4, 0.0));
+                [wrist(-reach[t]), wrist(reach[t]), chest]
+            })
+            .collect();
+        let poses = vec![rest; frames.len() - 1];
+        let taken = |anchor, lag| hindsight(Anchor::Still, anchor, &frames, &poses, lag).unwrap();
+        let tilt = |pose: RigidTransform| rotation::log(&pose.rotation).norm();
+        // The closest approach is the first frame, on the box's centre before the hands held
+        // it: the wrists' turn since then turns the box with them.
+        assert!((tilt(taken(Anchor::BothHands, 0)) - 0.6).abs() < 1e-9);
+        // Grasped 3 frames back, by the wrists' mean over those frames: the box keeps its
+        // orientation, and rises by their lift since their mean height (0.82).
+        let lagged = taken(Anchor::BothHands, 3);
+        assert!(tilt(lagged) < 1e-9, "{lagged:?}");
+        assert!((lagged.translation.y - 0.84).abs() < 1e-12);
+        // One frame back, the frame before now alone.
+        let last = taken(Anchor::BothHands, 1).translation.y;
+        assert!((last - 0.82).abs() < 1e-12, "{last}");
+        // A lag past the frames looked back over starts from the first of them.
+        assert_eq!(taken(Anchor::BothHands, 8), taken(Anchor::BothHands, 6));
+        // One hand is taken at its closest approach whatever the lag.
+        assert_eq!(taken(Anchor::RightHand, 3), taken(Anchor::RightHand, 0));
     }
 
     #[test]
@@ -747,7 +795,7 @@ mod tests {
         let at = |y: f64| RigidTransform::new(Mat3::identity(), Vec3::new(0.0, y, 0.0));
         // Lowered, set down at frame 3 (the smallest step), then carried on up by the hand.
         let poses = [at(1.0), at(0.9), at(0.85), at(0.84), at(0.9)];
-        let put = hindsight(Anchor::BothHands, Anchor::Still, &frames, &poses).unwrap();
+        let put = hindsight(Anchor::BothHands, Anchor::Still, &frames, &poses, 4).unwrap();
         assert_eq!(put.translation, poses[3].translation);
         // A change from one hand to the other, or to free, moves the object as it is.
         for (from, to) in [
@@ -756,7 +804,10 @@ mod tests {
             (Anchor::Free, Anchor::Still),
             (Anchor::Still, Anchor::Free),
         ] {
-            assert!(hindsight(from, to, &frames, &poses).is_none(), "{from:?}");
+            assert!(
+                hindsight(from, to, &frames, &poses, 4).is_none(),
+                "{from:?}"
+            );
         }
     }
 }

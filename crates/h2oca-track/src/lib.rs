@@ -248,6 +248,11 @@ impl Tracker {
         self.has_gate() && self.network.config().hindsight
     }
 
+    /// Frames back a grasp the gate confirms is made (see `H2ocaConfig::grasp_lag`).
+    pub fn grasp_lag(&self) -> usize {
+        self.network.config().grasp_lag
+    }
+
     /// How the gate's probabilities become the anchor picked (`H2ocaConfig::free_motion`,
     /// `one_hand_share` and `uneven_hands`).
     pub(crate) fn picking(&self) -> gated::Picking {

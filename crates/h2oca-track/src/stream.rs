@@ -123,6 +123,7 @@ impl Model {
             encoding: self.network.inputs().encoding,
             gate: self.network.has_gate(),
             hindsight: self.network.has_hindsight(),
+            grasp_lag: self.network.grasp_lag(),
             picking: self.network.picking(),
             carry_smoothing: self.network.carry_smoothing(),
         }
@@ -139,6 +140,8 @@ struct Shape {
     gate: bool,
     /// Its late changes are made from the frame they happened in ([`gated::hindsight`]).
     hindsight: bool,
+    /// Frames back a grasp it confirms is made (`H2ocaConfig::grasp_lag`).
+    grasp_lag: usize,
     /// How its probabilities become the anchor picked.
     picking: gated::Picking,
     /// The carrying body frames' smoothing (`H2ocaConfig::carry_smoothing`).
@@ -536,7 +539,13 @@ impl Stream {
                     .collect();
                 let n = gated::HINDSIGHT.min(history.len());
                 let body: Vec<[RigidTransform; 3]> = (v + k - n..=v + k).map(frames).collect();
-                gated::hindsight(previous, anchor, &body, &history[history.len() - n..])
+                gated::hindsight(
+                    previous,
+                    anchor,
+                    &body,
+                    &history[history.len() - n..],
+                    self.shape.grasp_lag,
+                )
             });
             let (pose, r) = gated::moved(
                 anchor,

@@ -650,8 +650,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Sixteen setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 16 * 3 * 2, "{csv}");
+    // Seventeen setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 17 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -669,7 +669,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ best of 3 on validation",
             "+ one hand over both",
             "+ nearer hand when uneven",
-            "+ gate over its windows (default)",
+            "+ gate over its windows",
+            "+ grasp before the confirmation (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -779,7 +780,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             && config.contains("carry_smoothing = 1")
             && config.contains("one_hand_share = 1.0")
             && config.contains("uneven_hands = false")
-            && config.contains("gate_horizon_weight = 0.0"),
+            && config.contains("gate_horizon_weight = 0.0")
+            && config.contains("grasp_lag = 0"),
         "{config}"
     );
     assert!(best.join("selection.json").is_file());
@@ -804,7 +806,15 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     assert_eq!(
         windows,
         uneven.replace("gate_horizon_weight = 0.0", "gate_horizon_weight = 0.25"),
-        "the default differs from the row before in the gate's horizon alone"
+        "the row differs from the row before in the gate's horizon alone"
+    );
+    let grasp = config_of(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp",
+    );
+    assert_eq!(
+        grasp,
+        windows.replace("grasp_lag = 0", "grasp_lag = 4"),
+        "the default differs from the row before in the grasp's lag alone"
     );
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");

@@ -81,6 +81,10 @@ pub struct H2ocaConfig {
     /// (`h2oca_data::anchors::Anchor`: nothing, a wrist, both, the chest, or the regression
     /// heads' offsets), which the tracker then applies. Off in the original.
     pub gate: bool,
+    /// This and the fields after it say how the tracker reads the gate, and training reads
+    /// none of them: a run's config.toml may change them after training
+    /// ([`Self::tracking_of`]).
+    ///
     /// With a gate: the tracker looks back for the frame a grasp or a release it confirms late
     /// happened in, and moves the object from there (`h2oca_track::gated::hindsight`). Off in
     /// the original.
@@ -258,7 +262,22 @@ impl H2ocaConfig {
         per_layer.saturating_mul(layers).saturating_mul(2)
     }
 
-    /// The original's network exactly (what its PyTorch state dicts hold).
+    /// This configuration with `settings`' choices of how the tracker reads the gate (the
+    /// fields from `hindsight` on, which training does not read): a run's config.toml can
+    /// change them after training, and its weights keep the rest.
+    pub fn tracking_of(&self, settings: &H2ocaConfig) -> Self {
+        Self {
+            hindsight: settings.hindsight,
+            free_motion: settings.free_motion,
+            carry_smoothing: settings.carry_smoothing,
+            one_hand_share: settings.one_hand_share,
+            uneven_hands: settings.uneven_hands,
+            gate_horizon_weight: settings.gate_horizon_weight,
+            grasp_lag: settings.grasp_lag,
+            ..self.clone()
+        }
+    }
+
     /// Floating-point operations of one window's forward pass through the H2O-CA network:
     /// twice the multiply-adds of its matrix products (embeddings, attention, feed-forward,
     /// heads), every row computed as the original does. A training step costs about three times
@@ -280,6 +299,7 @@ impl H2ocaConfig {
         2.0 * (2.0 * transformer + embeddings + heads)
     }
 
+    /// The original's network exactly (what its PyTorch state dicts hold).
     pub fn original() -> Self {
         Self {
             masked_tokens: MaskedTokens::Zero,
@@ -629,6 +649,17 @@ impl Network {
             Self::H2oca(m) => &m.config,
             Self::EncoderOnly(m) => &m.config,
         }
+    }
+
+    /// This network read by the tracker as `settings` say ([`H2ocaConfig::tracking_of`]); its
+    /// weights and its own sizes and choices unchanged.
+    pub fn tracked_as(mut self, settings: &H2ocaConfig) -> Self {
+        let config = match &mut self {
+            Self::H2oca(m) => &mut m.config,
+            Self::EncoderOnly(m) => &mut m.config,
+        };
+        *config = config.tracking_of(settings);
+        self
     }
 
     pub fn device(&self) -> Device {

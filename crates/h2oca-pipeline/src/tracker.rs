@@ -17,20 +17,31 @@ use crate::{PipelineError, Result};
 
 /// A trained network and its inputs' preparation, from a run folder or its model file.
 /// A run folder of an ensemble (`ensemble` in its config.toml) tracks with all its members
-/// voting, or with the one its selection chose (`members`).
+/// voting, or with the one its selection chose (`members`). A run folder's config.toml says
+/// how the tracker reads the gate (`H2ocaConfig::tracking_of`), so that an edit of those
+/// settings takes effect without training again; a model file's own record says it alone.
 pub fn load_tracker(path: &Path, device_name: &str) -> Result<Tracker> {
     let device = backend::device(device_name)?;
     let folder = RunFolder::new(path);
     if !(path.is_dir() && folder.exists()) {
         return network_tracker(&model_file(path), &device);
     }
-    let config = folder.config()?;
+    let config = folder
+        .config()?
+        .validated(&folder.config_path().display().to_string())?;
+    let settings = &config.train.model;
+    let load = |file: &Path| {
+        load_with_inputs(file, &device)
+            .map(|(network, inputs)| (network.tracked_as(settings), inputs))
+    };
     let ensemble = config.ensemble;
     if config.members == Members::BestOnValidation && ensemble > 1 {
         let chosen = Selection::read(path)?.chosen;
-        return network_tracker(&folder.member_model_path(chosen), &device);
+        let (network, inputs) = load(&folder.member_model_path(chosen))?;
+        return Ok(Tracker::new(network, inputs)?);
     }
-    let tracker = network_tracker(&folder.model_path(), &device)?;
+    let (network, inputs) = load(&folder.model_path())?;
+    let tracker = Tracker::new(network, inputs)?;
     let members = (1..ensemble)
         .map(|k| {
             let file = folder.member_model_path(k);
@@ -45,7 +56,7 @@ pub fn load_tracker(path: &Path, device_name: &str) -> Result<Tracker> {
                     ),
                 ));
             }
-            load_with_inputs(&file, &device)
+            load(&file)
         })
         .collect::<Result<Vec<_>>>()?;
     Ok(tracker.with_members(members)?)
@@ -120,5 +131,60 @@ pub fn object_check(objects: Option<PathBuf>) -> Result<ObjectCheck> {
                 .map(|_| ())
                 .map_err(|e| UnknownObject::new(name, e.to_string()))
         })),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use h2oca_data::coords::Encoding;
+    use h2oca_data::normalise::Normaliser;
+    use h2oca_model::{Architecture, H2ocaConfig};
+
+    /// A small network with the default settings, saved as a run folder's weights.
+    fn run_folder(dir: &Path) -> RunFolder {
+        let config = H2ocaConfig {
+            d_model: 8,
+            heads: 2,
+            feed_forward: 16,
+            ..H2ocaConfig::default()
+        };
+        let network = Network::new(
+            Architecture::H2oca,
+            &config,
+            &backend::device("cpu").unwrap(),
+        );
+        let inputs = weights::Inputs {
+            encoding: Encoding::default(),
+            normaliser: Normaliser::identity(),
+        };
+        let folder = RunFolder::new(dir);
+        weights::save(&network, Some(&inputs), &folder.model_path()).unwrap();
+        folder
+    }
+
+    #[test]
+    fn a_run_folders_config_says_how_the_tracker_reads_the_gate() {
+        let dir = tempfile::tempdir().unwrap();
+        let folder = run_folder(dir.path());
+        let edited = "[train.model]\nhindsight = false\ncarry_smoothing = 3\ngrasp_lag = 0\n";
+        std::fs::write(folder.config_path(), edited).unwrap();
+        let tracker = load_tracker(dir.path(), "cpu").unwrap();
+        assert!(!tracker.has_hindsight());
+        assert_eq!((tracker.carry_smoothing(), tracker.grasp_lag()), (3, 0));
+        // The weights' own record, without the run's config.toml: the defaults they saved.
+        let file = load_tracker(&folder.model_path(), "cpu").unwrap();
+        assert!(file.has_hindsight());
+        assert_eq!((file.carry_smoothing(), file.grasp_lag()), (1, 4));
+        // An edit out of range is refused, naming the file and the setting.
+        std::fs::write(folder.config_path(), "[train.model]\ngrasp_lag = 99\n").unwrap();
+        let err = load_tracker(dir.path(), "cpu")
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(
+            err.contains("config.toml: [train.model]: grasp_lag 99 (expected at most 8"),
+            "{err}"
+        );
     }
 }

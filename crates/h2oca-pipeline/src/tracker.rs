@@ -35,13 +35,17 @@ pub fn load_tracker(path: &Path, device_name: &str) -> Result<Tracker> {
             .map(|(network, inputs)| (network.tracked_as(settings), inputs))
     };
     let ensemble = config.ensemble;
-    if config.members == Members::BestOnValidation && ensemble > 1 {
-        let chosen = Selection::read(path)?.chosen;
-        let (network, inputs) = load(&folder.member_model_path(chosen))?;
-        return Ok(Tracker::new(network, inputs)?);
-    }
-    let (network, inputs) = load(&folder.model_path())?;
+    let chosen = config.members == Members::BestOnValidation && ensemble > 1;
+    let first = if chosen {
+        Selection::read(path)?.chosen
+    } else {
+        0
+    };
+    let (network, inputs) = load(&folder.member_model_path(first))?;
     let tracker = Tracker::new(network, inputs)?;
+    if chosen {
+        return Ok(tracker);
+    }
     let members = (1..ensemble)
         .map(|k| {
             let file = folder.member_model_path(k);

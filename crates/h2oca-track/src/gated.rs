@@ -465,9 +465,10 @@ pub(crate) fn hindsight(
             let s = best(&|i| (point(&frames[i]) - poses[i].translation).norm(), 0)?;
             return Some(anchors::follow(anchor, &frames[s], now, &poses[s]));
         }
-        let s = poses.len().checked_sub(1)?.saturating_sub(grasp_lag - 1);
+        let s = poses.len().saturating_sub(grasp_lag);
+        let grasped = poses.get(s)?;
         let held = anchors::mean(&frames[s..poses.len()], 0);
-        Some(anchors::follow(anchor, &held, now, &poses[s]))
+        Some(anchors::follow(anchor, &held, now, grasped))
     } else if carries(previous) && anchor == Anchor::Still {
         let s = best(
             &|i| (poses[i].translation - poses[i - 1].translation).norm(),

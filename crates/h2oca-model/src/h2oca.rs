@@ -49,7 +49,7 @@ pub const GRASP_LAG: usize = 4;
 /// constant velocity; anchor inputs, a gate, hindsight for the gate's late changes, and how
 /// the tracker reads the gate (body anchors only, a smoothed carry, one hand over both, the
 /// nearer hand, the gate over its windows, a grasp by both hands made before its
-/// confirmation). On the built-in dataset the original's network never beats constant
+/// confirmation, a grasp looked for since the object came to rest). On the built-in dataset the original's network never beats constant
 /// velocity; with both fixes it does in the next-n modes, and with the gate it tracks
 /// recursively (bench/RECURSIVE.md's ablation says by how much).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -121,6 +121,13 @@ pub struct H2ocaConfig {
     /// one-hand grasp is made at the hand's closest approach: but two hands come at a box
     /// from either side, so their midpoint nears its centre frames before they hold it.
     pub grasp_lag: usize,
+    /// With hindsight: a grasp the gate confirms at a hand's closest approach (by one hand,
+    /// or by both with `grasp_lag` 0) looks for it over every frame since the object came to
+    /// rest, not only the last [`HINDSIGHT`] (`h2oca_track::gated::hindsight`). A large object
+    /// dragged by one hand far from its centre can leave the gate in doubt for a second or
+    /// more; the object is then taken up from where the hand took it, not from where it was
+    /// left behind.
+    pub grasp_since_rest: bool,
 }
 
 impl Default for H2ocaConfig {
@@ -149,6 +156,7 @@ impl Default for H2ocaConfig {
             uneven_hands: true,
             gate_horizon_weight: GATE_HORIZON_WEIGHT,
             grasp_lag: GRASP_LAG,
+            grasp_since_rest: true,
         }
     }
 }
@@ -274,6 +282,7 @@ impl H2ocaConfig {
             uneven_hands: settings.uneven_hands,
             gate_horizon_weight: settings.gate_horizon_weight,
             grasp_lag: settings.grasp_lag,
+            grasp_since_rest: settings.grasp_since_rest,
             ..self.clone()
         }
     }
@@ -312,6 +321,7 @@ impl H2ocaConfig {
             uneven_hands: false,
             gate_horizon_weight: 0.0,
             grasp_lag: 0,
+            grasp_since_rest: false,
             ..Self::default()
         }
     }

@@ -32,7 +32,8 @@ use h2oca_eval::table::write_csv;
 /// (`H2ocaConfig::uneven_hands`), how much the windows before the one a frame is first
 /// masked in weigh in the gate's decision for it (`H2ocaConfig::gate_horizon_weight`), and
 /// how many frames before its confirmation a grasp by both hands is made
-/// (`H2ocaConfig::grasp_lag`, 0 at the closest approach).
+/// (`H2ocaConfig::grasp_lag`, 0 at the closest approach), and whether a grasp at a closest
+/// approach is looked for since the object came to rest (`H2ocaConfig::grasp_since_rest`).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
@@ -50,6 +51,7 @@ pub struct Setup {
     pub uneven_hands: bool,
     pub gate_horizon_weight: f32,
     pub grasp_lag: usize,
+    pub grasp_since_rest: bool,
 }
 
 impl Setup {
@@ -70,6 +72,7 @@ impl Setup {
             uneven_hands: false,
             gate_horizon_weight: 0.0,
             grasp_lag: 0,
+            grasp_since_rest: false,
         }
     }
 
@@ -92,6 +95,7 @@ impl Setup {
             uneven_hands: false,
             gate_horizon_weight: 0.0,
             grasp_lag: 0,
+            grasp_since_rest: false,
         }
     }
 
@@ -155,6 +159,17 @@ impl Setup {
         }
     }
 
+    /// This setup with a grasp at a closest approach looked for since the object came to
+    /// rest.
+    const fn grasp_since_rest(self, folder: &'static str, label: &'static str) -> Self {
+        Self {
+            folder,
+            label,
+            grasp_since_rest: true,
+            ..self
+        }
+    }
+
     /// This setup with the gate deciding each frame from every window that predicted it.
     const fn gate_over_windows(self, folder: &'static str, label: &'static str) -> Self {
         Self {
@@ -165,6 +180,12 @@ impl Setup {
         }
     }
 }
+
+/// The chosen network with a grasp by both hands made before its confirmation.
+const GRASP: Setup = WINDOWS.grasp_before_confirmation(
+    "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp",
+    "+ grasp before the confirmation",
+);
 
 /// The chosen network with the gate deciding each frame from every window that predicted it.
 const WINDOWS: Setup = UNEVEN.gate_over_windows(
@@ -205,7 +226,7 @@ const BODIES_ONLY: Setup = Setup::ingredients(
     [true, true, true, true, true],
 );
 
-pub const SETUPS: [Setup; 17] = [
+pub const SETUPS: [Setup; 18] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -247,9 +268,10 @@ pub const SETUPS: [Setup; 17] = [
     ONE_HAND,
     UNEVEN,
     WINDOWS,
-    WINDOWS.grasp_before_confirmation(
-        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp",
-        "+ grasp before the confirmation (default)",
+    GRASP,
+    GRASP.grasp_since_rest(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest",
+        "+ grasp since the rest (default)",
     ),
 ];
 
@@ -320,6 +342,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         config.train.model.uneven_hands = setup.uneven_hands;
         config.train.model.gate_horizon_weight = setup.gate_horizon_weight;
         config.train.model.grasp_lag = setup.grasp_lag;
+        config.train.model.grasp_since_rest = setup.grasp_since_rest;
         if !setup.lagged {
             config.train.lagged_copies.clear();
         } else if config.train.lagged_copies.is_empty() {

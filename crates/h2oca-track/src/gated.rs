@@ -39,12 +39,14 @@ struct Lane {
 /// is late by are made up in [`hindsight`].
 pub const GATE_FRAMES: usize = 3;
 
-/// The gate's decisions along one chain: the anchor in use, and the new pick waiting for
-/// confirmation with the frames it has been picked in.
+/// The gate's decisions along one chain: the anchor in use, the new pick waiting for
+/// confirmation with the frames it has been picked in, and where each carrying point came
+/// nearest the resting object before the frames [`hindsight`] looks back over.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Gate {
     pub(crate) current: Anchor,
     pending: Option<(Anchor, usize)>,
+    pub(crate) rest: Rest,
 }
 
 impl Gate {
@@ -52,6 +54,7 @@ impl Gate {
         Self {
             current,
             pending: None,
+            rest: Rest::default(),
         }
     }
 
@@ -359,15 +362,21 @@ impl Tracker {
         let before = *lane.poses.last().expect("a lane starts from given poses");
         let before_rotation = *lane.rotations.last().expect("as many as poses");
         let n = HINDSIGHT.min(pos);
-        let looked_back = self.network.config().hindsight.then(|| {
+        let config = self.network.config();
+        let earliest = lane.poses.len() - n;
+        let looked_back = config.hindsight.then(|| {
             hindsight(
                 previous,
                 anchor,
                 &step.frames[pos - n..=pos],
-                &lane.poses[lane.poses.len() - n..],
-                self.grasp_lag(),
+                &lane.poses[earliest..],
+                config.grasp_lag,
+                config.grasp_since_rest.then_some(&lane.gate.rest),
             )
         });
+        if let Some(&second) = lane.poses.get(earliest + 1) {
+            lane.gate.rest.remember(&second, &step.frames[pos - n + 1]);
+        }
         let (pose, rotation) = moved(
             anchor,
             looked_back.flatten(),
@@ -433,6 +442,64 @@ pub(crate) fn moved(
 /// Frames back a change of anchor looks for the frame it happened in.
 pub use h2oca_model::h2oca::HINDSIGHT;
 
+/// The point of the body that carries the object as `anchor` does, in one frame's body frames
+/// (`None` for `Still` and `Free`).
+fn carrying_point(anchor: Anchor, frames: &[RigidTransform; 3]) -> Option<Vec3> {
+    match anchor {
+        Anchor::LeftHand => Some(frames[0].translation),
+        Anchor::RightHand => Some(frames[1].translation),
+        Anchor::BothHands => Some((frames[0].translation + frames[1].translation) * 0.5),
+        Anchor::Chest => Some(frames[2].translation),
+        Anchor::Still | Anchor::Free => None,
+    }
+}
+
+/// Where each carrying point came nearest a resting object, over the frames it has rested in
+/// that [`hindsight`] no longer looks back over (`H2ocaConfig::grasp_since_rest`): a large
+/// object dragged by one hand far from its centre can leave the gate in doubt for a second
+/// or more, and is then still taken up from where the hand took it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Rest {
+    /// The resting pose the frames below saw.
+    pose: Option<RigidTransform>,
+    /// Per anchor ([`Anchor::index`]): the least distance of its carrying point from the
+    /// object's centre, and that frame's body frames.
+    nearest: [Option<(f64, [RigidTransform; 3])>; ANCHORS],
+}
+
+impl Rest {
+    /// Takes in a frame about to leave the look-back, the second of it (the first's body
+    /// frames are smoothed from one side alone): the object's pose and the body frames then. A
+    /// pose other than the one remembered starts the memory anew (a carried object's changes
+    /// every frame).
+    pub(crate) fn remember(&mut self, pose: &RigidTransform, frames: &[RigidTransform; 3]) {
+        if self.pose != Some(*pose) {
+            *self = Self {
+                pose: Some(*pose),
+                ..Self::default()
+            };
+        }
+        for anchor in Anchor::ALL {
+            let Some(point) = carrying_point(anchor, frames) else {
+                continue;
+            };
+            let d = (point - pose.translation).norm();
+            let slot = &mut self.nearest[anchor.index()];
+            if slot.is_none_or(|(best, _)| d < best) {
+                *slot = Some((d, *frames));
+            }
+        }
+    }
+
+    /// The nearest frame remembered for `anchor` while the object rested at `pose`.
+    fn nearest(&self, anchor: Anchor, pose: &RigidTransform) -> Option<(f64, [RigidTransform; 3])> {
+        if self.pose != Some(*pose) {
+            return None;
+        }
+        self.nearest[anchor.index()]
+    }
+}
+
 /// Where the object is now had the gate's change from `previous` to `anchor` been made in the
 /// frame it most likely happened in, a decision being confirmed some frames after the grasp or
 /// the release (`frames`: the body frames of the last frames, now's last; `poses`: the
@@ -441,13 +508,15 @@ pub use h2oca_model::h2oca::HINDSIGHT;
 /// from there to the frame before now (`H2ocaConfig::grasp_lag`, 0 the closest approach
 /// too). A release happens where the carried object moved least. `None` for other changes.
 /// The frames looked back over may reach past the gate's last change: a release soon after a
-/// grasp then puts the object back where it rested, which undoes a false grasp.
+/// grasp then puts the object back where it rested, which undoes a false grasp. A closest
+/// approach is also looked for in `rest`, the frames before those the object rested in.
 pub(crate) fn hindsight(
     previous: Anchor,
     anchor: Anchor,
     frames: &[[RigidTransform; 3]],
     poses: &[RigidTransform],
     grasp_lag: usize,
+    rest: Option<&Rest>,
 ) -> Option<RigidTransform> {
     let carries = |a: Anchor| !matches!(a, Anchor::Still | Anchor::Free);
     let now = frames.last()?;
@@ -455,14 +524,18 @@ pub(crate) fn hindsight(
         (from..poses.len()).min_by(|&a, &b| score(a).total_cmp(&score(b)))
     };
     if previous == Anchor::Still && carries(anchor) {
-        let point = |f: &[RigidTransform; 3]| match anchor {
-            Anchor::LeftHand => f[0].translation,
-            Anchor::RightHand => f[1].translation,
-            Anchor::BothHands => (f[0].translation + f[1].translation) * 0.5,
-            _ => f[2].translation,
-        };
         if grasp_lag == 0 || anchor != Anchor::BothHands {
-            let s = best(&|i| (point(&frames[i]) - poses[i].translation).norm(), 0)?;
+            let distance = |i: usize| {
+                carrying_point(anchor, &frames[i])
+                    .map_or(0.0, |p| (p - poses[i].translation).norm())
+            };
+            let s = best(&distance, 0)?;
+            let resting = poses.last()?;
+            if let Some((d, nearest)) = rest.and_then(|r| r.nearest(anchor, resting))
+                && d < distance(s)
+            {
+                return Some(anchors::follow(anchor, &nearest, now, resting));
+            }
             return Some(anchors::follow(anchor, &frames[s], now, &poses[s]));
         }
         let s = poses.len().saturating_sub(grasp_lag);
@@ -745,10 +818,52 @@ mod tests {
             .map(|&y| body(Vec3::new(-0.5, 1.0, 0.0), Vec3::new(0.5, y, 0.0)))
             .collect();
         let poses = vec![rest; heights.len() - 1];
-        let taken = hindsight(Anchor::Still, Anchor::RightHand, &frames, &poses, 0).unwrap();
+        let taken = hindsight(Anchor::Still, Anchor::RightHand, &frames, &poses, 0, None).unwrap();
         let expected = anchors::follow(Anchor::RightHand, &frames[3], &frames[6], &rest);
         assert!((taken.translation - expected.translation).norm() < 1e-12);
         assert!((taken.translation.y - 0.86).abs() < 1e-12, "{taken:?}");
+    }
+
+    #[test]
+    fn a_grasp_confirmed_long_after_the_hand_took_the_object_starts_there() {
+        let rest = RigidTransform::new(Mat3::identity(), Vec3::new(0.5, 0.8, 0.0));
+        let wrist = |x: f64| body(Vec3::new(-0.5, 1.0, 0.0), Vec3::new(x, 0.85, 0.0));
+        // Before the look-back the right wrist reached the object (7 cm off), while the gate
+        // doubted; in it, the hand is already dragging on, 30 to 44 cm off the left-behind
+        // object.
+        let mut memory = Rest::default();
+        for x in [0.8, 0.62, 0.55, 0.6] {
+            memory.remember(&rest, &wrist(x));
+        }
+        let frames: Vec<_> = (0..8).map(|k| wrist(0.8 + 0.02 * k as f64)).collect();
+        let poses = vec![rest; frames.len() - 1];
+        let taken = |memory| {
+            hindsight(Anchor::Still, Anchor::RightHand, &frames, &poses, 4, memory).unwrap()
+        };
+        // Carried from the frame it was reached in, the object is where the hand has taken it
+        // since: 0.5 + (0.94 - 0.55).
+        let since_rest = taken(Some(&memory));
+        assert!(
+            (since_rest.translation.x - 0.89).abs() < 1e-12,
+            "{since_rest:?}"
+        );
+        // Within the look-back alone it starts 30 cm behind the hand.
+        let look_back = taken(None);
+        let expected = anchors::follow(Anchor::RightHand, &frames[0], &frames[7], &rest);
+        assert_eq!(look_back, expected);
+        // A memory of another resting pose is not read, nor one farther than the look-back.
+        let mut elsewhere = Rest::default();
+        let moved = RigidTransform::new(Mat3::identity(), Vec3::new(0.6, 0.8, 0.0));
+        elsewhere.remember(&moved, &wrist(0.6));
+        assert_eq!(taken(Some(&elsewhere)), expected);
+        let mut far = Rest::default();
+        far.remember(&rest, &wrist(1.0));
+        assert_eq!(taken(Some(&far)), expected);
+        // A new resting pose starts the memory anew.
+        let mut renewed = memory;
+        renewed.remember(&moved, &wrist(1.5));
+        assert_eq!(renewed.nearest(Anchor::RightHand, &rest), None);
+        assert!(renewed.nearest(Anchor::RightHand, &moved).is_some());
     }
 
     #[test]
@@ -771,7 +886,8 @@ mod tests {
             })
             .collect();
         let poses = vec![rest; frames.len() - 1];
-        let taken = |anchor, lag| hindsight(Anchor::Still, anchor, &frames, &poses, lag).unwrap();
+        let taken =
+            |anchor, lag| hindsight(Anchor::Still, anchor, &frames, &poses, lag, None).unwrap();
         let tilt = |pose: RigidTransform| rotation::log(&pose.rotation).norm();
         // The closest approach is the first frame, on the box's centre before the hands held
         // it: the wrists' turn since then turns the box with them.
@@ -796,7 +912,7 @@ mod tests {
         let at = |y: f64| RigidTransform::new(Mat3::identity(), Vec3::new(0.0, y, 0.0));
         // Lowered, set down at frame 3 (the smallest step), then carried on up by the hand.
         let poses = [at(1.0), at(0.9), at(0.85), at(0.84), at(0.9)];
-        let put = hindsight(Anchor::BothHands, Anchor::Still, &frames, &poses, 4).unwrap();
+        let put = hindsight(Anchor::BothHands, Anchor::Still, &frames, &poses, 4, None).unwrap();
         assert_eq!(put.translation, poses[3].translation);
         // A change from one hand to the other, or to free, moves the object as it is.
         for (from, to) in [
@@ -806,7 +922,7 @@ mod tests {
             (Anchor::Still, Anchor::Free),
         ] {
             assert!(
-                hindsight(from, to, &frames, &poses, 4).is_none(),
+                hindsight(from, to, &frames, &poses, 4, None).is_none(),
                 "{from:?}"
             );
         }

@@ -253,6 +253,12 @@ impl Tracker {
         self.network.config().grasp_lag
     }
 
+    /// Whether a grasp at a closest approach is looked for since the object came to rest (see
+    /// `H2ocaConfig::grasp_since_rest`).
+    pub fn grasp_since_rest(&self) -> bool {
+        self.network.config().grasp_since_rest
+    }
+
     /// How the gate's probabilities become the anchor picked (`H2ocaConfig::free_motion`,
     /// `one_hand_share` and `uneven_hands`).
     pub(crate) fn picking(&self) -> gated::Picking {

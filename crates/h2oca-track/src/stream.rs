@@ -124,6 +124,7 @@ impl Model {
             gate: self.network.has_gate(),
             hindsight: self.network.has_hindsight(),
             grasp_lag: self.network.grasp_lag(),
+            grasp_since_rest: self.network.grasp_since_rest(),
             picking: self.network.picking(),
             carry_smoothing: self.network.carry_smoothing(),
         }
@@ -142,6 +143,9 @@ struct Shape {
     hindsight: bool,
     /// Frames back a grasp it confirms is made (`H2ocaConfig::grasp_lag`).
     grasp_lag: usize,
+    /// A grasp at a closest approach is looked for since the object came to rest
+    /// (`H2ocaConfig::grasp_since_rest`).
+    grasp_since_rest: bool,
     /// How its probabilities become the anchor picked.
     picking: gated::Picking,
     /// The carrying body frames' smoothing (`H2ocaConfig::carry_smoothing`).
@@ -527,26 +531,31 @@ impl Stream {
             let (human_before, human_now) = (frames(v + k - 1), frames(v + k));
             let reach = gated::Reach::of(&last.transform(), &human_now);
             let anchor = state.decide(&logits, self.shape.picking, reach);
-            if k == 0 {
-                after_first = state;
-            }
+            let history: Vec<RigidTransform> = self
+                .committed
+                .iter()
+                .chain(&out)
+                .map(ObjectPose::transform)
+                .collect();
+            let n = gated::HINDSIGHT.min(history.len());
+            let earliest = history.len() - n;
             let looked_back = (self.shape.hindsight && previous != anchor).then(|| {
-                let history: Vec<RigidTransform> = self
-                    .committed
-                    .iter()
-                    .chain(&out)
-                    .map(ObjectPose::transform)
-                    .collect();
-                let n = gated::HINDSIGHT.min(history.len());
                 let body: Vec<[RigidTransform; 3]> = (v + k - n..=v + k).map(frames).collect();
                 gated::hindsight(
                     previous,
                     anchor,
                     &body,
-                    &history[history.len() - n..],
+                    &history[earliest..],
                     self.shape.grasp_lag,
+                    self.shape.grasp_since_rest.then_some(&state.rest),
                 )
             });
+            if let Some(second) = history.get(earliest + 1) {
+                state.rest.remember(second, &frames(v + k - n + 1));
+            }
+            if k == 0 {
+                after_first = state;
+            }
             let (pose, r) = gated::moved(
                 anchor,
                 looked_back.flatten(),

@@ -42,9 +42,19 @@ fn small() -> H2ocaConfig {
     }
 }
 
+/// An untrained network drawn from `seed`: the device's generator is shared by the tests
+/// running at once, so it is seeded and drawn from under one lock.
+fn seeded_network(config: &H2ocaConfig, seed: u64) -> Network {
+    static DRAWS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _drawing = DRAWS.lock().unwrap_or_else(|e| e.into_inner());
+    let device = Device::flex();
+    device.seed(seed);
+    Network::new(Architecture::H2oca, config, &device)
+}
+
 fn model_of(config: H2ocaConfig, system: CoordinateSystem, silent: bool, body: BodyModel) -> Model {
     let device = Device::flex();
-    let mut network = Network::new(Architecture::H2oca, &config, &device);
+    let mut network = seeded_network(&config, 0);
     if silent && let Network::H2oca(h) = &mut network {
         for head in [&mut h.mlp_output_pose, &mut h.mlp_output_trans] {
             head.weight = Param::from_tensor(Tensor::zeros([16, 3], &device));
@@ -148,22 +158,33 @@ fn a_gated_stream_commits_the_offline_trackers_poses() {
     commits_the_offline_poses(&model, &track, "gated");
 }
 
+/// The recursive tracker's translations of `track`.
+fn path(model: &Model, track: &Track) -> Vec<Vec3> {
+    model
+        .network
+        .track(std::slice::from_ref(track), Mode::Recursive)[0]
+        .translation
+        .clone()
+}
+
 #[test]
 fn a_stream_averaging_the_gate_over_its_windows_commits_the_offline_trackers_poses() {
     let (track, body) = track_and_body();
+    // Grasps within the look-back alone: taken up since the rest, the untrained gate's
+    // grasps all start from the same frames, which hides how its decisions differ.
+    let own = H2ocaConfig {
+        grasp_since_rest: false,
+        ..small()
+    };
     let config = H2ocaConfig {
         gate_horizon_weight: 0.5,
-        ..small()
+        ..own.clone()
     };
     let averaged = model_of(config, CoordinateSystem::Offsets, false, body.clone());
     commits_the_offline_poses(&averaged, &track, "averaged gate");
     // The averaging changes what the untrained gate decides: the two paths differ.
-    let own = model_of(small(), CoordinateSystem::Offsets, false, body);
-    let path = |m: &Model| {
-        m.network
-            .track(std::slice::from_ref(&track), Mode::Recursive)
-    };
-    assert_ne!(path(&averaged)[0].translation, path(&own)[0].translation);
+    let own = model_of(own, CoordinateSystem::Offsets, false, body);
+    assert_ne!(path(&averaged, &track), path(&own, &track));
 }
 
 #[test]
@@ -171,9 +192,7 @@ fn an_ensembles_stream_commits_the_offline_trackers_poses() {
     let (track, body) = track_and_body();
     // Untrained members of other seeds: their gates disagree, so their vote decides.
     let member = |seed: u64| {
-        let device = Device::flex();
-        device.seed(seed);
-        let network = Network::new(Architecture::H2oca, &small(), &device);
+        let network = seeded_network(&small(), seed);
         let inputs = Inputs {
             encoding: Encoding::default(),
             normaliser: Normaliser::identity(),

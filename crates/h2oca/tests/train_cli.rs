@@ -650,8 +650,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Seventeen setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 17 * 3 * 2, "{csv}");
+    // Eighteen setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 18 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -670,7 +670,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ one hand over both",
             "+ nearer hand when uneven",
             "+ gate over its windows",
-            "+ grasp before the confirmation (default)",
+            "+ grasp before the confirmation",
+            "+ grasp since the rest (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -781,7 +782,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             && config.contains("one_hand_share = 1.0")
             && config.contains("uneven_hands = false")
             && config.contains("gate_horizon_weight = 0.0")
-            && config.contains("grasp_lag = 0"),
+            && config.contains("grasp_lag = 0")
+            && config.contains("grasp_since_rest = false"),
         "{config}"
     );
     assert!(best.join("selection.json").is_file());
@@ -814,7 +816,15 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     assert_eq!(
         grasp,
         windows.replace("grasp_lag = 0", "grasp_lag = 4"),
-        "the default differs from the row before in the grasp's lag alone"
+        "the row differs from the row before in the grasp's lag alone"
+    );
+    let since_rest = config_of(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest",
+    );
+    assert_eq!(
+        since_rest,
+        grasp.replace("grasp_since_rest = false", "grasp_since_rest = true"),
+        "the default differs from the row before in the grasp's look-back alone"
     );
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");

@@ -170,8 +170,8 @@ fn path(model: &Model, track: &Track) -> Vec<Vec3> {
 #[test]
 fn a_stream_averaging_the_gate_over_its_windows_commits_the_offline_trackers_poses() {
     let (track, body) = track_and_body();
-    // Grasps within the look-back alone: taken up since the rest, the untrained gate's
-    // grasps all start from the same frames, which hides how its decisions differ.
+    // Grasps within the look-back alone, so that the comparison is of the gate's decisions:
+    // the memory since the rest can start grasps decided at different frames from one frame.
     let own = H2ocaConfig {
         grasp_since_rest: false,
         ..small()

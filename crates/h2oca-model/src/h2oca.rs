@@ -43,6 +43,12 @@ pub const HINDSIGHT: usize = 8;
 /// validation split over five seeds against 3 and the closest approach (bench/RECURSIVE.md).
 pub const GRASP_LAG: usize = 4;
 
+/// `H2ocaConfig::put_down` by default. The gate was first chosen with 0.85, before the grasp
+/// was made in hindsight (bench/RECURSIVE.md): with it, a carry dropped in the middle costs more
+/// than a release caught late. Measured on the built-in dataset's validation split over five
+/// seeds against 0.75 to 0.99.
+pub const PUT_DOWN: f64 = 0.95;
+
 /// Every size and choice of the network. The defaults are the original's sizes and choices but
 /// for two fixes and the additions that make it track ([`Self::original`] is the original
 /// exactly): masked tokens that keep their position, heads that predict the change from
@@ -128,6 +134,12 @@ pub struct H2ocaConfig {
     /// more; the object is then taken up from where the hand took it, not from where it was
     /// left behind.
     pub grasp_since_rest: bool,
+    /// With a gate: a moving object is put down when the gate gives rest at least this
+    /// probability over its confirming frames (`h2oca_track::GATE_FRAMES`). A carry dropped in
+    /// the middle leaves the object behind in the air, and the hand is soon too far for
+    /// hindsight to take it up where it was; a release caught late drags the object with the
+    /// hand until the gate is sure.
+    pub put_down: f64,
 }
 
 impl Default for H2ocaConfig {
@@ -157,6 +169,7 @@ impl Default for H2ocaConfig {
             gate_horizon_weight: GATE_HORIZON_WEIGHT,
             grasp_lag: GRASP_LAG,
             grasp_since_rest: true,
+            put_down: PUT_DOWN,
         }
     }
 }
@@ -192,13 +205,15 @@ pub enum ConfigError {
     GateHorizonWeight { weight: f32 },
     #[error("grasp_lag {lag} (expected at most {HINDSIGHT} frames)")]
     GraspLag { lag: usize },
+    #[error("put_down {put_down} (expected 0 <= put_down < 1)")]
+    PutDown { put_down: f64 },
 }
 
 impl H2ocaConfig {
     /// Refuses what no network can be built from, before one is: zero sizes, heads that do not
     /// divide `d_model`, masked frames outside the window, windows or stacks beyond
-    /// [`MAX_WINDOW`] and [`MAX_LAYERS`], a dropout, a one-hand share or a gate horizon weight
-    /// out of its range.
+    /// [`MAX_WINDOW`] and [`MAX_LAYERS`], a dropout, a one-hand share, a gate horizon weight or
+    /// a put-down probability out of its range.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let sizes = [
             ("d_model", self.d_model),
@@ -249,6 +264,12 @@ impl H2ocaConfig {
                 lag: self.grasp_lag,
             });
         }
+        // From 1 on, nothing would ever be put down.
+        if !(0.0..1.0).contains(&self.put_down) {
+            return Err(ConfigError::PutDown {
+                put_down: self.put_down,
+            });
+        }
         Ok(())
     }
 
@@ -283,6 +304,7 @@ impl H2ocaConfig {
             gate_horizon_weight: settings.gate_horizon_weight,
             grasp_lag: settings.grasp_lag,
             grasp_since_rest: settings.grasp_since_rest,
+            put_down: settings.put_down,
             ..self.clone()
         }
     }
@@ -758,6 +780,10 @@ mod tests {
         assert_eq!(
             with(|c| c.grasp_lag = 9),
             "grasp_lag 9 (expected at most 8 frames)"
+        );
+        assert_eq!(
+            with(|c| c.put_down = 1.0),
+            "put_down 1 (expected 0 <= put_down < 1)"
         );
         let longest = H2ocaConfig {
             grasp_lag: HINDSIGHT,

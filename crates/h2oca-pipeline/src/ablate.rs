@@ -32,8 +32,9 @@ use h2oca_eval::table::write_csv;
 /// (`H2ocaConfig::uneven_hands`), how much the windows before the one a frame is first
 /// masked in weigh in the gate's decision for it (`H2ocaConfig::gate_horizon_weight`), and
 /// how many frames before its confirmation a grasp by both hands is made
-/// (`H2ocaConfig::grasp_lag`, 0 at the closest approach), and whether a grasp at a closest
-/// approach is looked for since the object came to rest (`H2ocaConfig::grasp_since_rest`).
+/// (`H2ocaConfig::grasp_lag`, 0 at the closest approach), whether a grasp at a closest
+/// approach is looked for since the object came to rest (`H2ocaConfig::grasp_since_rest`),
+/// and from which probability of rest a moving object is put down (`H2ocaConfig::put_down`).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
@@ -52,6 +53,7 @@ pub struct Setup {
     pub gate_horizon_weight: f32,
     pub grasp_lag: usize,
     pub grasp_since_rest: bool,
+    pub put_down: f64,
 }
 
 impl Setup {
@@ -73,6 +75,7 @@ impl Setup {
             gate_horizon_weight: 0.0,
             grasp_lag: 0,
             grasp_since_rest: false,
+            put_down: FIRST_PUT_DOWN,
         }
     }
 
@@ -96,6 +99,7 @@ impl Setup {
             gate_horizon_weight: 0.0,
             grasp_lag: 0,
             grasp_since_rest: false,
+            put_down: FIRST_PUT_DOWN,
         }
     }
 
@@ -170,6 +174,16 @@ impl Setup {
         }
     }
 
+    /// This setup with a moving object put down only when the gate is sure it rests.
+    const fn sure_put_down(self, folder: &'static str, label: &'static str) -> Self {
+        Self {
+            folder,
+            label,
+            put_down: h2oca_model::h2oca::PUT_DOWN,
+            ..self
+        }
+    }
+
     /// This setup with the gate deciding each frame from every window that predicted it.
     const fn gate_over_windows(self, folder: &'static str, label: &'static str) -> Self {
         Self {
@@ -180,6 +194,16 @@ impl Setup {
         }
     }
 }
+
+/// The put-down probability the gate was first chosen with, before the grasp was made in
+/// hindsight: every row before the last has it.
+const FIRST_PUT_DOWN: f64 = 0.85;
+
+/// The chosen network with a grasp at a closest approach looked for since the rest.
+const SINCE_REST: Setup = GRASP.grasp_since_rest(
+    "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest",
+    "+ grasp since the rest",
+);
 
 /// The chosen network with a grasp by both hands made before its confirmation.
 const GRASP: Setup = WINDOWS.grasp_before_confirmation(
@@ -226,7 +250,7 @@ const BODIES_ONLY: Setup = Setup::ingredients(
     [true, true, true, true, true],
 );
 
-pub const SETUPS: [Setup; 18] = [
+pub const SETUPS: [Setup; 19] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -269,9 +293,10 @@ pub const SETUPS: [Setup; 18] = [
     UNEVEN,
     WINDOWS,
     GRASP,
-    GRASP.grasp_since_rest(
-        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest",
-        "+ grasp since the rest (default)",
+    SINCE_REST,
+    SINCE_REST.sure_put_down(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down",
+        "+ put down when sure (default)",
     ),
 ];
 
@@ -343,6 +368,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         config.train.model.gate_horizon_weight = setup.gate_horizon_weight;
         config.train.model.grasp_lag = setup.grasp_lag;
         config.train.model.grasp_since_rest = setup.grasp_since_rest;
+        config.train.model.put_down = setup.put_down;
         if !setup.lagged {
             config.train.lagged_copies.clear();
         } else if config.train.lagged_copies.is_empty() {

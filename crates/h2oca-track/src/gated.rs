@@ -91,6 +91,9 @@ pub(crate) struct Picking {
     /// The nearer hand is picked over both when the other wrist is [`UNEVEN_HANDS_M`]
     /// further from the object (`H2ocaConfig::uneven_hands`).
     pub(crate) uneven_hands: bool,
+    /// A moving object is put down from this probability of rest on
+    /// (`H2ocaConfig::put_down`).
+    pub(crate) put_down: f64,
 }
 
 impl Picking {
@@ -99,6 +102,7 @@ impl Picking {
             free_motion: config.free_motion,
             one_hand_share: config.one_hand_share,
             uneven_hands: config.uneven_hands,
+            put_down: config.put_down,
         }
     }
 }
@@ -570,13 +574,14 @@ pub(crate) fn given_anchor(
 }
 
 /// A resting object is taken up when the gate gives motion of any kind at least this
-/// probability, and a moving one put down when it gives rest more than [`PUT_DOWN`]: a missed
-/// grasp leaves the object behind for good, while a wrong one is cut short by the next frames.
-/// Chosen with [`GATE_FRAMES`] on the built-in dataset's validation split, with the network
-/// trained on late copies and [`hindsight`] on (recursive ADD AUC 42.7 % at 0.2, 0.85 and 2
-/// frames; 52.8 % at these and 3).
+/// probability, and a moving one put down when it gives rest more than
+/// `H2ocaConfig::put_down` ([`PUT_DOWN`] by default): a missed grasp leaves the object behind
+/// for good, while a wrong one is cut short by the next frames. Chosen with [`GATE_FRAMES`] on
+/// the built-in dataset's validation split, with the network trained on late copies and
+/// [`hindsight`] on (recursive ADD AUC 42.7 % at 0.2, 0.85 and 2 frames; 52.8 % at these and
+/// 3).
 pub const TAKE_UP: f32 = 0.3;
-pub const PUT_DOWN: f32 = 0.85;
+pub use h2oca_model::h2oca::PUT_DOWN;
 
 /// Metres one wrist may be further from the object's centre than the other while both carry
 /// it (`H2ocaConfig::uneven_hands`). On the built-in dataset 95 % of the frames labelled both
@@ -608,7 +613,7 @@ fn pick(logits: &[f32], current: Anchor, picking: Picking, reach: Reach) -> Anch
     let rests = if current == Anchor::Still {
         1.0 - still < TAKE_UP
     } else {
-        still > PUT_DOWN
+        f64::from(still) > picking.put_down
     };
     if rests { Anchor::Still } else { moving }
 }
@@ -667,6 +672,7 @@ mod tests {
             free_motion,
             one_hand_share,
             uneven_hands: false,
+            put_down: PUT_DOWN,
         }
     }
 

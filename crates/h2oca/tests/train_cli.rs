@@ -650,8 +650,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Eighteen setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 18 * 3 * 2, "{csv}");
+    // Nineteen setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 19 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -671,7 +671,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ nearer hand when uneven",
             "+ gate over its windows",
             "+ grasp before the confirmation",
-            "+ grasp since the rest (default)",
+            "+ grasp since the rest",
+            "+ put down when sure (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -783,7 +784,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             && config.contains("uneven_hands = false")
             && config.contains("gate_horizon_weight = 0.0")
             && config.contains("grasp_lag = 0")
-            && config.contains("grasp_since_rest = false"),
+            && config.contains("grasp_since_rest = false")
+            && config.contains("put_down = 0.85"),
         "{config}"
     );
     assert!(best.join("selection.json").is_file());
@@ -824,7 +826,15 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     assert_eq!(
         since_rest,
         grasp.replace("grasp_since_rest = false", "grasp_since_rest = true"),
-        "the default differs from the row before in the grasp's look-back alone"
+        "the row differs from the row before in the grasp's look-back alone"
+    );
+    let put_down = config_of(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down",
+    );
+    assert_eq!(
+        put_down,
+        since_rest.replace("put_down = 0.85", "put_down = 0.95"),
+        "the default differs from the row before in the put-down alone"
     );
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");

@@ -34,7 +34,7 @@ fn main() -> Result<(), Error> {
             &names,
             &body,
             &h2oca_data::calib::Cameras::All,
-            &[],
+            &h2oca_data::load::Copies::default(),
             Encoding::default(),
             WindowSpec::default(),
         )?;

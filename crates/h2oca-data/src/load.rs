@@ -7,6 +7,7 @@ use crate::anchors::Anchor;
 use crate::bodies::Bodies;
 use crate::calib::{Camera, Cameras};
 use crate::coords::{self, Encoding};
+use crate::human_noise::HumanNoise;
 use crate::sequence::{OBJECT_FILE, SMPL_FILE};
 use crate::view::{Track, WorldMotion};
 use crate::windows::{WindowSet, WindowSpec};
@@ -20,16 +21,28 @@ pub struct Loaded {
     pub bytes_read: u64,
 }
 
+/// The copies of every sequence made besides its own windows (training's; validation and
+/// evaluation score the sequences as they are).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Copies {
+    /// One late copy per lag (see [`WorldMotion::lagged`]).
+    pub lags: Vec<usize>,
+    /// This noise on the late copies' person (seeded by the seed and the sequence's name,
+    /// see [`HumanNoise::apply_to`]), their object and gate labels those of the clean
+    /// person's late copy: a gate that reads the person must learn that a fit's jitter is
+    /// not a motion.
+    pub noise: Option<(HumanNoise, u64)>,
+}
+
 /// The windows of `names`, in that order (so the result does not depend on the thread count),
 /// each sequence posed with its subject's body model from `bodies`, from its `cameras`;
-/// after each sequence's own,
-/// those of its late copies, one per lag in `lags` (see [`WorldMotion::lagged`]).
+/// after each sequence's own, those of its late `copies`.
 pub fn windows(
     data: &Dataset,
     names: &[String],
     bodies: &Bodies,
     cameras: &Cameras,
-    lags: &[usize],
+    copies: &Copies,
     encoding: Encoding,
     spec: WindowSpec,
 ) -> Result<Loaded> {
@@ -51,7 +64,7 @@ pub fn windows(
                 .map(|(i, name)| {
                     (
                         i,
-                        sequence_windows(data, name, bodies, cameras, lags, encoding, spec),
+                        sequence_windows(data, name, bodies, cameras, copies, encoding, spec),
                     )
                 })
                 .collect()
@@ -148,7 +161,7 @@ fn sequence_windows(
     name: &str,
     bodies: &Bodies,
     cameras: &Cameras,
-    lags: &[usize],
+    copies: &Copies,
     encoding: Encoding,
     spec: WindowSpec,
 ) -> Result<Loaded> {
@@ -167,8 +180,25 @@ fn sequence_windows(
     let mut set = WindowSet::new(encoding.system, spec);
     let world = WorldMotion::new(&seq, bodies.get(seq.gender)?)?;
     set.push_cameras(&world, &chosen, encoding);
-    for &lag in lags {
-        set.push_cameras(&world.lagged(lag), &chosen, encoding);
+    let noisy = copies.noise.map(|(noise, seed)| {
+        let mut person = seq.clone();
+        noise.apply_to(&mut person, seed);
+        person
+    });
+    let noisy_world = match &noisy {
+        Some(person) => Some(WorldMotion::new(person, bodies.get(seq.gender)?)?),
+        None => None,
+    };
+    for &lag in &copies.lags {
+        let late = world.lagged(lag);
+        let copy = match &noisy_world {
+            // The late object with the noisy person, labelled as the clean person moves it.
+            Some(person) => {
+                person.rollout(late.motion().object.to_vec(), coords::labels(late.motion()))
+            }
+            None => late,
+        };
+        set.push_cameras(&copy, &chosen, encoding);
     }
     Ok(Loaded {
         set,

@@ -9,7 +9,9 @@ use h2oca_data::coords::{
     self, CoordinateSystem, Encoding, HumanRows, RotationOffsetKind, integrate_object, rotation_gap,
 };
 use h2oca_data::fixtures::{self, SEQUENCES, ring_camera};
+use h2oca_data::human_noise::HumanNoise;
 use h2oca_data::layout::{frame_names_30fps, write_object_fit_all, write_smpl_fit_all};
+use h2oca_data::load::Copies;
 use h2oca_data::normalise::Normaliser;
 use h2oca_data::sequence::Gender;
 use h2oca_data::split::SplitPart;
@@ -313,13 +315,13 @@ fn late_copies_add_windows_of_the_same_person_with_a_late_object() {
     let bodies = h2oca_data::Bodies::one(builtin::model());
     let names = &data.sequence_names()[..1];
     let (enc, spec) = (Encoding::default(), WindowSpec::default());
-    let load = |lags: &[usize]| {
+    let load = |copies: Copies| {
         h2oca_data::load::windows(
             &data,
             names,
             &bodies,
             &h2oca_data::calib::Cameras::Only(vec![1]),
-            lags,
+            &copies,
             enc,
             spec,
         )
@@ -327,7 +329,11 @@ fn late_copies_add_windows_of_the_same_person_with_a_late_object() {
         .set
         .all()
     };
-    let (plain, late) = (load(&[]), load(&[3]));
+    let late = |lags: Vec<usize>| Copies {
+        lags,
+        ..Copies::default()
+    };
+    let (plain, late) = (load(Copies::default()), load(late(vec![3])));
     // The sequence's windows, then its copy's: the person the same, the object not.
     assert_eq!(late.len(), 2 * plain.len());
     let (pose, object) = (plain.pose.len(), plain.object_translation.len());
@@ -341,6 +347,27 @@ fn late_copies_add_windows_of_the_same_person_with_a_late_object() {
         late.object_translation[object..],
         plain.object_translation[..]
     );
+    // Noisy late copies: the late copy's object and gate labels, another person.
+    let noisy = |seed: u64| {
+        load(Copies {
+            lags: vec![3],
+            noise: Some((HumanNoise::regressor(), seed)),
+        })
+    };
+    let copy = noisy(7);
+    assert_eq!(copy.len(), late.len());
+    assert_eq!(copy.pose[..pose], plain.pose[..]);
+    assert_ne!(copy.pose[pose..], plain.pose[..]);
+    assert_eq!(copy.object_translation, late.object_translation);
+    assert_eq!(copy.object_rotation, late.object_rotation);
+    assert!(
+        late.anchors.iter().any(|&a| a != 0),
+        "a sequence that moves"
+    );
+    assert_eq!(copy.anchors, late.anchors);
+    // The seed chooses the noise, and the same seed gives the same windows.
+    assert_eq!(noisy(7), copy);
+    assert_ne!(noisy(8).pose, copy.pose);
 }
 
 #[test]
@@ -350,10 +377,18 @@ fn rollout_copies_carry_the_trackers_object_and_the_truths_labels() {
     let names = &data.sequence_names()[..1];
     let (enc, spec) = (Encoding::default(), WindowSpec::default());
     let cameras = h2oca_data::calib::Cameras::Only(vec![1]);
-    let plain = h2oca_data::load::windows(&data, names, &bodies, &cameras, &[], enc, spec)
-        .unwrap()
-        .set
-        .all();
+    let plain = h2oca_data::load::windows(
+        &data,
+        names,
+        &bodies,
+        &cameras,
+        &Copies::default(),
+        enc,
+        spec,
+    )
+    .unwrap()
+    .set
+    .all();
     // A tracker that drifts 5 cm a frame to the side from frame 20 on.
     let drift_from = 20;
     let mut seen = 0;

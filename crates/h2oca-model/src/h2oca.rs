@@ -87,6 +87,14 @@ pub struct H2ocaConfig {
     /// (`h2oca_data::anchors::Anchor`: nothing, a wrist, both, the chest, or the regression
     /// heads' offsets), which the tracker then applies. Off in the original.
     pub gate: bool,
+    /// With a gate: a second gate head that reads the encoders' output alone, that is the
+    /// person's motion and nothing of the object. The tracker's own object, fed back as the
+    /// decoder's context, moves with the hands after a missed release, and the full gate reads
+    /// that as a carry; this head cannot be fooled so, and the tracker puts the object down on
+    /// its word (`h2oca_track::gated::Gate`). Off in the original, and where a config.toml
+    /// or a weights file does not name it: what was trained before it has no such head.
+    #[serde(default)]
+    pub body_gate: bool,
     /// This and the fields after it say how the tracker reads the gate, and training reads
     /// none of them: a run's config.toml may change them after training
     /// ([`Self::tracking_of`]).
@@ -161,6 +169,7 @@ impl Default for H2ocaConfig {
             residual: true,
             anchor_inputs: true,
             gate: true,
+            body_gate: true,
             hindsight: true,
             free_motion: false,
             carry_smoothing: 1,
@@ -337,6 +346,7 @@ impl H2ocaConfig {
             residual: false,
             anchor_inputs: false,
             gate: false,
+            body_gate: false,
             hindsight: false,
             carry_smoothing: 0,
             one_hand_share: 1.0,
@@ -462,6 +472,7 @@ impl H2ocaConfig {
             rotation: whole(rotation, context[0]),
             translation: whole(translation, context[1]),
             gate: None,
+            body_gate: None,
         }
     }
 
@@ -487,6 +498,8 @@ impl H2ocaConfig {
             mlp_output_gate: self
                 .gate
                 .then(|| LinearConfig::new(self.d_model, ANCHORS).init(device)),
+            mlp_output_body_gate: (self.gate && self.body_gate)
+                .then(|| LinearConfig::new(self.d_model, ANCHORS).init(device)),
             transformer_model_pose: Transformer::new(&self.sizes(), device),
             transformer_model_trans: Transformer::new(&self.sizes(), device),
             config: self.clone(),
@@ -496,11 +509,13 @@ impl H2ocaConfig {
 
 /// The network's output: object rotation and translation offsets for every frame
 /// (`[B, window, 3]`; the last `masked` are the predictions), and with a gate its logits over
-/// the anchors for the masked frames (`[B, masked, ANCHORS]`).
+/// the anchors for the masked frames (`[B, masked, ANCHORS]`), and with a body gate its
+/// logits alike.
 pub struct Prediction {
     pub rotation: Tensor<3>,
     pub translation: Tensor<3>,
     pub gate: Option<Tensor<3>>,
+    pub body_gate: Option<Tensor<3>>,
 }
 
 #[derive(Module, Debug)]
@@ -515,6 +530,8 @@ pub struct H2oca {
     pub mlp_obj_anchor: Option<Linear>,
     /// The gate's head (with `gate`).
     pub mlp_output_gate: Option<Linear>,
+    /// The body gate's head, on the encoders' output (with `gate` and `body_gate`).
+    pub mlp_output_body_gate: Option<Linear>,
     pub transformer_model_pose: Transformer,
     pub transformer_model_trans: Transformer,
     #[module(skip)]
@@ -576,19 +593,30 @@ impl H2oca {
             object_translation.clone(),
         )));
         let from = c.visible();
-        let rot =
-            self.transformer_model_pose
-                .forward_from(src_pose, tgt_rot, Some(mask.clone()), from);
-        let trans =
-            self.transformer_model_trans
-                .forward_from(src_joints, tgt_trans, Some(mask), from);
-        // The gate reads both branches.
+        let (rot, memory_pose) = self.transformer_model_pose.forward_with_memory(
+            src_pose,
+            tgt_rot,
+            Some(mask.clone()),
+            from,
+        );
+        let (trans, memory_joints) = self.transformer_model_trans.forward_with_memory(
+            src_joints,
+            tgt_trans,
+            Some(mask),
+            from,
+        );
+        // The gate reads both branches; the body gate both encoders' rows of the masked frames.
         let gate = self
             .mlp_output_gate
             .as_ref()
             .map(|head| ops::linear(head, rot.clone() + trans.clone()));
+        let body_gate = self.mlp_output_body_gate.as_ref().map(|head| {
+            let masked = (memory_pose + memory_joints).slice(s![.., from.., ..]);
+            ops::linear(head, masked)
+        });
         Prediction {
             gate,
+            body_gate,
             ..c.prediction(
                 ops::linear(&self.mlp_output_pose, rot),
                 ops::linear(&self.mlp_output_trans, trans),
@@ -736,6 +764,11 @@ impl Network {
     /// Whether the network has a gate (the tracker then moves the object as it picks).
     pub fn has_gate(&self) -> bool {
         matches!(self, Self::H2oca(m) if m.mlp_output_gate.is_some())
+    }
+
+    /// Whether the network has a body gate (`H2ocaConfig::body_gate`).
+    pub fn has_body_gate(&self) -> bool {
+        matches!(self, Self::H2oca(m) if m.mlp_output_body_gate.is_some())
     }
 }
 

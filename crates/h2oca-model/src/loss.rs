@@ -67,6 +67,8 @@ pub struct Losses {
     pub translation: Tensor<1>,
     /// The gate's cross-entropy (networks with a gate, given the anchors).
     pub gate: Option<Tensor<1>>,
+    /// The body gate's, alike (networks with one); it weighs `gate_weight` as the gate does.
+    pub body_gate: Option<Tensor<1>>,
 }
 
 /// Rotation matrices `[N, 3, 3]` of rotation vectors `[N, 3]`:
@@ -117,9 +119,9 @@ impl LossConfig {
         self.loss_with_anchors(prediction, rotation, translation, None, masked)
     }
 
-    /// [`Self::loss`] plus, for a network with a gate, the cross-entropy of its logits against
-    /// `anchors`, one-hot `[B, W, ANCHORS]`, over the same frames, frames whose anchor changed
-    /// since the last visible one weighted by `gate_change_weight`.
+    /// [`Self::loss`] plus, for a network with a gate, the cross-entropy of its logits (and of
+    /// its body gate's) against `anchors`, one-hot `[B, W, ANCHORS]`, over the same frames,
+    /// frames whose anchor changed since the last visible one weighted by `gate_change_weight`.
     pub fn loss_with_anchors(
         &self,
         prediction: &Prediction,
@@ -154,30 +156,38 @@ impl LossConfig {
             }
         };
         let trans = (pt - tt).powf_scalar(2.0).mean();
-        let gate = match (&prediction.gate, anchors) {
-            (Some(logits), Some(anchors)) => {
-                // The logits cover the masked frames alone.
-                let k = anchors.dims()[2];
-                let frames = last - first;
-                let before = anchors
-                    .clone()
-                    .slice(s![.., first - 1..first, ..])
-                    .expand([b, frames, k])
-                    .reshape([n, k]);
-                let picked = anchors.slice(s![.., first..last, ..]).reshape([n, k]);
-                // 1 where the anchor is the one before, 0 where it changed.
-                let same = (picked.clone() * before).sum_dim(1);
-                let weight = (same.clone().neg() + 1.0) * self.gate_change_weight + same;
-                let logits = logits.clone().slice(s![.., 0..frames, ..]).reshape([n, k]);
-                let log_p = burn::tensor::activation::log_softmax(logits, 1);
-                let per_frame = -(log_p * picked).sum_dim(1);
-                Some((per_frame * weight.clone()).sum() / weight.sum())
-            }
-            _ => None,
+        // The logits cover the masked frames alone; a frame whose anchor changed since the
+        // last visible one weighs `gate_change_weight`, any other 1.
+        let cross_entropy = |logits: &Tensor<3>, anchors: &Tensor<3>| {
+            let k = anchors.dims()[2];
+            let frames = last - first;
+            let before = anchors
+                .clone()
+                .slice(s![.., first - 1..first, ..])
+                .expand([b, frames, k])
+                .reshape([n, k]);
+            let picked = anchors
+                .clone()
+                .slice(s![.., first..last, ..])
+                .reshape([n, k]);
+            // 1 where the anchor is the one before, 0 where it changed.
+            let same = (picked.clone() * before).sum_dim(1);
+            let weight = (same.clone().neg() + 1.0) * self.gate_change_weight + same;
+            let logits = logits.clone().slice(s![.., 0..frames, ..]).reshape([n, k]);
+            let log_p = burn::tensor::activation::log_softmax(logits, 1);
+            let per_frame = -(log_p * picked).sum_dim(1);
+            (per_frame * weight.clone()).sum() / weight.sum()
         };
+        let of = |logits: &Option<Tensor<3>>| {
+            logits
+                .as_ref()
+                .zip(anchors.as_ref())
+                .map(|(l, a)| cross_entropy(l, a))
+        };
+        let (gate, body_gate) = (of(&prediction.gate), of(&prediction.body_gate));
         let mut total =
             rot.clone() * self.rotation_weight + trans.clone() * self.translation_weight;
-        if let Some(g) = &gate {
+        for g in gate.iter().chain(&body_gate) {
             total = total + g.clone() * self.gate_weight;
         }
         Losses {
@@ -185,6 +195,7 @@ impl LossConfig {
             rotation: rot,
             translation: trans,
             gate,
+            body_gate,
         }
     }
 }

@@ -123,6 +123,14 @@ pub struct TrainConfig {
     /// let fall behind the hand, and to put down one it carried on past the release. Each lag
     /// is at least 1; `h2oca ablate`'s thesis setups train without copies.
     pub lagged_copies: Vec<usize>,
+    /// The late copies' person carries a regressor's error
+    /// (`h2oca_data::human_noise::HumanNoise::regressor`, seeded by `seed`), their gate labels
+    /// those of the clean person: the body gate (`H2ocaConfig::body_gate`) reads the person
+    /// alone, and must not take a fit's jitter for a motion or its drift for a rest. The
+    /// sequences themselves stay clean. Off where a config.toml does not name it: what was
+    /// trained before it had none.
+    #[serde(default)]
+    pub noisy_late_copies: bool,
     /// From this epoch (0-based) on, each epoch also trains on a rollout copy of the training
     /// split: the object where the network of the epoch before puts it, tracking recursively,
     /// with the labels of the true path (`h2oca_data::view::WorldMotion::rollout`). The gate
@@ -152,6 +160,7 @@ impl Default for TrainConfig {
             epsilon: 1e-8,
             anchor_noise_m: 0.02,
             lagged_copies: vec![3],
+            noisy_late_copies: true,
             rollouts_from_epoch: None,
             seed: 0,
         }
@@ -326,6 +335,7 @@ impl Batch {
             rotation: self.rotation_scale.denormalise(out.rotation),
             translation: self.translation_scale.denormalise(out.translation),
             gate: out.gate,
+            body_gate: out.body_gate,
         }
     }
 
@@ -704,6 +714,7 @@ pub fn zero_offset_loss(set: &WindowSet, config: &TrainConfig, device: &Device) 
             rotation: Tensor::zeros(dims, device),
             translation: Tensor::zeros(dims, device),
             gate: None,
+            body_gate: None,
         }
     })
 }

@@ -282,6 +282,18 @@ impl Transformer {
         tgt_mask: Option<Tensor<2, Bool>>,
         from: usize,
     ) -> Tensor<3> {
+        self.forward_with_memory(src, tgt, tgt_mask, from).0
+    }
+
+    /// [`Self::forward_from`] and the encoder's output `[B, Ts, d]` (what the decoder reads of
+    /// `src`).
+    pub fn forward_with_memory(
+        &self,
+        src: Tensor<3>,
+        tgt: Tensor<3>,
+        tgt_mask: Option<Tensor<2, Bool>>,
+        from: usize,
+    ) -> (Tensor<3>, Tensor<3>) {
         let mut memory = src;
         for layer in &self.encoder.layers {
             memory = layer.forward(memory, None);
@@ -296,6 +308,6 @@ impl Transformer {
         if self.decoder.layers.is_empty() {
             y = y.slice(s![.., from.., ..]);
         }
-        self.decoder.norm.forward(y)
+        (self.decoder.norm.forward(y), memory)
     }
 }

@@ -37,6 +37,7 @@ fn losses_match_hand_computation() {
         rotation: Tensor::zeros([1, 12, 3], &device),
         translation: Tensor::zeros([1, 12, 3], &device),
         gate: None,
+        body_gate: None,
     };
     let (c, s) = (0.5f64.cos(), 0.5f64.sin());
     let six = (2.0 * (1.0 - c).powi(2) + 2.0 * s * s) / 6.0;
@@ -99,6 +100,7 @@ fn the_gate_loss_weighs_changed_anchors() {
         rotation: zero.clone(),
         translation: zero.clone(),
         gate: Some(tensor3(&logits, [1, 4, K], &device)),
+        body_gate: None,
     };
     let config = LossConfig {
         rotation_weight: 0.0,
@@ -118,4 +120,21 @@ fn the_gate_loss_weighs_changed_anchors() {
     let got = scalar(losses.gate.expect("a gate term"));
     assert!((got - want).abs() < 1e-5, "{got} {want}");
     assert!((scalar(losses.total) - want).abs() < 1e-5);
+    assert!(losses.body_gate.is_none());
+    // A body gate's term is the same cross-entropy of its own logits, added alike: here the
+    // uniform logits, ln K a frame.
+    let with_body = Prediction {
+        body_gate: Some(Tensor::zeros([1, 4, K], &device)),
+        ..prediction
+    };
+    let losses = config.loss_with_anchors(
+        &with_body,
+        Tensor::zeros([1, 12, 3], &device),
+        Tensor::zeros([1, 12, 3], &device),
+        Some(tensor3(&anchors, [1, 12, K], &device)),
+        4,
+    );
+    let body = scalar(losses.body_gate.expect("a body gate term"));
+    assert!((body - (K as f64).ln()).abs() < 1e-5, "{body}");
+    assert!((scalar(losses.total) - want - body).abs() < 1e-5);
 }

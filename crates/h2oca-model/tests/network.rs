@@ -20,8 +20,9 @@ fn the_original_has_3_712_262_parameters() {
     let device = Device::flex();
     let model = H2ocaConfig::original().init(&device);
     assert_eq!(model.num_params(), 3_712_262);
-    // The default adds the anchor inputs' embedding and the gate's head.
-    let added = (9 * 128 + 128) + (128 * 6 + 6);
+    // The default adds the anchor inputs' embedding and the heads of the gate and the body
+    // gate.
+    let added = (9 * 128 + 128) + 2 * (128 * 6 + 6);
     assert_eq!(
         H2ocaConfig::default().init(&device).num_params(),
         3_712_262 + added
@@ -210,4 +211,64 @@ fn the_last_layers_computing_some_rows_give_those_rows_of_the_whole() {
         .max()
         .into_scalar::<f32>();
     assert!(diff < 1e-5, "encoder layer: {diff}");
+}
+
+#[test]
+fn the_body_gate_reads_the_person_alone() {
+    let device = Device::flex();
+    let model = H2ocaConfig {
+        anchor_inputs: true,
+        gate: true,
+        body_gate: true,
+        ..small()
+    }
+    .init(&device);
+    let b = 2;
+    let wave = |d: usize, phase: f32| {
+        let data: Vec<f32> = (0..b * 12 * d)
+            .map(|i| (i as f32 * 0.31 + phase).sin())
+            .collect();
+        Tensor::<1>::from_floats(data.as_slice(), &device).reshape([b, 12, d])
+    };
+    let (pose, joints) = (wave(72, 0.0), wave(72, 1.0));
+    let forward = |pose: &Tensor<3>, object: Tensor<3>, anchors: Tensor<3>| {
+        model.forward_anchored(
+            pose.clone(),
+            joints.clone(),
+            object.clone(),
+            object,
+            Some(anchors),
+        )
+    };
+    let out = forward(&pose, wave(3, 2.0), wave(9, 3.0));
+    let body = out.body_gate.expect("a body gate");
+    assert_eq!(body.dims(), [b, 4, h2oca_data::anchors::ANCHORS]);
+    let max_diff = |a: Tensor<3>, b: Tensor<3>| (a - b).abs().max().into_scalar::<f32>();
+    // Another object path, visible frames and anchor inputs alike: the gate changes, the
+    // body gate does not.
+    let other = forward(&pose, wave(3, 5.0), wave(9, 7.0));
+    let gate_change = max_diff(out.gate.expect("a gate"), other.gate.expect("a gate"));
+    assert!(
+        gate_change > 1e-4,
+        "the gate reads the object: {gate_change}"
+    );
+    let body_change = max_diff(body.clone(), other.body_gate.expect("a body gate"));
+    assert!(
+        body_change < 1e-6,
+        "the body gate reads the object: {body_change}"
+    );
+    // Another person moves it.
+    let moved = forward(&wave(72, 4.0), wave(3, 2.0), wave(9, 3.0));
+    let body_change = max_diff(body, moved.body_gate.expect("a body gate"));
+    assert!(
+        body_change > 1e-4,
+        "the body gate ignores the person: {body_change}"
+    );
+    // Without a gate there is no body gate.
+    let no_gate = H2ocaConfig {
+        body_gate: true,
+        ..small()
+    }
+    .init(&device);
+    assert!(no_gate.mlp_output_body_gate.is_none());
 }

@@ -34,7 +34,10 @@ use h2oca_eval::table::write_csv;
 /// how many frames before its confirmation a grasp by both hands is made
 /// (`H2ocaConfig::grasp_lag`, 0 at the closest approach), whether a grasp at a closest
 /// approach is looked for since the object came to rest (`H2ocaConfig::grasp_since_rest`),
-/// and from which probability of rest a moving object is put down (`H2ocaConfig::put_down`).
+/// from which probability of rest a moving object is put down (`H2ocaConfig::put_down`),
+/// whether its late copies carry a regressor's error on the person
+/// (`TrainConfig::noisy_late_copies`), and whether a second gate that reads the person alone
+/// puts objects down (`H2ocaConfig::body_gate`).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
@@ -54,6 +57,8 @@ pub struct Setup {
     pub grasp_lag: usize,
     pub grasp_since_rest: bool,
     pub put_down: f64,
+    pub noisy_late_copies: bool,
+    pub body_gate: bool,
 }
 
 impl Setup {
@@ -76,6 +81,8 @@ impl Setup {
             grasp_lag: 0,
             grasp_since_rest: false,
             put_down: FIRST_PUT_DOWN,
+            noisy_late_copies: false,
+            body_gate: false,
         }
     }
 
@@ -100,6 +107,8 @@ impl Setup {
             grasp_lag: 0,
             grasp_since_rest: false,
             put_down: FIRST_PUT_DOWN,
+            noisy_late_copies: false,
+            body_gate: false,
         }
     }
 
@@ -184,6 +193,26 @@ impl Setup {
         }
     }
 
+    /// This setup with a regressor's error on its late copies' person.
+    const fn noisy_late_copies(self, folder: &'static str, label: &'static str) -> Self {
+        Self {
+            folder,
+            label,
+            noisy_late_copies: true,
+            ..self
+        }
+    }
+
+    /// This setup with a body gate.
+    const fn body_gate(self, folder: &'static str, label: &'static str) -> Self {
+        Self {
+            folder,
+            label,
+            body_gate: true,
+            ..self
+        }
+    }
+
     /// This setup with the gate deciding each frame from every window that predicted it.
     const fn gate_over_windows(self, folder: &'static str, label: &'static str) -> Self {
         Self {
@@ -250,7 +279,19 @@ const BODIES_ONLY: Setup = Setup::ingredients(
     [true, true, true, true, true],
 );
 
-pub const SETUPS: [Setup; 19] = [
+/// The chosen network putting an object down only when the gate is sure it rests.
+const SURE_PUT_DOWN: Setup = SINCE_REST.sure_put_down(
+    "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down",
+    "+ put down when sure",
+);
+
+/// The chosen network with a regressor's error on its late copies' person.
+const NOISY_LATE: Setup = SURE_PUT_DOWN.noisy_late_copies(
+    "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy",
+    "+ noisy late copies",
+);
+
+pub const SETUPS: [Setup; 21] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -294,9 +335,11 @@ pub const SETUPS: [Setup; 19] = [
     WINDOWS,
     GRASP,
     SINCE_REST,
-    SINCE_REST.sure_put_down(
-        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down",
-        "+ put down when sure (default)",
+    SURE_PUT_DOWN,
+    NOISY_LATE,
+    NOISY_LATE.body_gate(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate",
+        "+ body gate (default)",
     ),
 ];
 
@@ -369,6 +412,8 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         config.train.model.grasp_lag = setup.grasp_lag;
         config.train.model.grasp_since_rest = setup.grasp_since_rest;
         config.train.model.put_down = setup.put_down;
+        config.train.noisy_late_copies = setup.noisy_late_copies;
+        config.train.model.body_gate = setup.body_gate;
         if !setup.lagged {
             config.train.lagged_copies.clear();
         } else if config.train.lagged_copies.is_empty() {

@@ -276,7 +276,7 @@ fn nearest_neighbour(
         &neighbour_sequences(data, &evaluated),
         &bodies,
         &settings.cameras,
-        &[],
+        &h2oca_data::load::Copies::default(),
         tracker.inputs().encoding,
         spec,
     )?;

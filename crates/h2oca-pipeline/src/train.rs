@@ -4,6 +4,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use h2oca_data::Dataset;
+use h2oca_data::human_noise::HumanNoise;
+use h2oca_data::load::Copies;
 use h2oca_data::normalise::Normaliser;
 use h2oca_data::split::{Holdout, SplitPart};
 use h2oca_data::windows::{WindowSet, WindowSpec};
@@ -96,17 +98,23 @@ fn split_windows(
         masked: run.train.model.masked,
         stride: 1,
     };
-    // Late copies teach the training split only: validation scores the sequences as they are.
-    let lags: &[usize] = match part {
-        SplitPart::Train => &run.train.lagged_copies,
-        _ => &[],
+    // Copies teach the training split only: validation scores the sequences as they are.
+    let copies = match part {
+        SplitPart::Train => Copies {
+            lags: run.train.lagged_copies.clone(),
+            noise: run
+                .train
+                .noisy_late_copies
+                .then(|| (HumanNoise::regressor(), run.train.seed)),
+        },
+        _ => Copies::default(),
     };
     let loaded = h2oca_data::load::windows(
         data,
         &names,
         &bodies,
         &run.cameras,
-        lags,
+        &copies,
         run.encoding,
         spec,
     )?;

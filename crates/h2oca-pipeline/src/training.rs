@@ -36,7 +36,9 @@ impl SharedTraining {
                 "ensemble = {DEMO_ENSEMBLE}\nmembers = \"best-on-validation\"\n\
                  cameras = \"one-per-sequence\"\n\
                  [train]\nepochs = {epochs}\nbatch_size = 64\nlearning_rate = 5e-4\n\
-                 [train.model]\nd_model = {d_model}\nheads = 4\nfeed_forward = {ff}\n"
+                 noisy_late_copies = true\n\
+                 [train.model]\nd_model = {d_model}\nheads = 4\nfeed_forward = {ff}\n\
+                 body_gate = true\n"
             ),
             path: path.into(),
         }

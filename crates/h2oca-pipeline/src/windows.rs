@@ -57,7 +57,7 @@ pub fn build_windows(settings: &WindowsSettings) -> Result<WindowsReport> {
         &names,
         &bodies,
         &settings.cameras,
-        &[],
+        &h2oca_data::load::Copies::default(),
         settings.encoding,
         settings.spec,
     )?;

@@ -30,7 +30,7 @@ struct Lane {
     /// The poses' rotation vectors, each continuing the one before.
     rotations: Vec<Vec3>,
     gate: Gate,
-    horizon: Horizon,
+    horizons: Horizons,
 }
 
 /// Frames in a row the gate must pick a new anchor in before the tracker takes it: a single
@@ -40,14 +40,36 @@ struct Lane {
 pub const GATE_FRAMES: usize = 3;
 
 /// The gate's decisions along one chain: the anchor in use, the new pick waiting for
-/// confirmation with the frames it has been picked in, and where each carrying point came
-/// nearest the resting object before the frames [`hindsight`] looks back over.
+/// confirmation with the frames it has been picked in, where each carrying point came
+/// nearest the resting object before the frames [`hindsight`] looks back over, and for a
+/// body gate the frames since the gate's motion last dipped ([`GATE_DIP`]) and the frames in
+/// a row the body gate has given rest in since.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Gate {
     pub(crate) current: Anchor,
     pending: Option<(Anchor, usize)>,
     pub(crate) rest: Rest,
+    since_dip: usize,
+    body_rest: usize,
 }
+
+/// With a body gate (`H2ocaConfig::body_gate`), a carried object is put down when the body
+/// gate gives motion below [`BODY_REST`] in [`GATE_FRAMES`] frames in a row, each within
+/// [`HINDSIGHT`] frames of one where the gate's motion was below this. After a missed
+/// release the object the tracker moves with the hands is read by the gate as carried, but
+/// at every such release measured the gate's motion had dipped first; the body gate alone
+/// also puts down objects the person only holds still, and a hand that holds one through a
+/// regressor's jitter would be let go of and taken up again with the jitter frozen in.
+/// Chosen on the built-in dataset's validation split over five seeds with 0.2, 0.3 and 0.5
+/// (bench/RECURSIVE.md).
+pub const GATE_DIP: f32 = 0.3;
+/// The body gate's motion below which it gives rest (see [`GATE_DIP`]): over the built-in
+/// validation split 0.2 % of the frames in which the object moves fall below it with clean
+/// input, 1.5 % with a regressor's.
+pub const BODY_REST: f32 = 0.1;
+/// With a body gate a resting object is taken up only when the body gate's motion is at
+/// least this: the fed-back object cannot make the body move.
+pub const BODY_TAKE_UP: f32 = 0.2;
 
 impl Gate {
     pub(crate) fn new(current: Anchor) -> Self {
@@ -55,12 +77,26 @@ impl Gate {
             current,
             pending: None,
             rest: Rest::default(),
+            since_dip: usize::MAX,
+            body_rest: 0,
         }
     }
 
-    /// The anchor for the next frame, from the network's logits for it, picked as `picking`
-    /// says with the object's `reach` from the hands.
-    pub(crate) fn decide(&mut self, logits: &[f32], picking: Picking, reach: Reach) -> Anchor {
+    /// The anchor for the next frame, from the network's logits for it (and its body gate's,
+    /// `body`, when it has one), picked as `picking` says with the object's `reach` from the
+    /// hands.
+    pub(crate) fn decide(
+        &mut self,
+        logits: &[f32],
+        body: Option<&[f32]>,
+        picking: Picking,
+        reach: Reach,
+    ) -> Anchor {
+        if let Some(body) = body
+            && let Some(anchor) = self.decide_by_body(logits, body)
+        {
+            return anchor;
+        }
         let pick = pick(logits, self.current, picking, reach);
         if pick == self.current {
             self.pending = None;
@@ -77,6 +113,35 @@ impl Gate {
             self.pending = Some((pick, count));
         }
         self.current
+    }
+
+    /// What the body gate decides on its own: a release ([`GATE_DIP`]), or that a resting
+    /// object stays ([`BODY_TAKE_UP`]); `None` leaves the frame to the gate.
+    fn decide_by_body(&mut self, logits: &[f32], body: &[f32]) -> Option<Anchor> {
+        let motion = |l: &[f32]| 1.0 - probabilities(l)[Anchor::Still.index()];
+        self.since_dip = if motion(logits) < GATE_DIP {
+            0
+        } else {
+            self.since_dip.saturating_add(1)
+        };
+        let body_motion = motion(body);
+        let carried = !matches!(self.current, Anchor::Still | Anchor::Free);
+        if carried && body_motion < BODY_REST && self.since_dip <= HINDSIGHT {
+            self.body_rest += 1;
+        } else {
+            self.body_rest = 0;
+        }
+        let rests = if carried {
+            self.body_rest >= GATE_FRAMES
+        } else {
+            self.current == Anchor::Still && body_motion < BODY_TAKE_UP
+        };
+        rests.then(|| {
+            self.body_rest = 0;
+            self.current = Anchor::Still;
+            self.pending = None;
+            Anchor::Still
+        })
     }
 }
 
@@ -152,7 +217,7 @@ impl Horizon {
                 .iter()
                 .map(|s| (s / total).max(f32::MIN_POSITIVE).ln())
                 .collect(),
-            None => window[m * ANCHORS..(m + 1) * ANCHORS].to_vec(),
+            None => own(m, window),
         }
     }
 
@@ -164,6 +229,61 @@ impl Horizon {
     /// Forgets every frame ahead (the object's path was given anew).
     pub(crate) fn clear(&mut self) {
         self.ahead.clear();
+    }
+}
+
+/// The `m`-th masked frame's logits of a window's (`ANCHORS` a frame).
+pub(crate) fn own(m: usize, window: &[f32]) -> Vec<f32> {
+    window[m * ANCHORS..(m + 1) * ANCHORS].to_vec()
+}
+
+/// The gate's [`Horizon`] and the body gate's, kept in step (the body gate's unused without
+/// one).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Horizons {
+    gate: Horizon,
+    body: Horizon,
+}
+
+impl Horizons {
+    pub(crate) fn new(weight: f32) -> Self {
+        Self {
+            gate: Horizon::new(weight),
+            body: Horizon::new(weight),
+        }
+    }
+
+    /// Adds a window's gate logits and its body gate's ([`Horizon::add`]).
+    pub(crate) fn add(&mut self, gate: &[f32], body: Option<&[f32]>) {
+        self.gate.add(gate);
+        if let Some(body) = body {
+            self.body.add(body);
+        }
+    }
+
+    /// The gate's and the body gate's logits for the `m`-th frame ahead ([`Horizon::logits`]).
+    pub(crate) fn logits(
+        &self,
+        m: usize,
+        gate: &[f32],
+        body: Option<&[f32]>,
+    ) -> (Vec<f32>, Option<Vec<f32>>) {
+        (
+            self.gate.logits(m, gate),
+            body.map(|b| self.body.logits(m, b)),
+        )
+    }
+
+    /// Drops the next frame, decided.
+    pub(crate) fn advance(&mut self) {
+        self.gate.advance();
+        self.body.advance();
+    }
+
+    /// Forgets every frame ahead.
+    pub(crate) fn clear(&mut self) {
+        self.gate.clear();
+        self.body.clear();
     }
 }
 
@@ -265,11 +385,15 @@ impl Tracker {
                 let windows = WindowSet::build(&features, encoding.system, spec).all();
                 let (p, _) = self.predict(&windows, None);
                 let gate = values(p.gate.expect("a network with a gate"));
+                let body_gate = p.body_gate.map(values);
                 let (pr, pt) = (values(p.rotation), values(p.translation));
                 for (lane_index, lane) in group[..active].iter_mut().enumerate() {
                     let window_gate =
                         &gate[lane_index * c.masked * ANCHORS..][..c.masked * ANCHORS];
-                    lane.horizon.add(window_gate);
+                    let window_body = body_gate
+                        .as_ref()
+                        .map(|b| &b[lane_index * c.masked * ANCHORS..][..c.masked * ANCHORS]);
+                    lane.horizons.add(window_gate, window_body);
                     let last_window = k + 1 == lane.windows;
                     let last = if last_window && lane.ends_segment {
                         width
@@ -277,7 +401,9 @@ impl Tracker {
                         visible + 1
                     };
                     for pos in visible..last {
-                        let logits = lane.horizon.logits(pos - visible, window_gate);
+                        let (logits, body) =
+                            lane.horizons
+                                .logits(pos - visible, window_gate, window_body);
                         let at = (lane_index * width + pos) * 3;
                         let row =
                             |v: &[f32]| Vec3::new(v[at] as f64, v[at + 1] as f64, v[at + 2] as f64);
@@ -296,14 +422,16 @@ impl Tracker {
                             lane.poses.last().expect("a lane starts from given poses"),
                             &step.frames[pos],
                         );
-                        let anchor = lane.gate.decide(&logits, Picking::of(c), reach);
+                        let anchor =
+                            lane.gate
+                                .decide(&logits, body.as_deref(), Picking::of(c), reach);
                         let (pose, rotation) = self.advance(lane, previous, anchor, &step);
                         let trajectory = &mut out[lane.track];
                         trajectory.rotation[t] = rotation;
                         trajectory.translation[t] = pose.translation;
                         trajectory.predicted[t] = true;
                     }
-                    lane.horizon.advance();
+                    lane.horizons.advance();
                 }
             }
         }
@@ -337,7 +465,7 @@ impl Tracker {
                         start,
                         windows,
                         ends_segment: first + windows == count,
-                        horizon: self.horizon(),
+                        horizons: self.horizons(),
                         gate: Gate::new(given_anchor(
                             &track.pose[start..start + visible],
                             &track.joints[start..start + visible],
@@ -705,9 +833,74 @@ mod tests {
         // The gate confirms a change over its frames whichever way it is picked.
         let mut gate = Gate::new(Anchor::LeftHand);
         for _ in 1..GATE_FRAMES {
-            assert_eq!(gate.decide(&logits, bodies, EVEN), Anchor::LeftHand);
+            assert_eq!(gate.decide(&logits, None, bodies, EVEN), Anchor::LeftHand);
         }
-        assert_eq!(gate.decide(&logits, bodies, EVEN), Anchor::RightHand);
+        assert_eq!(gate.decide(&logits, None, bodies, EVEN), Anchor::RightHand);
+    }
+
+    /// Logits (in Anchor order) with rest at probability `rest` and the rest of the mass on
+    /// the right hand.
+    fn resting(rest: f32) -> [f32; ANCHORS] {
+        let mut logits = [f32::NEG_INFINITY; ANCHORS];
+        logits[Anchor::Still.index()] = rest.ln();
+        logits[Anchor::RightHand.index()] = (1.0 - rest).ln();
+        logits
+    }
+
+    #[test]
+    fn the_body_gate_releases_after_the_gate_dips_and_confirms_take_ups() {
+        let bodies = picking(false, 1.0);
+        // The gate sure of the carry; the body gate says rest.
+        let (carry, body_rest) = (resting(0.05), resting(0.95));
+        let mut gate = Gate::new(Anchor::RightHand);
+        for _ in 0..2 * GATE_FRAMES {
+            let anchor = gate.decide(&carry, Some(&body_rest), bodies, EVEN);
+            assert_eq!(anchor, Anchor::RightHand, "no dip, no release");
+        }
+        // The gate's motion dips below GATE_DIP once, then reads a carry again (the
+        // object fed back moves with the hand): the body's rest releases it.
+        let dip = resting(1.0 - GATE_DIP + 0.05);
+        assert_eq!(
+            gate.decide(&dip, Some(&body_rest), bodies, EVEN),
+            Anchor::RightHand
+        );
+        for _ in 1..GATE_FRAMES - 1 {
+            let anchor = gate.decide(&carry, Some(&body_rest), bodies, EVEN);
+            assert_eq!(anchor, Anchor::RightHand);
+        }
+        assert_eq!(
+            gate.decide(&carry, Some(&body_rest), bodies, EVEN),
+            Anchor::Still
+        );
+        // A resting object stays put while the body is still, whatever the gate says ...
+        let barely = resting(1.0 - BODY_TAKE_UP + 0.05);
+        for _ in 0..2 * GATE_FRAMES {
+            assert_eq!(
+                gate.decide(&carry, Some(&barely), bodies, EVEN),
+                Anchor::Still
+            );
+        }
+        // ... and the gate takes it up over its frames once the body moves.
+        let body_moves = resting(0.1);
+        for _ in 1..GATE_FRAMES {
+            let anchor = gate.decide(&carry, Some(&body_moves), bodies, EVEN);
+            assert_eq!(anchor, Anchor::Still);
+        }
+        assert_eq!(
+            gate.decide(&carry, Some(&body_moves), bodies, EVEN),
+            Anchor::RightHand
+        );
+        // A dip longer ago than HINDSIGHT frames releases nothing.
+        let mut late = Gate::new(Anchor::RightHand);
+        let body_moves = resting(0.0);
+        late.decide(&dip, Some(&body_moves), bodies, EVEN);
+        for _ in 0..HINDSIGHT {
+            late.decide(&carry, Some(&body_moves), bodies, EVEN);
+        }
+        for _ in 0..2 * GATE_FRAMES {
+            let anchor = late.decide(&carry, Some(&body_rest), bodies, EVEN);
+            assert_eq!(anchor, Anchor::RightHand);
+        }
     }
 
     #[test]
@@ -772,9 +965,9 @@ mod tests {
         // The change is confirmed over the gate's frames.
         let mut gate = Gate::new(Anchor::BothHands);
         for _ in 1..GATE_FRAMES {
-            assert_eq!(gate.decide(&logits, on, reach), Anchor::BothHands);
+            assert_eq!(gate.decide(&logits, None, on, reach), Anchor::BothHands);
         }
-        assert_eq!(gate.decide(&logits, on, reach), Anchor::LeftHand);
+        assert_eq!(gate.decide(&logits, None, on, reach), Anchor::LeftHand);
     }
 
     #[test]

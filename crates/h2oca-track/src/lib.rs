@@ -109,25 +109,28 @@ pub struct Tracker {
 
 /// The network's output for a batch of windows: `[B, W, 3]` rotation and translation rows, in
 /// the encoding's units (the masked frames'; the visible frames' rows are zero), and with a
-/// gate its logits `[B, masked, ANCHORS]`.
+/// gate its logits `[B, masked, ANCHORS]`, and with a body gate its logits alike.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Rows {
     pub rotation: Vec<f32>,
     pub translation: Vec<f32>,
     pub gate: Option<Vec<f32>>,
+    pub body_gate: Option<Vec<f32>>,
 }
 
 impl Rows {
     /// Window `k`'s rows, of a batch of windows `width` frames wide with `masked` predicted.
     pub fn window(&self, k: usize, width: usize, masked: usize) -> Rows {
         let cut = |all: &[f32], per: usize| all[k * per..(k + 1) * per].to_vec();
+        let gate = |g: &Option<Vec<f32>>| {
+            g.as_ref()
+                .map(|g| cut(g, masked * h2oca_data::anchors::ANCHORS))
+        };
         Rows {
             rotation: cut(&self.rotation, width * 3),
             translation: cut(&self.translation, width * 3),
-            gate: self
-                .gate
-                .as_ref()
-                .map(|g| cut(g, masked * h2oca_data::anchors::ANCHORS)),
+            gate: gate(&self.gate),
+            body_gate: gate(&self.body_gate),
         }
     }
 }
@@ -210,6 +213,7 @@ impl Tracker {
         let log_p = |g: Tensor<3>| h2oca_model::burn::tensor::activation::log_softmax(g, 2);
         let mut sum = h2oca_model::Prediction {
             gate: first.gate.map(log_p),
+            body_gate: first.body_gate.map(log_p),
             ..first
         };
         for (network, inputs) in &self.members {
@@ -218,12 +222,14 @@ impl Tracker {
             sum.rotation = sum.rotation + p.rotation;
             sum.translation = sum.translation + p.translation;
             sum.gate = sum.gate.zip(p.gate).map(|(a, b)| a + log_p(b));
+            sum.body_gate = sum.body_gate.zip(p.body_gate).map(|(a, b)| a + log_p(b));
         }
         let n = self.networks() as f32;
         let mean = h2oca_model::Prediction {
             rotation: sum.rotation / n,
             translation: sum.translation / n,
             gate: sum.gate.map(|g| g / n),
+            body_gate: sum.body_gate.map(|g| g / n),
         };
         (mean, (rotation, translation))
     }
@@ -273,8 +279,13 @@ impl Tracker {
 
     /// The decisions' averaging over the windows that predicted a frame (see
     /// `H2ocaConfig::gate_horizon_weight`), as it starts.
-    pub(crate) fn horizon(&self) -> gated::Horizon {
-        gated::Horizon::new(self.network.config().gate_horizon_weight)
+    pub(crate) fn horizons(&self) -> gated::Horizons {
+        gated::Horizons::new(self.network.config().gate_horizon_weight)
+    }
+
+    /// Whether the network has a body gate (`H2ocaConfig::body_gate`).
+    pub fn has_body_gate(&self) -> bool {
+        self.network.has_body_gate()
     }
 
     /// Masked (predicted) frames per window.
@@ -295,6 +306,7 @@ impl Tracker {
             rotation: values(p.rotation),
             translation: values(p.translation),
             gate: p.gate.map(values),
+            body_gate: p.body_gate.map(values),
         }
     }
 

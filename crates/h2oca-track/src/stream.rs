@@ -122,6 +122,7 @@ impl Model {
             masked: self.network.masked(),
             encoding: self.network.inputs().encoding,
             gate: self.network.has_gate(),
+            body_gate: self.network.has_body_gate(),
             hindsight: self.network.has_hindsight(),
             grasp_lag: self.network.grasp_lag(),
             grasp_since_rest: self.network.grasp_since_rest(),
@@ -139,6 +140,8 @@ struct Shape {
     encoding: Encoding,
     /// The network picks what moves the object (see [`crate::gated`]).
     gate: bool,
+    /// It has a body gate as well (`H2ocaConfig::body_gate`).
+    body_gate: bool,
     /// Its late changes are made from the frame they happened in ([`gated::hindsight`]).
     hindsight: bool,
     /// Frames back a grasp it confirms is made (`H2ocaConfig::grasp_lag`).
@@ -188,7 +191,7 @@ pub struct Stream {
     gate: gated::Gate,
     /// The gate's outputs for the frames after the last committed one, from the windows that
     /// committed the frames before (as the offline tracker's windows they are).
-    horizon: gated::Horizon,
+    horizons: gated::Horizons,
     /// The person's rows of the window awaiting its prediction.
     pending: Option<HumanRowsOwned>,
 }
@@ -212,7 +215,7 @@ impl Stream {
             shaped: None,
             anchor: (shape.visible as u64 - 1, start[shape.visible - 1].object),
             gate: gated::Gate::new(anchors::Anchor::Still),
-            horizon: model.network.horizon(),
+            horizons: model.network.horizons(),
             pending: None,
         };
         for f in start {
@@ -277,16 +280,17 @@ impl Stream {
         };
         let (rotation, translation) = (&rows.rotation[..], &rows.translation[..]);
         let gate = self.shape.gate.then(|| rows.gate.as_deref().unwrap_or(&[]));
-        let checked = check_prediction(self.shape.width() * 3, rotation, translation).and_then(
-            |()| match gate {
-                Some(g) => check_rows(
-                    "the network's gate",
-                    self.shape.masked * anchors::ANCHORS,
-                    g,
-                ),
-                None => Ok(()),
-            },
-        );
+        let body_gate = self
+            .shape
+            .body_gate
+            .then(|| rows.body_gate.as_deref().unwrap_or(&[]));
+        let gate_rows = |what: &'static str, g: Option<&[f32]>| match g {
+            Some(g) => check_rows(what, self.shape.masked * anchors::ANCHORS, g),
+            None => Ok(()),
+        };
+        let checked = check_prediction(self.shape.width() * 3, rotation, translation)
+            .and_then(|()| gate_rows("the network's gate", gate))
+            .and_then(|()| gate_rows("the network's body gate", body_gate));
         if let Err(error) = checked {
             // The frame is dropped: the stream is as it was before `prepare`.
             self.human.pop_back();
@@ -310,21 +314,21 @@ impl Stream {
             Some(gate) => {
                 // The windows that commit a frame are the offline tracker's; a window before
                 // the first of them is one no frame is decided from.
-                let horizon = commits.then(|| {
-                    let mut h = self.horizon.clone();
-                    h.add(gate);
+                let horizons = commits.then(|| {
+                    let mut h = self.horizons.clone();
+                    h.add(gate, body_gate);
                     h
                 });
                 let followed = self.follow(
                     &human,
-                    gate,
-                    horizon.as_ref(),
+                    (gate, body_gate),
+                    horizons.as_ref(),
                     &rotation_rows,
                     &translation_rows,
                 );
-                if let Some(mut h) = horizon {
+                if let Some(mut h) = horizons {
                     h.advance();
-                    self.horizon = h;
+                    self.horizons = h;
                 }
                 followed
             }
@@ -396,7 +400,7 @@ impl Stream {
         }
         self.ahead = 0;
         self.gate = self.given_gate();
-        self.horizon.clear();
+        self.horizons.clear();
         Ok(())
     }
 
@@ -496,15 +500,16 @@ impl Stream {
     }
 
     /// Absolute poses of the masked frames `visible..visible + rows.len()` moved as the gate's
-    /// logits `gate` pick (averaged over the windows before as `horizon` holds them, for a
-    /// window that commits a frame; `Free` frames by their rows), from the last committed
+    /// logits `gate` pick, with its body gate's when it has one (averaged over the windows
+    /// before as `horizons` holds them, for a window that commits a frame; `Free` frames by
+    /// their rows), from the last committed
     /// pose, a late change made from the frame it happened in (with hindsight); and the gate's
     /// state after the first of them.
     fn follow(
         &self,
         human: &HumanRowsOwned,
-        gate: &[f32],
-        horizon: Option<&gated::Horizon>,
+        (gate, body_gate): (&[f32], Option<&[f32]>),
+        horizons: Option<&gated::Horizons>,
         rotation: &[Vec3],
         translation: &[Vec3],
     ) -> (Vec<ObjectPose>, gated::Gate) {
@@ -524,13 +529,13 @@ impl Stream {
         let mut out = Vec::with_capacity(rotation.len());
         for k in 0..rotation.len() {
             let previous = state.current;
-            let logits = match horizon {
-                Some(h) => h.logits(k, gate),
-                None => gate[k * anchors::ANCHORS..(k + 1) * anchors::ANCHORS].to_vec(),
+            let (logits, body) = match horizons {
+                Some(h) => h.logits(k, gate, body_gate),
+                None => (gated::own(k, gate), body_gate.map(|b| gated::own(k, b))),
             };
             let (human_before, human_now) = (frames(v + k - 1), frames(v + k));
             let reach = gated::Reach::of(&last.transform(), &human_now);
-            let anchor = state.decide(&logits, self.shape.picking, reach);
+            let anchor = state.decide(&logits, body.as_deref(), self.shape.picking, reach);
             let history: Vec<RigidTransform> = self
                 .committed
                 .iter()

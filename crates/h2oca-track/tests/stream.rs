@@ -3,6 +3,7 @@
 //! without ending the stream.
 
 use h2oca_body::BodyModel;
+use h2oca_data::anchors::{ANCHORS, Anchor};
 use h2oca_data::coords::{self, CoordinateSystem, Encoding};
 use h2oca_data::normalise::Normaliser;
 use h2oca_data::view::Track;
@@ -96,6 +97,7 @@ fn rows(rotation: &[f32], translation: &[f32]) -> Rows {
         rotation: rotation.to_vec(),
         translation: translation.to_vec(),
         gate: None,
+        body_gate: None,
     }
 }
 
@@ -156,6 +158,55 @@ fn a_gated_stream_commits_the_offline_trackers_poses() {
     let model = model_of(small(), CoordinateSystem::Offsets, false, body);
     assert!(model.network.has_gate());
     commits_the_offline_poses(&model, &track, "gated");
+}
+
+#[test]
+fn a_stream_with_a_body_gate_commits_the_offline_trackers_poses() {
+    let (track, body) = track_and_body();
+    // Grasps within the look-back alone, as above.
+    let config = H2ocaConfig {
+        grasp_since_rest: false,
+        ..small()
+    };
+    // A body gate sure that the person does not move the object (its head's weights zero,
+    // its bias favouring rest), or none.
+    let with_body = |body_gate: bool| {
+        let device = Device::flex();
+        let mut network = seeded_network(&config, 0);
+        if let Network::H2oca(h) = &mut network {
+            let head = h.mlp_output_body_gate.as_mut().expect("a body gate");
+            head.weight = Param::from_tensor(head.weight.val().zeros_like());
+            let mut bias = [0.0f32; ANCHORS];
+            bias[Anchor::Still.index()] = 10.0;
+            head.bias = Some(Param::from_tensor(Tensor::from_floats(bias, &device)));
+            if !body_gate {
+                h.mlp_output_body_gate = None;
+            }
+        }
+        let inputs = Inputs {
+            encoding: Encoding::default(),
+            normaliser: Normaliser::identity(),
+        };
+        Model::new(Tracker::new(network, inputs).unwrap(), body.clone())
+    };
+    // The untrained gate takes the object up; the body gate keeps it where it was given.
+    let without = with_body(false);
+    assert!(!without.network.has_body_gate());
+    commits_the_offline_poses(&without, &track, "no body gate");
+    let gated = with_body(true);
+    assert!(gated.network.has_body_gate());
+    let held = path(&gated, &track);
+    for (t, p) in held.iter().enumerate().skip(8) {
+        let given = track.object_pose[7].translation;
+        assert!((p - given).norm() < 1e-12, "frame {t}: {p:?}");
+    }
+    let mut stream = Stream::new(&gated, &start(&track, 0)).unwrap();
+    for t in 8..track.len() {
+        push(&gated, &mut stream, &human(&track, t)).unwrap();
+        let (frame, pose) = stream.committed();
+        let gap = (pose.translation - held[frame as usize]).norm();
+        assert!(gap < 1e-9, "frame {frame}: {gap}");
+    }
 }
 
 /// The recursive tracker's translations of `track`.

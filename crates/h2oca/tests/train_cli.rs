@@ -650,8 +650,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Nineteen setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 19 * 3 * 2, "{csv}");
+    // Twenty-one setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 21 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -672,7 +672,9 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ gate over its windows",
             "+ grasp before the confirmation",
             "+ grasp since the rest",
-            "+ put down when sure (default)",
+            "+ put down when sure",
+            "+ noisy late copies",
+            "+ body gate (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))

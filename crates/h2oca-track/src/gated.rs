@@ -63,9 +63,10 @@ pub(crate) struct Gate {
 /// Chosen on the built-in dataset's validation split over five seeds with 0.2, 0.3 and 0.5
 /// (bench/RECURSIVE.md).
 pub const GATE_DIP: f32 = 0.3;
-/// The body gate's motion below which it gives rest (see [`GATE_DIP`]): over the built-in
-/// validation split 0.2 % of the frames in which the object moves fall below it with clean
-/// input, 1.5 % with a regressor's.
+/// The body gate's motion below which it gives rest (see [`GATE_DIP`]): with a separate
+/// network that read the person alone, 0.2 % of the built-in validation split's frames in
+/// which the object moves fell below it with clean input, 1.5 % with a regressor's; 0.05 and
+/// 0.2 both lose 1.5-2.8 points with the head (bench/RECURSIVE.md).
 pub const BODY_REST: f32 = 0.1;
 /// With a body gate a resting object is taken up only when the body gate's motion is at
 /// least this: the fed-back object cannot make the body move.

@@ -8,7 +8,7 @@ use h2oca_pipeline::bench::{BenchSettings, bench};
 #[derive(Args)]
 #[command(
     about = "Time training steps and inference of the network",
-    long_about = "Time the network with its default sizes (3,714,316 parameters) on random \
+    long_about = "Time the network with its default sizes (3,715,090 parameters) on random \
                   inputs of its shapes: a teacher-forced AdamW training step at batch 64 and \
                   256, inference (eval mode) at batch 1 (median and p99 latency) and at batch \
                   256, and the process's peak resident memory. Each figure is the median of \

@@ -599,8 +599,9 @@ fn bench_reports_every_figure_as_json() {
         "1",
     ]));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    // The original's 3,712,262 and the anchor inputs' embedding and the gate's head.
-    assert_eq!(v["params"], 3_712_262 + (9 + 1) * 128 + (128 + 1) * 6);
+    // The original's 3,712,262 and the anchor inputs' embedding and the heads of the gate and
+    // the body gate.
+    assert_eq!(v["params"], 3_712_262 + (9 + 1) * 128 + 2 * (128 + 1) * 6);
     assert_eq!(v["threads"], 1);
     assert!(v["backend"].as_str().unwrap().starts_with("flex"));
     for key in [

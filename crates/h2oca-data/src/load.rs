@@ -185,10 +185,10 @@ fn sequence_windows(
         noise.apply_to(&mut person, seed);
         person
     });
-    let noisy_world = match &noisy {
-        Some(person) => Some(WorldMotion::new(person, bodies.get(seq.gender)?)?),
-        None => None,
-    };
+    let noisy_world = noisy
+        .as_ref()
+        .map(|person| WorldMotion::new(person, bodies.get(seq.gender)?))
+        .transpose()?;
     for &lag in &copies.lags {
         let late = world.lagged(lag);
         let copy = match &noisy_world {

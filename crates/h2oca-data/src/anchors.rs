@@ -226,6 +226,22 @@ pub fn labels(frames: &[[RigidTransform; 3]], objects: &[RigidTransform]) -> Vec
         .collect()
 }
 
+/// Whether the object moves in the last of `objects` (the poses of one gap-free run): its
+/// centre moved at least [`STILL_M`] on average through the frames that frame's label reads.
+/// [`labels`] breaks a tie with rest towards `Still`, so such a frame may be labelled `Still`
+/// while no body frame explains its motion better than rest does.
+pub fn moves_at_end(objects: &[RigidTransform]) -> bool {
+    let span = &objects[objects.len().saturating_sub(LABEL_SPAN + 2)..];
+    let Some(first) = span.first() else {
+        return false;
+    };
+    let moved: f64 = span
+        .iter()
+        .map(|o| (o.translation - first.translation).norm())
+        .sum();
+    moved / span.len() as f64 >= STILL_M
+}
+
 /// The object's path as a tracker whose every decision comes `lag` frames late would make it
 /// (`frames`, `objects` and `labels` of one gap-free run): at each frame it moves as the label
 /// `lag` frames before says, from its own pose, a free frame by the ground truth's step then.
@@ -381,6 +397,20 @@ mod tests {
             "{picked:?}"
         );
         assert_eq!(Anchor::from_index(Anchor::Chest.index()), Anchor::Chest);
+    }
+
+    #[test]
+    fn an_object_moves_at_the_end_when_its_centre_creeps_beyond_the_jitter() {
+        let at = |x: f64| RigidTransform::new(Mat3::identity(), Vec3::new(x, 0.8, 2.0));
+        // Resting through a fit's jitter of a millimetre, then creeping 3 mm a frame in the
+        // last span only.
+        let jittered: Vec<_> = (0..20).map(|t| at(0.001 * (t % 2) as f64)).collect();
+        assert!(!moves_at_end(&jittered));
+        let mut creeping = jittered.clone();
+        creeping.extend((1..=7).map(|t| at(0.003 * t as f64)));
+        assert!(moves_at_end(&creeping));
+        assert!(!moves_at_end(&creeping[..20]));
+        assert!(!moves_at_end(&[]) && !moves_at_end(&creeping[..1]));
     }
 
     #[test]

@@ -450,6 +450,11 @@ impl Tracker {
                 let mut first = 0;
                 while first < count {
                     let windows = chunk.min(count - first);
+                    let starting = if first == 0 {
+                        hot_start_anchor
+                    } else {
+                        given_anchor
+                    };
                     let start = segment.start + first;
                     let poses: Vec<RigidTransform> =
                         track.object_pose[start..start + visible].to_vec();
@@ -467,7 +472,7 @@ impl Tracker {
                         windows,
                         ends_segment: first + windows == count,
                         horizons: self.horizons(),
-                        gate: Gate::new(given_anchor(
+                        gate: Gate::new(starting(
                             &track.pose[start..start + visible],
                             &track.joints[start..start + visible],
                             &poses,
@@ -700,6 +705,23 @@ pub(crate) fn given_anchor(
     *anchors::labels(&frames, objects)
         .last()
         .expect("at least one given frame")
+}
+
+/// The anchor a hot start sets out with: [`given_anchor`], except that an object moving with
+/// no body frame explaining it better than rest (which its label calls `Still`) starts `Free`,
+/// carried by the network until the gate names what carries it. A recording may start in the
+/// middle of a carry; started `Still`, the object would be taken up [`GATE_FRAMES`] frames
+/// later, from where [`hindsight`] guesses the hands took it. At a next-n reset the label
+/// stands: there, holding such an object for n frames scores better (bench/RECURSIVE.md).
+pub(crate) fn hot_start_anchor(
+    pose: &[[f64; 72]],
+    joints: &[[Vec3; h2oca_data::view::JOINTS]],
+    objects: &[RigidTransform],
+) -> Anchor {
+    match given_anchor(pose, joints, objects) {
+        Anchor::Still if anchors::moves_at_end(objects) => Anchor::Free,
+        label => label,
+    }
 }
 
 /// A resting object is taken up when the gate gives motion of any kind at least this
@@ -1006,6 +1028,28 @@ mod tests {
         // Cleared, nothing is held.
         horizon.clear();
         assert_eq!(horizon.logits(0, &first), still.to_vec());
+    }
+
+    #[test]
+    fn a_hot_start_whose_object_moves_with_nothing_carrying_it_sets_out_free() {
+        let body = h2oca_body::builtin::model();
+        let shaped = body.shape(&[0.0; 10]).unwrap();
+        let pose = [0.0; 72];
+        let joint_frames = body
+            .joint_frames(&shaped, &pose, &Vec3::new(0.0, 0.0, 2.5))
+            .unwrap();
+        let joints: [Vec3; h2oca_data::view::JOINTS] =
+            std::array::from_fn(|j| joint_frames[j].translation);
+        let (poses, joints) = (vec![pose; 8], vec![joints; 8]);
+        // The person stands still while the object slides 3 mm a frame: resting explains
+        // the motion as well as any hand, so the label is `Still`.
+        let sliding: Vec<RigidTransform> = (0..8)
+            .map(|t| RigidTransform::new(Mat3::identity(), Vec3::new(0.003 * t as f64, 0.8, 2.2)))
+            .collect();
+        assert_eq!(given_anchor(&poses, &joints, &sliding), Anchor::Still);
+        assert_eq!(hot_start_anchor(&poses, &joints, &sliding), Anchor::Free);
+        let resting = vec![sliding[0]; 8];
+        assert_eq!(hot_start_anchor(&poses, &joints, &resting), Anchor::Still);
     }
 
     #[test]

@@ -496,7 +496,7 @@ impl Stream {
             .skip(self.committed.len() - n)
             .map(ObjectPose::transform)
             .collect();
-        gated::Gate::new(gated::given_anchor(&pose, &joints, &objects))
+        gated::Gate::new(gated::hot_start_anchor(&pose, &joints, &objects))
     }
 
     /// Absolute poses of the masked frames `visible..visible + rows.len()` moved as the gate's

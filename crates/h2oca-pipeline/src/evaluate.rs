@@ -405,6 +405,10 @@ pub fn evaluate(settings: &EvalSettings, progress: Progress) -> Result<Evaluatio
             .zip(clean)
             .map(|(given, truth)| human_meshes(given, truth, bodies.get(given.gender)?))
             .collect::<Result<_>>()?;
+        let neighbours = nearest.as_ref().map(|nn| {
+            bar.set_message(format!("{NEAREST} search"));
+            (nn, nn.neighbours(tracks, visible, masked))
+        });
         for &mode in &settings.modes {
             let mut runs: Vec<(String, Vec<Trajectory>)> = Vec::new();
             for (tracker, name) in trackers.iter().zip(&names) {
@@ -430,9 +434,8 @@ pub fn evaluate(settings: &EvalSettings, progress: Progress) -> Result<Evaluatio
                     .collect::<Result<Vec<_>>>()?;
                 runs.push((b.name().to_string(), trajectories));
             }
-            if let Some(nn) = &nearest {
-                bar.set_message(format!("{NEAREST} {mode}"));
-                runs.push((NEAREST.to_string(), nn.track(tracks, mode, visible, masked)));
+            if let Some((nn, found)) = &neighbours {
+                runs.push((NEAREST.to_string(), nn.track(tracks, found, mode)));
             }
             for (method, trajectories) in runs {
                 bar.set_message(format!("scoring {method} {mode}"));

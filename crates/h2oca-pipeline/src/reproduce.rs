@@ -286,10 +286,14 @@ fn evaluation_estimate(
     let device = backend::device("cpu")?;
     let nn = NearestNeighbour::new(sample.clone(), tracker.inputs().clone(), &device);
     let searched = searched as f64 / sample.len().max(1) as f64;
+    // One search serves every mode.
+    let started = Instant::now();
+    let found = nn.neighbours(video, tracker.visible(), tracker.masked());
+    seconds += started.elapsed().as_secs_f64() * scale * searched;
     for &mode in &eval.modes {
         let started = Instant::now();
-        nn.track(video, mode, tracker.visible(), tracker.masked());
-        seconds += started.elapsed().as_secs_f64() * scale * searched;
+        nn.track(video, &found, mode);
+        seconds += started.elapsed().as_secs_f64() * scale;
     }
     let bodies = load_bodies(&eval.body)?;
     let body = bodies.get(track.gender)?;

@@ -67,15 +67,10 @@ impl NearestNeighbour {
             .collect()
     }
 
-    /// The trajectories of `tracks` in `mode`, `visible` frames given and `masked` predicted
-    /// per window, as the network's tracker cuts them.
-    pub fn track(
-        &self,
-        tracks: &[Track],
-        mode: Mode,
-        visible: usize,
-        masked: usize,
-    ) -> Vec<Trajectory> {
+    /// The training window nearest to each window of `tracks`, `visible` frames given and
+    /// `masked` predicted per window, as the network's tracker cuts them. The search reads
+    /// the human alone, so one serves every mode ([`NearestNeighbour::track`]).
+    pub fn neighbours(&self, tracks: &[Track], visible: usize, masked: usize) -> Neighbours {
         let encoding = self.inputs.encoding;
         let spec = WindowSpec {
             width: visible + masked,
@@ -92,6 +87,24 @@ impl NearestNeighbour {
         for chunk in ids.chunks(CHUNK) {
             nearest.extend(self.nearest(&set.batch(chunk)));
         }
+        Neighbours {
+            spec,
+            features,
+            set,
+            nearest,
+        }
+    }
+
+    /// The trajectories of `tracks` in `mode`, each window's object rows lent by its
+    /// neighbour (`found`, of these tracks) and integrated with the mode's resets.
+    pub fn track(&self, tracks: &[Track], found: &Neighbours, mode: Mode) -> Vec<Trajectory> {
+        let Neighbours {
+            spec,
+            features,
+            set,
+            nearest,
+        } = found;
+        let (visible, masked) = (spec.width - spec.masked, spec.masked);
         let run_ends: std::collections::HashSet<usize> =
             set.runs().iter().map(|r| r.end - 1).collect();
         let mut rows: Vec<Vec<Option<PredictedRow>>> =
@@ -121,6 +134,15 @@ impl NearestNeighbour {
                 });
             }
         }
-        integrate_all(encoding, tracks, &features, &rows)
+        integrate_all(self.inputs.encoding, tracks, features, &rows)
     }
+}
+
+/// What [`NearestNeighbour::neighbours`] found for a set of tracks: their windows and each
+/// one's nearest training window.
+pub struct Neighbours {
+    spec: WindowSpec,
+    features: Vec<Features>,
+    set: WindowSet,
+    nearest: Vec<usize>,
 }

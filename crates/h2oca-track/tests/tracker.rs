@@ -317,8 +317,9 @@ fn the_nearest_neighbour_of_a_training_window_is_itself() {
     let nn = h2oca_track::neighbour::NearestNeighbour::new(train, inputs, &Device::flex());
     // Tracking the training videos themselves lends every window its own object rows: the
     // ground truth comes back (to float32 rounding of the rows).
+    let found = nn.neighbours(&tracks, 8, 4);
     for mode in [Mode::Next(1), Mode::Recursive] {
-        for (traj, track) in nn.track(&tracks, mode, 8, 4).iter().zip(&tracks) {
+        for (traj, track) in nn.track(&tracks, &found, mode).iter().zip(&tracks) {
             assert_eq!(traj.predicted.iter().filter(|p| !**p).count(), 8);
             for (t, p) in track.object_pose.iter().enumerate() {
                 let err = (traj.translation[t] - p.translation).norm();

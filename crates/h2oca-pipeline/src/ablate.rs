@@ -203,6 +203,16 @@ impl Setup {
         }
     }
 
+    /// This setup with its ensemble's networks voting.
+    const fn voting(self, folder: &'static str, label: &'static str) -> Self {
+        Self {
+            folder,
+            label,
+            members: Members::Vote,
+            ..self
+        }
+    }
+
     /// This setup with a body gate.
     const fn body_gate(self, folder: &'static str, label: &'static str) -> Self {
         Self {
@@ -285,13 +295,19 @@ const SURE_PUT_DOWN: Setup = SINCE_REST.sure_put_down(
     "+ put down when sure",
 );
 
+/// The chosen network with a body gate.
+const BODY_GATE: Setup = NOISY_LATE.body_gate(
+    "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate",
+    "+ body gate",
+);
+
 /// The chosen network with a regressor's error on its late copies' person.
 const NOISY_LATE: Setup = SURE_PUT_DOWN.noisy_late_copies(
     "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy",
     "+ noisy late copies",
 );
 
-pub const SETUPS: [Setup; 21] = [
+pub const SETUPS: [Setup; 22] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -337,9 +353,10 @@ pub const SETUPS: [Setup; 21] = [
     SINCE_REST,
     SURE_PUT_DOWN,
     NOISY_LATE,
-    NOISY_LATE.body_gate(
-        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate",
-        "+ body gate (default)",
+    BODY_GATE,
+    BODY_GATE.voting(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote",
+        "+ networks voting (default)",
     ),
 ];
 

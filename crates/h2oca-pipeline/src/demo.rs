@@ -15,7 +15,7 @@ use h2oca_eval::score::Scores;
 use h2oca_model::train::Variant;
 
 use crate::evaluate::{EvalSettings, Evaluation, RenderedVideo, evaluate};
-use crate::run::RunFolder;
+use crate::run::{Members, RunFolder};
 use crate::selection::{SELECTION_FILE, Selection};
 use crate::synth::{Existing, SynthSettings, synthesize};
 use crate::train::train_or_resume;
@@ -246,7 +246,12 @@ fn training_blocks(curves: &[(String, History)], training: &SharedTraining) -> V
 /// Which network of each ensemble tracks, and how each tracked the validation split.
 fn selection_blocks(runs: &[(&str, RunFolder)]) -> Result<Vec<Block>> {
     let mut rows = Vec::new();
+    let mut voting = Vec::new();
     for (name, run) in runs {
+        let config = run.config()?;
+        if config.ensemble > 1 && config.members == Members::Vote {
+            voting.push(format!("{name} ({})", config.ensemble));
+        }
         if !run.path().join(SELECTION_FILE).is_file() {
             continue;
         }
@@ -266,10 +271,18 @@ fn selection_blocks(runs: &[(&str, RunFolder)]) -> Result<Vec<Block>> {
             ]);
         }
     }
-    if rows.is_empty() {
-        return Ok(Vec::new());
+    let mut blocks = Vec::new();
+    if !voting.is_empty() {
+        blocks.push(Block::Paragraph(format!(
+            "The networks of each ensemble track together (`members = \"vote\"`): their gates' \
+             log-probabilities and their offsets average. Ensembles: {}.",
+            voting.join(", ")
+        )));
     }
-    Ok(vec![
+    if rows.is_empty() {
+        return Ok(blocks);
+    }
+    blocks.extend([
         Block::Paragraph(
             "Each ensemble tracks with the network whose recursive ADD AUC on the validation \
              split, clean and regressor input averaged, is highest (`members = \
@@ -288,7 +301,8 @@ fn selection_blocks(runs: &[(&str, RunFolder)]) -> Result<Vec<Block>> {
             .to_vec(),
             rows,
         ),
-    ])
+    ]);
+    Ok(blocks)
 }
 
 /// The test split's table, the verdicts, the plots and the animations.
@@ -460,6 +474,38 @@ fn comparison(summary: &Summary, other: &str, mode: &str) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::run::RunConfig;
+
+    #[test]
+    fn the_report_says_which_ensembles_vote() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = |name: &str, ensemble: usize, members: Members| {
+            let folder = RunFolder::new(dir.path().join(name));
+            std::fs::create_dir_all(folder.path()).unwrap();
+            let config = RunConfig {
+                ensemble,
+                members,
+                ..RunConfig::default()
+            };
+            folder.write_config(&config).unwrap();
+            folder
+        };
+        let runs = [
+            ("h2oca", run("a", 3, Members::Vote)),
+            ("encoder-only", run("b", 1, Members::Vote)),
+        ];
+        let blocks = selection_blocks(&runs).unwrap();
+        let [Block::Paragraph(text)] = blocks.as_slice() else {
+            panic!("one paragraph: {blocks:?}");
+        };
+        assert!(
+            text.contains("`members = \"vote\"`") && text.ends_with("Ensembles: h2oca (3)."),
+            "{text}"
+        );
+        // An ensemble tracking with its chosen network and no selection yet says nothing.
+        let chosen = [("h2oca", run("c", 3, Members::BestOnValidation))];
+        assert!(selection_blocks(&chosen).unwrap().is_empty());
+    }
 
     #[test]
     fn the_report_says_which_body_posed_the_real_people() {

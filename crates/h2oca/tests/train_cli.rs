@@ -651,8 +651,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Twenty-one setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 21 * 3 * 2, "{csv}");
+    // Twenty-two setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 22 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -675,7 +675,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ grasp since the rest",
             "+ put down when sure",
             "+ noisy late copies",
-            "+ body gate (default)",
+            "+ body gate",
+            "+ networks voting (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -837,7 +838,19 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     assert_eq!(
         put_down,
         since_rest.replace("put_down = 0.85", "put_down = 0.95"),
-        "the default differs from the row before in the put-down alone"
+        "the row differs from the row before in the put-down alone"
+    );
+    let body_gate = config_of(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate",
+    );
+    let voting = config_of(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote",
+    );
+    assert!(body_gate.contains("body_gate = true"), "{body_gate}");
+    assert_eq!(
+        voting,
+        body_gate.replace("members = \"best-on-validation\"", "members = \"vote\""),
+        "the default differs from the row before in its networks voting alone"
     );
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");

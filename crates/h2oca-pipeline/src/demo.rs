@@ -243,7 +243,8 @@ fn training_blocks(curves: &[(String, History)], training: &SharedTraining) -> V
     ]
 }
 
-/// Which network of each ensemble tracks, and how each tracked the validation split.
+/// Which ensembles track voting, and for those that track with one network, which one and how
+/// each tracked the validation split.
 fn selection_blocks(runs: &[(&str, RunFolder)]) -> Result<Vec<Block>> {
     let mut rows = Vec::new();
     let mut voting = Vec::new();

@@ -16,6 +16,21 @@ use h2oca_track::{GATE_FRAMES, Mode, Tracker};
 
 mod common;
 
+/// Held while a network is drawn: the backend's generator is shared by the tests, which run
+/// in parallel, and a seeded network must not interleave its draws with another's.
+static GENERATOR: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// A network of `config` with random weights, drawn after seeding the generator with `seed`
+/// when given: the same network whatever the other tests draw.
+fn random_network(config: &H2ocaConfig, seed: Option<u64>) -> Network {
+    let _drawing = GENERATOR.lock().unwrap_or_else(|e| e.into_inner());
+    let device = Device::flex();
+    if let Some(seed) = seed {
+        device.seed(seed);
+    }
+    Network::new(Architecture::H2oca, config, &device)
+}
+
 fn tracks() -> Vec<Track> {
     common::synthetic_tracks(2, 40, 3, 0..2).0
 }
@@ -40,7 +55,7 @@ fn silent_network(residual: bool) -> Network {
         residual,
         ..small()
     };
-    let mut network = Network::new(Architecture::H2oca, &config, &device);
+    let mut network = random_network(&config, None);
     if let Network::H2oca(h) = &mut network {
         for head in [&mut h.mlp_output_pose, &mut h.mlp_output_trans] {
             head.weight = Param::from_tensor(Tensor::zeros([16, 3], &device));
@@ -124,9 +139,7 @@ fn zero_offsets_hold_the_pose_each_mode_integrates_from() {
 #[test]
 fn results_do_not_depend_on_the_batch_size_and_long_resets_are_recursive() {
     let tracks = tracks();
-    let device = Device::flex();
-    device.seed(9);
-    let network = Network::new(Architecture::H2oca, &small(), &device);
+    let network = random_network(&small(), Some(9));
     let mut t = tracker(network, CoordinateSystem::CrossOffsets);
     let recursive = t.track(&tracks, Mode::Recursive);
     t.batch_size = 1;
@@ -135,9 +148,8 @@ fn results_do_not_depend_on_the_batch_size_and_long_resets_are_recursive() {
     let next_1 = t.track(&tracks, Mode::Next(1));
     // Equal to float32 rounding, which other batch shapes round differently and recursive
     // steps of a random network compound: relative to the values, which such a network
-    // drives to hundreds (measured: below 8e-7 of 1 + |value|, whatever random network the
-    // shared device generator gives while other tests draw from it); windows leaking into
-    // each other would differ by far more (the modes below differ by hundreds).
+    // drives to hundreds (measured: below 8e-7 of 1 + |value|); windows leaking into each
+    // other would differ by far more (the modes below differ by hundreds).
     let close = |x: Vec3, y: Vec3| (x - y).norm() < 1e-5 * (1.0 + x.norm());
     for ((a, b), c) in recursive.iter().zip(&one_by_one).zip(&never) {
         for f in 0..a.rotation.len() {
@@ -339,7 +351,7 @@ fn gated_network(anchor: Anchor) -> Network {
         carry_smoothing: 0,
         ..small()
     };
-    let mut network = Network::new(Architecture::H2oca, &config, &device);
+    let mut network = random_network(&config, None);
     if let Network::H2oca(h) = &mut network {
         let head = h.mlp_output_gate.as_mut().expect("a gate");
         head.weight = Param::from_tensor(Tensor::zeros([16, ANCHORS], &device));
@@ -461,13 +473,12 @@ fn an_ensemble_tracks_by_its_members_agreement() {
 #[test]
 fn an_ensemble_refuses_a_member_of_other_settings() {
     let first = Tracker::new(gated_network(Anchor::Still), identity_inputs()).unwrap();
-    let other = Network::new(
-        Architecture::H2oca,
+    let other = random_network(
         &H2ocaConfig {
             gate: false,
             ..small()
         },
-        &Device::flex(),
+        None,
     );
     let err = first
         .with_members(vec![(other, identity_inputs())])

@@ -301,13 +301,19 @@ const BODY_GATE: Setup = NOISY_LATE.body_gate(
     "+ body gate",
 );
 
+/// The body gate's ensemble with its networks voting.
+const VOTING: Setup = BODY_GATE.voting(
+    "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote",
+    "+ networks voting",
+);
+
 /// The chosen network with a regressor's error on its late copies' person.
 const NOISY_LATE: Setup = SURE_PUT_DOWN.noisy_late_copies(
     "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy",
     "+ noisy late copies",
 );
 
-pub const SETUPS: [Setup; 22] = [
+pub const SETUPS: [Setup; 23] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -354,9 +360,12 @@ pub const SETUPS: [Setup; 22] = [
     SURE_PUT_DOWN,
     NOISY_LATE,
     BODY_GATE,
-    BODY_GATE.voting(
-        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote",
-        "+ networks voting (default)",
+    VOTING,
+    VOTING.with(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote-smoothed-2",
+        "+ carry smoothed over 2 frames (default)",
+        crate::training::DEMO_ENSEMBLE,
+        2,
     ),
 ];
 

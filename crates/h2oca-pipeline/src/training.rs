@@ -14,6 +14,12 @@ use crate::run::RunConfig;
 /// (bench/RECURSIVE.md).
 pub const DEMO_ENSEMBLE: usize = 3;
 
+/// Frames each side the demo's carrying body frames are averaged over
+/// (`H2ocaConfig::carry_smoothing`, 1 by default): with the ensemble voting, 2 tracked the
+/// built-in validation split as well with clean input and better with a regressor's, and the
+/// test split better with either, for each of three ensembles (bench/RECURSIVE.md).
+pub const DEMO_CARRY_SMOOTHING: usize = 2;
+
 /// A TOML text in the layout of a run's `config.toml` (missing fields take their defaults),
 /// and the file it is kept in.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,7 +46,7 @@ impl SharedTraining {
                  [train]\nepochs = {epochs}\nbatch_size = 64\nlearning_rate = 5e-4\n\
                  noisy_late_copies = true\n\
                  [train.model]\nd_model = {d_model}\nheads = 4\nfeed_forward = {ff}\n\
-                 body_gate = true\n"
+                 body_gate = true\ncarry_smoothing = {DEMO_CARRY_SMOOTHING}\n"
             ),
             path: path.into(),
         }

@@ -651,8 +651,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Twenty-two setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 22 * 3 * 2, "{csv}");
+    // Twenty-three setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 23 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -676,7 +676,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ put down when sure",
             "+ noisy late copies",
             "+ body gate",
-            "+ networks voting (default)",
+            "+ networks voting",
+            "+ carry smoothed over 2 frames (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -850,7 +851,15 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     assert_eq!(
         voting,
         body_gate.replace("members = \"best-on-validation\"", "members = \"vote\""),
-        "the default differs from the row before in its networks voting alone"
+        "the row differs from the row before in its networks voting alone"
+    );
+    let smoothed_more = config_of(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote-smoothed-2",
+    );
+    assert_eq!(
+        smoothed_more,
+        voting.replace("carry_smoothing = 1", "carry_smoothing = 2"),
+        "the default differs from the row before in its carry's smoothing alone"
     );
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");

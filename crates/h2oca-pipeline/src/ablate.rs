@@ -365,7 +365,7 @@ pub const SETUPS: [Setup; 23] = [
         "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote-smoothed-2",
         "+ carry smoothed over 2 frames (default)",
         crate::training::DEMO_ENSEMBLE,
-        2,
+        crate::training::DEMO_CARRY_SMOOTHING,
     ),
 ];
 

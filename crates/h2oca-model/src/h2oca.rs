@@ -49,6 +49,16 @@ pub const GRASP_LAG: usize = 4;
 /// seeds against 0.75 to 0.99.
 pub const PUT_DOWN: f64 = 0.95;
 
+/// `H2ocaConfig::release_dip` by default: with a body gate, a carried object is put down when
+/// the body gate gives rest in `h2oca_track::GATE_FRAMES` frames in a row, each within
+/// [`HINDSIGHT`] frames of one where the gate's motion was below this. At every missed release
+/// measured with one network the gate's motion had dipped first; that network's body gate
+/// alone also puts down objects the person only holds still, and a hand that holds one
+/// through a regressor's jitter is let go of and taken up again with the jitter frozen in.
+/// Chosen with a separate network that read the person alone, on the built-in dataset's
+/// validation split over five seeds with 0.2, 0.3 and 0.5 (bench/RECURSIVE.md).
+pub const GATE_DIP: f64 = 0.3;
+
 /// Every size and choice of the network. The defaults are the original's sizes and choices but
 /// for two fixes and the additions that make it track ([`Self::original`] is the original
 /// exactly): masked tokens that keep their position, heads that predict the change from
@@ -148,6 +158,14 @@ pub struct H2ocaConfig {
     /// hindsight to take it up where it was; a release caught late drags the object with the
     /// hand until the gate is sure.
     pub put_down: f64,
+    /// With a body gate: a carried object is put down on the body gate's word only within
+    /// [`HINDSIGHT`] frames of one in which the gate's motion was below this
+    /// (`h2oca_track::gated::Gate`); 1 lets the body gate put it down alone. After a missed
+    /// release the gate reads the object the tracker moves with the hands as carried, and
+    /// its motion stays above a low dip while the hand walks off with it; but a single
+    /// network's body gate, read alone, also puts down objects a person holds still through
+    /// a regressor's jitter.
+    pub release_dip: f64,
 }
 
 impl Default for H2ocaConfig {
@@ -179,6 +197,7 @@ impl Default for H2ocaConfig {
             grasp_lag: GRASP_LAG,
             grasp_since_rest: true,
             put_down: PUT_DOWN,
+            release_dip: GATE_DIP,
         }
     }
 }
@@ -216,13 +235,15 @@ pub enum ConfigError {
     GraspLag { lag: usize },
     #[error("put_down {put_down} (expected 0 <= put_down < 1)")]
     PutDown { put_down: f64 },
+    #[error("release_dip {dip} (expected 0 < release_dip <= 1)")]
+    ReleaseDip { dip: f64 },
 }
 
 impl H2ocaConfig {
     /// Refuses what no network can be built from, before one is: zero sizes, heads that do not
     /// divide `d_model`, masked frames outside the window, windows or stacks beyond
-    /// [`MAX_WINDOW`] and [`MAX_LAYERS`], a dropout, a one-hand share, a gate horizon weight or
-    /// a put-down probability out of its range.
+    /// [`MAX_WINDOW`] and [`MAX_LAYERS`], a dropout, a one-hand share, a gate horizon weight,
+    /// a put-down probability or a release dip out of its range.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let sizes = [
             ("d_model", self.d_model),
@@ -279,6 +300,12 @@ impl H2ocaConfig {
                 put_down: self.put_down,
             });
         }
+        // At 0 the gate's motion never dips, and the body gate never puts anything down.
+        if !(self.release_dip > 0.0 && self.release_dip <= 1.0) {
+            return Err(ConfigError::ReleaseDip {
+                dip: self.release_dip,
+            });
+        }
         Ok(())
     }
 
@@ -314,6 +341,7 @@ impl H2ocaConfig {
             grasp_lag: settings.grasp_lag,
             grasp_since_rest: settings.grasp_since_rest,
             put_down: settings.put_down,
+            release_dip: settings.release_dip,
             ..self.clone()
         }
     }
@@ -818,11 +846,24 @@ mod tests {
             with(|c| c.put_down = 1.0),
             "put_down 1 (expected 0 <= put_down < 1)"
         );
+        assert_eq!(
+            with(|c| c.release_dip = 0.0),
+            "release_dip 0 (expected 0 < release_dip <= 1)"
+        );
+        assert_eq!(
+            with(|c| c.release_dip = f64::NAN),
+            "release_dip NaN (expected 0 < release_dip <= 1)"
+        );
         let longest = H2ocaConfig {
             grasp_lag: HINDSIGHT,
             ..H2ocaConfig::default()
         };
         assert_eq!(longest.validate(), Ok(()));
+        let alone = H2ocaConfig {
+            release_dip: 1.0,
+            ..H2ocaConfig::default()
+        };
+        assert_eq!(alone.validate(), Ok(()));
     }
 
     #[test]

@@ -8,6 +8,7 @@ use std::path::PathBuf;
 
 use h2oca_data::calib::Cameras;
 use h2oca_eval::report::{self, Block};
+use h2oca_model::h2oca::GATE_DIP;
 use h2oca_model::train::{TrainConfig, Variant};
 use h2oca_track::Mode;
 use serde::Serialize;
@@ -36,8 +37,9 @@ use h2oca_eval::table::write_csv;
 /// approach is looked for since the object came to rest (`H2ocaConfig::grasp_since_rest`),
 /// from which probability of rest a moving object is put down (`H2ocaConfig::put_down`),
 /// whether its late copies carry a regressor's error on the person
-/// (`TrainConfig::noisy_late_copies`), and whether a second gate that reads the person alone
-/// puts objects down (`H2ocaConfig::body_gate`).
+/// (`TrainConfig::noisy_late_copies`), whether a second gate that reads the person alone
+/// puts objects down (`H2ocaConfig::body_gate`), and below which motion of the gate it may
+/// (`H2ocaConfig::release_dip`).
 #[derive(Debug, Clone, Copy)]
 pub struct Setup {
     pub folder: &'static str,
@@ -59,6 +61,7 @@ pub struct Setup {
     pub put_down: f64,
     pub noisy_late_copies: bool,
     pub body_gate: bool,
+    pub release_dip: f64,
 }
 
 impl Setup {
@@ -83,6 +86,7 @@ impl Setup {
             put_down: FIRST_PUT_DOWN,
             noisy_late_copies: false,
             body_gate: false,
+            release_dip: GATE_DIP,
         }
     }
 
@@ -109,6 +113,7 @@ impl Setup {
             put_down: FIRST_PUT_DOWN,
             noisy_late_copies: false,
             body_gate: false,
+            release_dip: GATE_DIP,
         }
     }
 
@@ -223,6 +228,22 @@ impl Setup {
         }
     }
 
+    /// This setup with its body gate putting a carried object down after the gate's motion
+    /// dipped below `release_dip`.
+    const fn released_below(
+        self,
+        folder: &'static str,
+        label: &'static str,
+        release_dip: f64,
+    ) -> Self {
+        Self {
+            folder,
+            label,
+            release_dip,
+            ..self
+        }
+    }
+
     /// This setup with the gate deciding each frame from every window that predicted it.
     const fn gate_over_windows(self, folder: &'static str, label: &'static str) -> Self {
         Self {
@@ -313,7 +334,15 @@ const NOISY_LATE: Setup = SURE_PUT_DOWN.noisy_late_copies(
     "+ noisy late copies",
 );
 
-pub const SETUPS: [Setup; 23] = [
+/// The voting ensemble with its carry smoothed over the demo's frames.
+const SMOOTHED_2: Setup = VOTING.with(
+    "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote-smoothed-2",
+    "+ carry smoothed over 2 frames",
+    crate::training::DEMO_ENSEMBLE,
+    crate::training::DEMO_CARRY_SMOOTHING,
+);
+
+pub const SETUPS: [Setup; 24] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -361,11 +390,11 @@ pub const SETUPS: [Setup; 23] = [
     NOISY_LATE,
     BODY_GATE,
     VOTING,
-    VOTING.with(
-        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote-smoothed-2",
-        "+ carry smoothed over 2 frames (default)",
-        crate::training::DEMO_ENSEMBLE,
-        crate::training::DEMO_CARRY_SMOOTHING,
+    SMOOTHED_2,
+    SMOOTHED_2.released_below(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote-smoothed-2-release-dip",
+        "+ released below gate motion 0.7 (default)",
+        crate::training::DEMO_RELEASE_DIP,
     ),
 ];
 
@@ -440,6 +469,7 @@ pub fn ablate(settings: &AblateSettings, progress: Progress) -> Result<Ablation>
         config.train.model.put_down = setup.put_down;
         config.train.noisy_late_copies = setup.noisy_late_copies;
         config.train.model.body_gate = setup.body_gate;
+        config.train.model.release_dip = setup.release_dip;
         if !setup.lagged {
             config.train.lagged_copies.clear();
         } else if config.train.lagged_copies.is_empty() {

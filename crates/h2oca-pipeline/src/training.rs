@@ -20,6 +20,14 @@ pub const DEMO_ENSEMBLE: usize = 3;
 /// test split better with either, for each of three ensembles (bench/RECURSIVE.md).
 pub const DEMO_CARRY_SMOOTHING: usize = 2;
 
+/// The gate's motion the demo's body gate puts a carried object down below
+/// (`H2ocaConfig::release_dip`, 0.3 by default): with the ensemble voting, 0.7 tracked the full
+/// demo's validation split 2.6 points better with clean input and as well with a regressor's,
+/// and the quick demo's as well with either; the body gate alone (1) lost 0.8 on the quick
+/// one's. One network's body gate alone lost 2-4 points with a regressor's input
+/// (bench/RECURSIVE.md).
+pub const DEMO_RELEASE_DIP: f64 = 0.7;
+
 /// A TOML text in the layout of a run's `config.toml` (missing fields take their defaults),
 /// and the file it is kept in.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,7 +54,8 @@ impl SharedTraining {
                  [train]\nepochs = {epochs}\nbatch_size = 64\nlearning_rate = 5e-4\n\
                  noisy_late_copies = true\n\
                  [train.model]\nd_model = {d_model}\nheads = 4\nfeed_forward = {ff}\n\
-                 body_gate = true\ncarry_smoothing = {DEMO_CARRY_SMOOTHING}\n"
+                 body_gate = true\ncarry_smoothing = {DEMO_CARRY_SMOOTHING}\n\
+                 release_dip = {DEMO_RELEASE_DIP}\n"
             ),
             path: path.into(),
         }

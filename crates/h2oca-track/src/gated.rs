@@ -53,16 +53,9 @@ pub(crate) struct Gate {
     body_rest: usize,
 }
 
-/// With a body gate (`H2ocaConfig::body_gate`), a carried object is put down when the body
-/// gate gives motion below [`BODY_REST`] in [`GATE_FRAMES`] frames in a row, each within
-/// [`HINDSIGHT`] frames of one where the gate's motion was below this. After a missed
-/// release the object the tracker moves with the hands is read by the gate as carried, but
-/// at every such release measured the gate's motion had dipped first; the body gate alone
-/// also puts down objects the person only holds still, and a hand that holds one through a
-/// regressor's jitter would be let go of and taken up again with the jitter frozen in.
-/// Chosen on the built-in dataset's validation split over five seeds with 0.2, 0.3 and 0.5
-/// (bench/RECURSIVE.md).
-pub const GATE_DIP: f32 = 0.3;
+/// The gate's motion below which, by default, it has dipped for the body gate to put a
+/// carried object down ([`BODY_REST`], `H2ocaConfig::release_dip`).
+pub use h2oca_model::h2oca::GATE_DIP;
 /// The body gate's motion below which it gives rest (see [`GATE_DIP`]): with a separate
 /// network that read the person alone, 0.2 % of the built-in validation split's frames in
 /// which the object moves fell below it with clean input, 1.5 % with a regressor's; 0.05 and
@@ -94,7 +87,7 @@ impl Gate {
         reach: Reach,
     ) -> Anchor {
         if let Some(body) = body
-            && let Some(anchor) = self.decide_by_body(logits, body)
+            && let Some(anchor) = self.decide_by_body(logits, body, picking.release_dip)
         {
             return anchor;
         }
@@ -116,11 +109,12 @@ impl Gate {
         self.current
     }
 
-    /// What the body gate decides on its own: a release ([`GATE_DIP`]), or that a resting
-    /// object stays ([`BODY_TAKE_UP`]); `None` leaves the frame to the gate.
-    fn decide_by_body(&mut self, logits: &[f32], body: &[f32]) -> Option<Anchor> {
+    /// What the body gate decides on its own: a release after the gate's motion dipped below
+    /// `release_dip` ([`GATE_DIP`]), or that a resting object stays ([`BODY_TAKE_UP`]); `None`
+    /// leaves the frame to the gate.
+    fn decide_by_body(&mut self, logits: &[f32], body: &[f32], release_dip: f64) -> Option<Anchor> {
         let motion = |l: &[f32]| 1.0 - probabilities(l)[Anchor::Still.index()];
-        self.since_dip = if motion(logits) < GATE_DIP {
+        self.since_dip = if f64::from(motion(logits)) < release_dip {
             0
         } else {
             self.since_dip.saturating_add(1)
@@ -160,6 +154,9 @@ pub(crate) struct Picking {
     /// A moving object is put down from this probability of rest on
     /// (`H2ocaConfig::put_down`).
     pub(crate) put_down: f64,
+    /// The gate's motion it must have dipped below for the body gate to put a carried object
+    /// down (`H2ocaConfig::release_dip`, [`GATE_DIP`]).
+    pub(crate) release_dip: f64,
 }
 
 impl Picking {
@@ -169,6 +166,7 @@ impl Picking {
             one_hand_share: config.one_hand_share,
             uneven_hands: config.uneven_hands,
             put_down: config.put_down,
+            release_dip: config.release_dip,
         }
     }
 }
@@ -824,6 +822,7 @@ mod tests {
             one_hand_share,
             uneven_hands: false,
             put_down: PUT_DOWN,
+            release_dip: GATE_DIP,
         }
     }
 
@@ -882,7 +881,7 @@ mod tests {
         }
         // The gate's motion dips below GATE_DIP once, then reads a carry again (the
         // object fed back moves with the hand): the body's rest releases it.
-        let dip = resting(1.0 - GATE_DIP + 0.05);
+        let dip = resting(1.0 - GATE_DIP as f32 + 0.05);
         assert_eq!(
             gate.decide(&dip, Some(&body_rest), bodies, EVEN),
             Anchor::RightHand
@@ -924,6 +923,27 @@ mod tests {
             let anchor = late.decide(&carry, Some(&body_rest), bodies, EVEN);
             assert_eq!(anchor, Anchor::RightHand);
         }
+    }
+
+    #[test]
+    fn a_higher_release_dip_lets_the_body_gate_release_a_doubtful_carry() {
+        // The gate half sure of the carry (motion 0.5) while the body rests.
+        let (doubt, body_rest) = (resting(0.5), resting(0.95));
+        let release = |release_dip: f64| {
+            let picking = Picking {
+                release_dip,
+                ..picking(false, 1.0)
+            };
+            let mut gate = Gate::new(Anchor::RightHand);
+            (0..GATE_FRAMES)
+                .map(|_| gate.decide(&doubt, Some(&body_rest), picking, EVEN))
+                .collect::<Vec<_>>()
+        };
+        let mut released = vec![Anchor::RightHand; GATE_FRAMES - 1];
+        released.push(Anchor::Still);
+        assert_eq!(release(0.7), released);
+        assert_eq!(release(1.0), released);
+        assert_eq!(release(GATE_DIP), vec![Anchor::RightHand; GATE_FRAMES]);
     }
 
     #[test]

@@ -27,7 +27,7 @@ pub mod stream;
 use std::fmt;
 use std::str::FromStr;
 
-pub use gated::{GATE_FRAMES, PUT_DOWN, TAKE_UP, UNEVEN_HANDS_M};
+pub use gated::{GATE_DIP, GATE_FRAMES, PUT_DOWN, TAKE_UP, UNEVEN_HANDS_M};
 pub use h2oca_data::Trajectory;
 use h2oca_data::coords::{self, CoordinateSystem, Encoding, Features, HumanRows};
 use h2oca_data::view::Track;

@@ -171,15 +171,18 @@ mod tests {
     fn a_run_folders_config_says_how_the_tracker_reads_the_gate() {
         let dir = tempfile::tempdir().unwrap();
         let folder = run_folder(dir.path());
-        let edited = "[train.model]\nhindsight = false\ncarry_smoothing = 3\ngrasp_lag = 0\n";
+        let edited = "[train.model]\nhindsight = false\ncarry_smoothing = 3\ngrasp_lag = 0\n\
+                      release_dip = 0.7\n";
         std::fs::write(folder.config_path(), edited).unwrap();
         let tracker = load_tracker(dir.path(), "cpu").unwrap();
         assert!(!tracker.has_hindsight());
         assert_eq!((tracker.carry_smoothing(), tracker.grasp_lag()), (3, 0));
+        assert_eq!(tracker.release_dip(), 0.7);
         // The weights' own record, without the run's config.toml: the defaults they saved.
         let file = load_tracker(&folder.model_path(), "cpu").unwrap();
         assert!(file.has_hindsight());
         assert_eq!((file.carry_smoothing(), file.grasp_lag()), (1, 4));
+        assert_eq!(file.release_dip(), h2oca_track::GATE_DIP);
         // An edit out of range is refused, naming the file and the setting.
         std::fs::write(folder.config_path(), "[train.model]\ngrasp_lag = 99\n").unwrap();
         let err = load_tracker(dir.path(), "cpu")

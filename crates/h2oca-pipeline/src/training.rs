@@ -24,8 +24,8 @@ pub const DEMO_CARRY_SMOOTHING: usize = 2;
 /// (`H2ocaConfig::release_dip`, 0.3 by default): with the ensemble voting, 0.7 tracked the full
 /// demo's validation split 2.6 points better with clean input and as well with a regressor's,
 /// and the quick demo's as well with either; the body gate alone (1) lost 0.8 on the quick
-/// one's. One network's body gate alone lost 2-4 points with a regressor's input
-/// (bench/RECURSIVE.md).
+/// one's. One of the networks tracking alone gained 3-5 points with clean input and lost 1-4
+/// with a regressor's (bench/RECURSIVE.md).
 pub const DEMO_RELEASE_DIP: f64 = 0.7;
 
 /// A TOML text in the layout of a run's `config.toml` (missing fields take their defaults),

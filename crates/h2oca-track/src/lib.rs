@@ -265,8 +265,14 @@ impl Tracker {
         self.network.config().grasp_since_rest
     }
 
+    /// The gate's motion it must have dipped below for the body gate to put a carried object
+    /// down (see `H2ocaConfig::release_dip`).
+    pub fn release_dip(&self) -> f64 {
+        self.network.config().release_dip
+    }
+
     /// How the gate's probabilities become the anchor picked (`H2ocaConfig::free_motion`,
-    /// `one_hand_share` and `uneven_hands`).
+    /// `one_hand_share`, `uneven_hands`, `put_down` and `release_dip`).
     pub(crate) fn picking(&self) -> gated::Picking {
         gated::Picking::of(self.network.config())
     }

@@ -651,8 +651,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Twenty-three setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 23 * 3 * 2, "{csv}");
+    // Twenty-four setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 24 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -677,7 +677,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ noisy late copies",
             "+ body gate",
             "+ networks voting",
-            "+ carry smoothed over 2 frames (default)",
+            "+ carry smoothed over 2 frames",
+            "+ released below gate motion 0.7 (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -859,7 +860,15 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     assert_eq!(
         smoothed_more,
         voting.replace("carry_smoothing = 1", "carry_smoothing = 2"),
-        "the default differs from the row before in its carry's smoothing alone"
+        "the row differs from the row before in its carry's smoothing alone"
+    );
+    let release_dip = config_of(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote-smoothed-2-release-dip",
+    );
+    assert_eq!(
+        release_dip,
+        smoothed_more.replace("release_dip = 0.3", "release_dip = 0.7"),
+        "the default differs from the row before in its release dip alone"
     );
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");

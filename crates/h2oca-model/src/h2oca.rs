@@ -49,14 +49,10 @@ pub const GRASP_LAG: usize = 4;
 /// seeds against 0.75 to 0.99.
 pub const PUT_DOWN: f64 = 0.95;
 
-/// `H2ocaConfig::release_dip` by default: with a body gate, a carried object is put down when
-/// the body gate gives rest in `h2oca_track::GATE_FRAMES` frames in a row, each within
-/// [`HINDSIGHT`] frames of one where the gate's motion was below this. At every missed release
-/// measured with one network the gate's motion had dipped first; that network's body gate
-/// alone also puts down objects the person only holds still, and a hand that holds one
-/// through a regressor's jitter is let go of and taken up again with the jitter frozen in.
-/// Chosen with a separate network that read the person alone, on the built-in dataset's
-/// validation split over five seeds with 0.2, 0.3 and 0.5 (bench/RECURSIVE.md).
+/// `H2ocaConfig::release_dip` by default: at every missed release measured with one network
+/// the gate's motion had dipped below it first. Chosen with a separate network that read the
+/// person alone, on the built-in dataset's validation split over five seeds with 0.2, 0.3 and
+/// 0.5 (bench/RECURSIVE.md).
 pub const GATE_DIP: f64 = 0.3;
 
 /// Every size and choice of the network. The defaults are the original's sizes and choices but
@@ -158,13 +154,14 @@ pub struct H2ocaConfig {
     /// hindsight to take it up where it was; a release caught late drags the object with the
     /// hand until the gate is sure.
     pub put_down: f64,
-    /// With a body gate: a carried object is put down on the body gate's word only within
-    /// [`HINDSIGHT`] frames of one in which the gate's motion was below this
-    /// (`h2oca_track::gated::Gate`); 1 lets the body gate put it down alone. After a missed
-    /// release the gate reads the object the tracker moves with the hands as carried, and
-    /// its motion stays above a low dip while the hand walks off with it; but a single
-    /// network's body gate, read alone, also puts down objects a person holds still through
-    /// a regressor's jitter.
+    /// With a body gate: a carried object is put down when the body gate gives rest in
+    /// `h2oca_track::GATE_FRAMES` frames in a row, each within [`HINDSIGHT`] frames of one in
+    /// which the gate's motion was below this (`h2oca_track::gated::Gate`); 1 lets the body
+    /// gate put it down alone. After a missed release the gate reads the object the tracker
+    /// moves with the hands as carried, and its motion stays above a low dip while the hand
+    /// walks off with it; but a single network's body gate, read alone, also puts down
+    /// objects a person holds still, and one held through a regressor's jitter is let go of
+    /// and taken up again with the jitter frozen in.
     pub release_dip: f64,
 }
 

@@ -27,7 +27,7 @@ use crate::ablate::{SETUPS, Setup};
 use crate::body::load_bodies;
 use crate::evaluate::{Baselines, EvalSettings, Evaluation, NEAREST, evaluate, human_meshes};
 use crate::run::{Preset, RunConfig, RunFolder};
-use crate::train::{estimate, train_or_resume, training_windows};
+use crate::train::{estimate, resumable_run, train_or_resume, training_windows};
 use crate::video::{HumanInput, split_tracks};
 use crate::{PipelineError, Progress, Result, output_folder};
 
@@ -155,22 +155,15 @@ pub fn run_config(settings: &ReproduceSettings, setup: &Setup) -> Result<RunConf
     run.validated("the thesis preset")
 }
 
-/// The runs' folders and configurations; a folder holding a run of other settings is refused
-/// (a quick run and a full one cannot share `out`).
+/// The runs' folders and configurations; a folder holding a run trained with other settings
+/// is refused before anything trains.
 fn planned_configs(settings: &ReproduceSettings) -> Result<Vec<(Setup, PathBuf, RunConfig)>> {
     thesis_setups()
         .iter()
         .map(|setup| {
             let folder = settings.out.join("runs").join(setup.folder);
             let config = run_config(settings, setup)?;
-            let run = RunFolder::new(&folder);
-            if run.exists() && run.config()? != config {
-                return Err(PipelineError::unusable(
-                    &folder,
-                    "holds a run with other settings (a quick one and a full one?): choose \
-                     another --out",
-                ));
-            }
+            resumable_run(&folder, &config)?;
             Ok((*setup, folder, config))
         })
         .collect()

@@ -46,6 +46,17 @@ pub struct RunConfig {
     pub train: TrainConfig,
 }
 
+impl RunConfig {
+    /// This run with `asked`'s tracking settings (the ensemble's `members` and the model's
+    /// fields that training does not read), which can change without training anew.
+    pub fn retracked(&self, asked: &RunConfig) -> RunConfig {
+        let mut run = self.clone();
+        run.members = asked.members;
+        run.train.model = run.train.model.tracking_of(&asked.train.model);
+        run
+    }
+}
+
 impl Default for RunConfig {
     fn default() -> Self {
         Self {

@@ -450,17 +450,23 @@ fn train_network(
 }
 
 /// Trains `config` into `out`, or resumes the run already there (an interrupted pipeline
-/// goes on where it stopped).
+/// goes on where it stopped). A run there trained with other settings is refused; one that
+/// differs only in how it tracks takes `config`'s tracking settings.
 pub fn train_or_resume(
     data: &std::path::Path,
     out: &std::path::Path,
     config: &RunConfig,
     progress: Progress,
 ) -> Result<Trained> {
-    let start = if RunFolder::new(out).exists() {
-        Start::Resume { epochs: None }
-    } else {
-        Start::New(Box::new(config.clone()))
+    let start = match resumable_run(out, config)? {
+        Some(saved) => {
+            if saved != *config {
+                RunFolder::new(out).write_config(config)?;
+                progress.note(format_args!("{}: tracking settings updated", out.display()));
+            }
+            Start::Resume { epochs: None }
+        }
+        None => Start::New(Box::new(config.clone())),
     };
     train(
         &TrainSettings {
@@ -471,4 +477,52 @@ pub fn train_or_resume(
         },
         progress,
     )
+}
+
+/// The configuration of the run in `out`, if there is one; an error if it was trained with
+/// other settings than `config` (a quick recipe and a full one cannot share a folder).
+pub fn resumable_run(out: &std::path::Path, config: &RunConfig) -> Result<Option<RunConfig>> {
+    let folder = RunFolder::new(out);
+    if !folder.exists() {
+        return Ok(None);
+    }
+    let saved = folder.config()?;
+    if saved.retracked(config) != *config {
+        return Err(PipelineError::unusable(
+            out,
+            "holds a run trained with other settings (a quick one and a full one?): choose \
+             another --out, or remove it",
+        ));
+    }
+    Ok(Some(saved))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_resumes_with_new_tracking_settings_but_not_with_new_training_ones() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("run");
+        let saved = RunConfig::default();
+        assert_eq!(resumable_run(&out, &saved).unwrap(), None);
+        std::fs::create_dir_all(&out).unwrap();
+        RunFolder::new(&out).write_config(&saved).unwrap();
+        assert_eq!(resumable_run(&out, &saved).unwrap(), Some(saved.clone()));
+
+        let mut retuned = saved.clone();
+        retuned.train.model.release_dip = 0.7;
+        retuned.members = Members::BestOnValidation;
+        assert_eq!(resumable_run(&out, &retuned).unwrap(), Some(saved.clone()));
+        assert_eq!(saved.retracked(&retuned), retuned);
+
+        let mut retrained = retuned.clone();
+        retrained.train.epochs += 1;
+        let err = resumable_run(&out, &retrained).unwrap_err().to_string();
+        assert!(
+            err.contains("run") && err.contains("holds a run trained with other settings"),
+            "{err}"
+        );
+    }
 }

@@ -1277,7 +1277,7 @@ fn reproduce_writes_every_table_beside_the_published_numbers_and_resumes() {
         .filter(|a| *a != "--quick")
         .collect();
     let err = failure(h2oca(&full));
-    assert!(err.contains("holds a run with other settings"), "{err}");
+    assert!(err.contains("holds a run trained with other settings"), "{err}");
 }
 
 /// Puts the BEHAVE sample's sequence (real fits, 1408 frames) into the test split of the

@@ -244,6 +244,16 @@ impl Setup {
         }
     }
 
+    /// This setup with a grasp by both hands made `grasp_lag` frames back.
+    const fn grasp_lag(self, folder: &'static str, label: &'static str, grasp_lag: usize) -> Self {
+        Self {
+            folder,
+            label,
+            grasp_lag,
+            ..self
+        }
+    }
+
     /// This setup with the gate deciding each frame from every window that predicted it.
     const fn gate_over_windows(self, folder: &'static str, label: &'static str) -> Self {
         Self {
@@ -342,7 +352,14 @@ const SMOOTHED_2: Setup = VOTING.with(
     crate::training::DEMO_CARRY_SMOOTHING,
 );
 
-pub const SETUPS: [Setup; 24] = [
+/// The voting ensemble with its body gate releasing after the demo's dip.
+const RELEASED: Setup = SMOOTHED_2.released_below(
+    "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote-smoothed-2-release-dip",
+    "+ released below gate motion 0.7",
+    crate::training::DEMO_RELEASE_DIP,
+);
+
+pub const SETUPS: [Setup; 25] = [
     Setup::thesis(
         "next-frame-loss",
         Variant::NextFrame,
@@ -391,10 +408,11 @@ pub const SETUPS: [Setup; 24] = [
     BODY_GATE,
     VOTING,
     SMOOTHED_2,
-    SMOOTHED_2.released_below(
-        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote-smoothed-2-release-dip",
-        "+ released below gate motion 0.7 (default)",
-        crate::training::DEMO_RELEASE_DIP,
+    RELEASED,
+    RELEASED.grasp_lag(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote-smoothed-2-release-dip-grasp-lag-5",
+        "+ grasp by both hands 5 frames back (default)",
+        crate::training::DEMO_GRASP_LAG,
     ),
 ];
 

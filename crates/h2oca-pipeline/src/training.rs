@@ -28,6 +28,13 @@ pub const DEMO_CARRY_SMOOTHING: usize = 2;
 /// with a regressor's (bench/RECURSIVE.md).
 pub const DEMO_RELEASE_DIP: f64 = 0.7;
 
+/// Frames back the demo's grasp by both hands is made from (`H2ocaConfig::grasp_lag`, 4 by
+/// default): three networks voting confirm a grasp later than one does. With the release dip,
+/// 5 tracked the full demo's validation split 1.2 / 1.6 points better (clean / regressor) and
+/// the quick demo's as well; 6 and 7 gained more on the full one and lost 0.7-2 on the quick
+/// one (bench/RECURSIVE.md).
+pub const DEMO_GRASP_LAG: usize = 5;
+
 /// A TOML text in the layout of a run's `config.toml` (missing fields take their defaults),
 /// and the file it is kept in.
 #[derive(Debug, Clone, PartialEq)]
@@ -55,7 +62,7 @@ impl SharedTraining {
                  noisy_late_copies = true\n\
                  [train.model]\nd_model = {d_model}\nheads = 4\nfeed_forward = {ff}\n\
                  body_gate = true\ncarry_smoothing = {DEMO_CARRY_SMOOTHING}\n\
-                 release_dip = {DEMO_RELEASE_DIP}\n"
+                 release_dip = {DEMO_RELEASE_DIP}\ngrasp_lag = {DEMO_GRASP_LAG}\n"
             ),
             path: path.into(),
         }

@@ -651,8 +651,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
         lines[0],
         "setup,next_n,input,add_auc,adds_auc,cd_cm,trans_err_cm,rot_err_deg,add_1s_cm,add_3s_cm,add_10s_cm"
     );
-    // Twenty-four setups by three modes by two human inputs, each with five finite metrics.
-    assert_eq!(lines.len(), 1 + 24 * 3 * 2, "{csv}");
+    // Twenty-five setups by three modes by two human inputs, each with five finite metrics.
+    assert_eq!(lines.len(), 1 + 25 * 3 * 2, "{csv}");
     for (line, (setup, n, input)) in lines[1..].iter().zip(
         [
             "H2O-CA w/ next-frame loss",
@@ -678,7 +678,8 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
             "+ body gate",
             "+ networks voting",
             "+ carry smoothed over 2 frames",
-            "+ released below gate motion 0.7 (default)",
+            "+ released below gate motion 0.7",
+            "+ grasp by both hands 5 frames back (default)",
         ]
         .iter()
         .flat_map(|s| ["1", "4", "recursive"].map(|n| (*s, n)))
@@ -868,7 +869,15 @@ fn ablate_trains_every_setup_and_tabulates_each_mode() {
     assert_eq!(
         release_dip,
         smoothed_more.replace("release_dip = 0.3", "release_dip = 0.7"),
-        "the default differs from the row before in its release dip alone"
+        "the row differs from the row before in its release dip alone"
+    );
+    let grasp_lag = config_of(
+        "anchor-inputs-gate-lagged-hindsight-bodies-ensemble-smoothed-best-one-hand-uneven-windows-grasp-since-rest-put-down-noisy-body-gate-vote-smoothed-2-release-dip-grasp-lag-5",
+    );
+    assert_eq!(
+        grasp_lag,
+        release_dip.replace("grasp_lag = 4", "grasp_lag = 5"),
+        "the default differs from the row before in its grasp's lag alone"
     );
     let md = std::fs::read_to_string(out.join("ablation.md")).unwrap();
     assert!(md.contains("| H2O-CA chain | 4 |"), "{md}");
@@ -1277,7 +1286,10 @@ fn reproduce_writes_every_table_beside_the_published_numbers_and_resumes() {
         .filter(|a| *a != "--quick")
         .collect();
     let err = failure(h2oca(&full));
-    assert!(err.contains("holds a run trained with other settings"), "{err}");
+    assert!(
+        err.contains("holds a run trained with other settings"),
+        "{err}"
+    );
 }
 
 /// Puts the BEHAVE sample's sequence (real fits, 1408 frames) into the test split of the
